@@ -1,0 +1,109 @@
+"""Boundary validation helpers.
+
+Every public constructor and entry point validates its arguments with these helpers, so that bad
+input fails early with a ``ValueError`` that names the argument, shows the value received and
+says what is allowed. Inside ``step`` nothing raises for expected runtime failures; those become
+status fields in ``info``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+import numpy as np
+
+
+def _show(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 120 else text[:117] + "..."
+
+
+def require_finite_scalar(name: str, value: Any) -> float:
+    """Return ``value`` as a float, raising if it is not a finite real number."""
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a finite number, got {_show(value)}") from None
+    if not math.isfinite(out):
+        raise ValueError(f"{name} must be a finite number, got {_show(value)}")
+    return out
+
+
+def require_positive(name: str, value: Any) -> float:
+    out = require_finite_scalar(name, value)
+    if out <= 0.0:
+        raise ValueError(f"{name} must be > 0, got {_show(value)}")
+    return out
+
+
+def require_non_negative(name: str, value: Any) -> float:
+    out = require_finite_scalar(name, value)
+    if out < 0.0:
+        raise ValueError(f"{name} must be >= 0, got {_show(value)}")
+    return out
+
+
+def require_int(name: str, value: Any, minimum: int | None = None) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ValueError(f"{name} must be an integer, got {_show(value)}")
+    out = int(value)
+    if minimum is not None and out < minimum:
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {_show(value)}")
+    return out
+
+
+def require_choice(name: str, value: Any, allowed: Iterable[str]) -> str:
+    allowed = tuple(allowed)
+    if value not in allowed:
+        raise ValueError(f"{name} must be one of {allowed}, got {_show(value)}")
+    return value
+
+
+def require_array(
+    name: str,
+    value: Any,
+    shape: Sequence[int | None],
+    *,
+    finite: bool = True,
+) -> np.ndarray:
+    """Return ``value`` as a fresh float64 array of the given shape (``None`` = any length).
+
+    Raises ``ValueError`` naming ``name`` when the shape does not match or an entry is not
+    finite.
+    """
+    try:
+        arr = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"{name} must be a numeric array of shape {_shape_text(shape)}, got {_show(value)}"
+        ) from None
+    if arr.ndim != len(shape) or any(
+        want is not None and got != want for got, want in zip(arr.shape, shape)
+    ):
+        raise ValueError(
+            f"{name} must have shape {_shape_text(shape)}, got shape {arr.shape}: {_show(value)}"
+        )
+    if finite and not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must contain only finite values, got {_show(arr.tolist())}")
+    return arr
+
+
+def require_range(name: str, value: Any, *, non_negative: bool = True) -> tuple[float, float]:
+    """A scalar ``v`` (meaning the fixed range ``(v, v)``) or a ``(low, high)`` pair, low <= high."""
+    if np.ndim(value) == 0:
+        v = require_finite_scalar(name, value)
+        low = high = v
+    else:
+        arr = require_array(name, value, (2,))
+        low, high = float(arr[0]), float(arr[1])
+        if low > high:
+            raise ValueError(f"{name} range must have low <= high, got {_show(value)}")
+    if non_negative and low < 0.0:
+        raise ValueError(f"{name} must be >= 0, got {_show(value)}")
+    return (low, high)
+
+
+def _shape_text(shape: Sequence[int | None]) -> str:
+    return "(" + ", ".join("n" if s is None else str(s) for s in shape) + ("," if len(shape) == 1 else "") + ")"
