@@ -16,9 +16,11 @@ per episode at ``reset``, and quantised to control ticks by :func:`delay_to_tick
 
     d = floor(delay / ctrl_dt + 1/2 + 1e-9)
 
-i.e. the nearest whole tick, ties rounded up (towards the longer delay), with a tolerance that
-absorbs floating-point error, so ``0.06 / 0.02`` (= 2.9999999999999996 in binary floating
-point) is exactly 3 ticks and ``0.05 / 0.02`` is 3, not 2.
+i.e. the nearest whole tick, ties rounded up (towards the longer delay). Rounding to nearest
+(never truncation) makes every whole multiple exact although the division is not: ``0.06 /
+0.02`` is exactly 3 ticks and ``0.58 / 0.02`` (= 28.999999999999996 in binary floating point) is
+exactly 29. The tolerance makes ties consistent despite float error: ``0.03 / 0.02``
+(= 1.4999999999999998) gives 2 like ``0.05 / 0.02`` (= 2.5000000000000004) gives 3.
 
 Randomness and determinism. Every stochastic wrapper draws from the ``np.random.Generator``
 passed to its ``reset`` (the environment derives it from ``self.np_random``) and consumes a
@@ -59,8 +61,10 @@ def delay_to_ticks(delay: float, ctrl_dt: float) -> int:
     """Quantise a delay in seconds to whole control ticks.
 
     ``d = floor(delay / ctrl_dt + 1/2 + TICK_TOLERANCE)``: nearest tick, ties rounded up, with a
-    tolerance of ``TICK_TOLERANCE`` ticks so that e.g. ``delay_to_ticks(0.06, 0.02) == 3``
-    although ``0.06 / 0.02 == 2.9999999999999996`` in floating point.
+    tolerance of ``TICK_TOLERANCE`` ticks at ties. Whole multiples are exact despite float
+    error, e.g. ``delay_to_ticks(0.06, 0.02) == 3`` and ``delay_to_ticks(0.58, 0.02) == 29``
+    although ``0.58 / 0.02 == 28.999999999999996``; ties go up consistently, e.g.
+    ``delay_to_ticks(0.03, 0.02) == 2`` although ``0.03 / 0.02 == 1.4999999999999998``.
 
     Args:
         delay: delay [s], finite and >= 0.
