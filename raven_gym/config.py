@@ -87,12 +87,18 @@ class MpcConfig:
         du_max: rate bounds (m/s^2, m/s^2, rad/s^2); |u_k - u_{k-1}| <= du_max * dt.
         q_pos, q_psi: stage weights on position [1/m^2] and heading [1/rad^2] error.
         q_terminal: multiplier of the stage weights on the last state.
-        r_u: input weights (vx, vy, wz).
-        r_du: input-rate weights (vx, vy, wz).
+        r_u: weights on the deviation of each input from the reference's feed-forward input
+            (vx, vy, wz); zero steady-state tracking error on a feasible reference.
+        r_du: input-rate weights (vx, vy, wz), on u_k - u_{k-1} (u_{-1} = previous command).
         slack_linear, slack_quadratic: penalty on each obstacle slack delta_j >= 0.
-        solver: ``"osqp"`` (OSQP's own API, set up once and warm-started) or any solver name
-            known to ``qpsolvers``.
+        solver: ``"osqp"`` (OSQP's own API, set up once and warm-started), any name in
+            ``qpsolvers.available_solvers`` (e.g. ``"daqp"``), or ``"qpsolvers:<name>"`` to force
+            the qpsolvers route (``"qpsolvers:osqp"``). Checked when the MPC is constructed.
         eps_abs, eps_rel, max_iter: solver tolerances and iteration cap.
+        polishing: OSQP solution polishing (off: one extra KKT factorisation per tick for
+            accuracy far below the locomotion noise).
+        max_plan_age: a previous plan older than this is stale and not reused by the
+            ``fallback_shifted`` path after a solver failure [s].
     """
 
     horizon: int = 20
@@ -111,6 +117,8 @@ class MpcConfig:
     eps_abs: float = 1.0e-4
     eps_rel: float = 1.0e-4
     max_iter: int = 4000
+    polishing: bool = False
+    max_plan_age: float = 0.5
 
     def __post_init__(self) -> None:
         require_int("horizon", self.horizon, minimum=1)
@@ -142,6 +150,9 @@ class MpcConfig:
         require_positive("eps_abs", self.eps_abs)
         require_positive("eps_rel", self.eps_rel)
         require_int("max_iter", self.max_iter, minimum=1)
+        if not isinstance(self.polishing, bool):
+            raise ValueError(f"polishing must be a bool, got {self.polishing!r}")
+        require_non_negative("max_plan_age", self.max_plan_age)
 
 
 # --------------------------------------------------------------------------------------------
@@ -367,22 +378,22 @@ def _check_weights(cfg: object) -> None:
         require_finite_scalar(f.name, getattr(cfg, f.name))
 
 
-def replace(cfg, **changes):  # noqa: ANN001, ANN201 - thin typed alias of dataclasses.replace
+def replace(cfg, **changes):
     """``dataclasses.replace`` that re-runs validation (it does, since __post_init__ runs)."""
     return dataclasses.replace(cfg, **changes)
 
 
 __all__ = [
-    "PLANNER_SHAPES",
     "LOCOMOTION_BACKENDS",
-    "PlannerConfig",
-    "ReferenceConfig",
-    "MpcConfig",
-    "LocomotionConfig",
+    "PLANNER_SHAPES",
     "DelayNoiseConfig",
-    "TaskConfig",
-    "ScenarioConfig",
-    "RavenRewardConfig",
     "DirectNavRewardConfig",
+    "LocomotionConfig",
+    "MpcConfig",
+    "PlannerConfig",
+    "RavenRewardConfig",
+    "ReferenceConfig",
+    "ScenarioConfig",
+    "TaskConfig",
     "replace",
 ]

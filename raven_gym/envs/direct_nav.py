@@ -1,0 +1,99 @@
+"""``DirectNav-v0``: the end-to-end RL baseline (the action is the velocity command)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from raven_gym._validation import require_array
+from raven_gym.config import DirectNavRewardConfig, MpcConfig
+from raven_gym.envs.core import NavigationEnv, as_config
+from raven_gym.envs.rewards import direct_nav_reward
+
+_DEFAULT_LIMITS = MpcConfig()
+
+
+def command_from_action(action: np.ndarray, u_min: np.ndarray, u_max: np.ndarray) -> np.ndarray:
+    """Scale a in [-1, 1]^3 to a body-velocity command; 0 means stop.
+
+    The positive half is scaled by the upper bound and the negative half by the lower bound:
+    u_i = a_i * u_max_i for a_i >= 0, u_i = -a_i * u_min_i for a_i < 0 (u_min_i <= 0).
+    """
+    a = np.asarray(action, dtype=np.float64)
+    return np.where(a >= 0.0, a * u_max, -a * u_min)
+
+
+class DirectNavEnv(NavigationEnv):
+    """End-to-end baseline: the policy outputs the T1's body-velocity command directly.
+
+    The command goes through exactly the same delay, noise and locomotion layer as RAVEN's MPC
+    command, with the same velocity limits.
+
+    ## Action Space
+    ``Box(-1, 1, (3,), float32)`` → (vx, vy, wz): positive halves scaled by ``u_max``
+    (1.0 m/s, 0.5 m/s, 1.0 rad/s), negative halves by ``u_min`` (−0.5 m/s, −0.5 m/s,
+    −1.0 rad/s); 0 means stop. Out-of-range values are clipped; a wrong shape or a non-finite
+    value raises ``ValueError``.
+
+    ## Observation Space
+    ``Dict(actor=Box(15 + 4K), critic=Box(2(15 + 4K)))`` float32 (27 / 54 at K = 3): robot pose
+    W, goal pose W, goal pose B, obstacles W, obstacles B, previous velocity command.
+
+    ## Rewards (paper Table "reward_direct"; weights in :class:`DirectNavRewardConfig`)
+    position −2 · d_t, yaw −0.5 · |ψ − ψ_g|, collision −5 · #(inside r_pen), penetration
+    −5 · Σ max(0, r_pen − d_i), progress +0.5 · (d_{t−1} − d_t), smoothness
+    −0.1 · ||u_t − u_{t−1}||², forward +0.5 · Δp·(g − p)/||g − p||, time −5, success +100,
+    fall −50000; each weighted term in ``info["reward_<name>"]``.
+
+    ## Starting State / Episode End
+    As ``RavenMeta-v0``.
+
+    ## Version History
+    v0: initial release (``base`` locomotion backend).
+    """
+
+    _meta_obs = False
+
+    def __init__(
+        self,
+        *,
+        u_min: tuple[float, float, float] = _DEFAULT_LIMITS.u_min,
+        u_max: tuple[float, float, float] = _DEFAULT_LIMITS.u_max,
+        reward_weights: DirectNavRewardConfig | dict | None = None,
+        **kwargs: Any,
+    ) -> None:
+        super().__init__(**kwargs)
+        self.u_min = require_array("u_min", u_min, (3,))
+        self.u_max = require_array("u_max", u_max, (3,))
+        if np.any(self.u_min > 0.0) or np.any(self.u_max < 0.0):
+            raise ValueError(
+                f"u_min must be <= 0 and u_max >= 0 per axis, got u_min={tuple(u_min)}, "
+                f"u_max={tuple(u_max)}"
+            )
+        self.reward_weights = as_config(DirectNavRewardConfig, reward_weights, "reward_weights")
+        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
+        self._pending = np.zeros(3)
+
+    def _reset_method(self) -> None:
+        self._pending = np.zeros(3)
+
+    def _decode_action(self, action: np.ndarray) -> None:
+        self._pending = command_from_action(action, self.u_min, self.u_max)
+
+    def _tick_command(self) -> np.ndarray:
+        return self._pending
+
+    def _reward(self, prev_pose: np.ndarray) -> tuple[float, dict[str, float]]:
+        return direct_nav_reward(
+            self.reward_weights,
+            self._acc,
+            self._pose,
+            prev_pose,
+            self.scenario.goal,
+            self._command,
+            self._prev_command,
+            self._success,
+            self._fell,
+        )

@@ -1,0 +1,174 @@
+"""``RavenMeta-v0``: the RAVEN meta-policy environment."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from raven_gym._validation import require_choice, require_finite_scalar, require_int
+from raven_gym.config import (
+    PLANNER_SHAPES,
+    MpcConfig,
+    PlannerConfig,
+    RavenRewardConfig,
+    ReferenceConfig,
+    replace,
+)
+from raven_gym.envs.core import NavigationEnv, as_config
+from raven_gym.envs.rewards import raven_reward
+from raven_gym.planning.controller import DavgCfMpcController
+from raven_gym.planning.mpc import CfMpc
+from raven_gym.planning.visibility_graph import VisibilityGraphPlanner
+
+
+def radii_from_action(action: np.ndarray, r_min: float, r_max: float) -> np.ndarray:
+    """r_i = 1/2 (a_i + 1)(r_max - r_min) + r_min (paper §III-B "Action Space")."""
+    return 0.5 * (np.asarray(action, dtype=np.float64) + 1.0) * (r_max - r_min) + r_min
+
+
+def action_from_radius(radius: float, r_min: float, r_max: float) -> float:
+    """Inverse of :func:`radii_from_action` for one radius (r_min < r_max)."""
+    return 2.0 * (radius - r_min) / (r_max - r_min) - 1.0
+
+
+class RavenMetaEnv(NavigationEnv):
+    """RAVEN: a meta-policy reshapes the visibility graph; DAVG + cf-MPC drive the T1.
+
+    Each step the action sets one planning radius per obstacle; the DAVG planner computes the
+    shortest path (length + turning cost) around the obstacles inflated to those radii, the
+    cf-MPC tracks it with linearised collision constraints at the same radii, and its body-
+    velocity command goes through the command delay to the T1's locomotion layer in MuJoCo.
+
+    ## Action Space
+    ``Box(-1, 1, (K,), float32)``; ``a_i`` maps to ``r_i = (a_i + 1)(r_max - r_min)/2 + r_min``
+    [m] (defaults 0.8–1.5 m). Values outside [-1, 1] are clipped; a wrong shape or a non-finite
+    value raises ``ValueError``. A constant action giving 1.0 m everywhere is the paper's MPC
+    baseline.
+
+    ## Observation Space
+    ``Dict(actor=Box(15 + 5K), critic=Box(2(15 + 5K)))`` float32 (30 / 60 at K = 3); layout in
+    :mod:`raven_gym.envs.observations`: robot pose W, goal pose W, goal pose B, obstacles W,
+    obstacles B, previous MPC command, previous meta action. ``actor`` is computed from the
+    noisy/delayed estimate; ``critic`` is ``[actor, clean]``. ``privileged_obs=False`` returns the
+    actor Box alone.
+
+    ## Rewards (paper Table "raven_reward"; weights in :class:`RavenRewardConfig`)
+    time −5 · 1, path −20 · ||p_t − p_{t−1}||, collision −8 · #(inside r_pen), penetration
+    −80 · Σ max(0, r_pen − d_i), action rate −0.5 · Σ (r_t − r_{t−1})², success +5000, fall
+    −50000. Each weighted term is in ``info["reward_<name>"]``; they sum to the reward.
+
+    ## Starting State / Episode End
+    Random scenario (``ScenarioConfig``) or a named one (``scenario="paper"``, or
+    ``reset(options={"scenario": "paper"})``, or explicit ``start``/``goal``/``obstacles``).
+    Terminates on success (||p − g|| < 0.2 m and |ψ − ψ_g| < 0.2 rad) or fall (robot–obstacle
+    contact); truncates after ``max_episode_seconds`` (20 s = 1000 steps).
+
+    ## Arguments
+    See the README table; all are keyword arguments of ``gymnasium.make("RavenMeta-v0", ...)``.
+
+    ## Version History
+    v0: initial release (``base`` locomotion backend).
+    """
+
+    _meta_obs = True
+
+    def __init__(
+        self,
+        *,
+        r_min: float = 0.8,
+        r_max: float = 1.5,
+        planner_shape: str = "circle",
+        planner_sides: int = 6,
+        turn_weight: float = 0.3,
+        prune: bool = False,
+        mpc_solver: str = "osqp",
+        mpc_config: MpcConfig | dict | None = None,
+        reference_config: ReferenceConfig | dict | None = None,
+        reward_weights: RavenRewardConfig | dict | None = None,
+        **kwargs: Any,
+    ) -> None:
+        super().__init__(**kwargs)
+        self.r_min = require_finite_scalar("r_min", r_min)
+        self.r_max = require_finite_scalar("r_max", r_max)
+        if not 0.0 < self.r_min <= self.r_max:
+            raise ValueError(
+                f"r_min and r_max must satisfy 0 < r_min <= r_max, got ({r_min}, {r_max})"
+            )
+        require_choice("planner_shape", planner_shape, PLANNER_SHAPES)
+        require_int("planner_sides", planner_sides, minimum=3)
+        self.planner_config = PlannerConfig(
+            shape=planner_shape, sides=planner_sides, turn_weight=turn_weight, prune=prune
+        )
+        mpc_cfg = as_config(MpcConfig, mpc_config, "mpc_config")
+        if mpc_solver != mpc_cfg.solver:
+            mpc_cfg = replace(mpc_cfg, solver=mpc_solver)
+        self.mpc_config = mpc_cfg
+        self.reference_config = as_config(ReferenceConfig, reference_config, "reference_config")
+        self.reward_weights = as_config(RavenRewardConfig, reward_weights, "reward_weights")
+        k = self.num_obstacles
+        self.controller = DavgCfMpcController(
+            planner=VisibilityGraphPlanner.from_config(self.planner_config),
+            mpc=CfMpc(self.mpc_config, num_obstacles=k, ctrl_dt=self.ctrl_dt),
+            reference=self.reference_config,
+            num_obstacles=k,
+            ctrl_dt=self.ctrl_dt,
+        )
+        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(k,), dtype=np.float32)
+        self._action = np.zeros(k)
+        self._radii = radii_from_action(self._action, self.r_min, self.r_max)
+        self._prev_radii = self._radii.copy()
+        self._plan_status = "none"
+        self._mpc_status = "none"
+        self._slack = np.zeros(k)
+        self.last_control: dict[str, Any] = {}
+
+    # The previous meta action (and its radii) at reset is a = 0, the middle of the range.
+    def _reset_method(self) -> None:
+        k = self.num_obstacles
+        self.controller.reset()
+        self._action = np.zeros(k)
+        self._radii = radii_from_action(self._action, self.r_min, self.r_max)
+        self._prev_radii = self._radii.copy()
+        self._plan_status = "none"
+        self._mpc_status = "none"
+        self._slack = np.zeros(k)
+        self.last_control = {}
+
+    def _decode_action(self, action: np.ndarray) -> None:
+        self._prev_radii = self._radii
+        self._action = action
+        self._radii = radii_from_action(action, self.r_min, self.r_max)
+
+    def _tick_command(self) -> np.ndarray:
+        command, info = self.controller.command(
+            self._estimate_pose, self.scenario.goal, self._estimate_centers, self._radii
+        )
+        self._plan_status = info["plan_status"]
+        self._mpc_status = info["mpc_status"]
+        self._slack = info["mpc"].slack
+        self.last_control = info
+        return np.asarray(command, dtype=np.float64)
+
+    def _prev_action(self) -> np.ndarray:
+        # Observation "previous meta action": the action that produced the current state.
+        return self._action
+
+    def _reward(self, prev_pose: np.ndarray) -> tuple[float, dict[str, float]]:
+        return raven_reward(
+            self.reward_weights,
+            self._acc,
+            self._radii,
+            self._prev_radii,
+            self._success,
+            self._fell,
+        )
+
+    def _method_info(self) -> dict[str, Any]:
+        return {
+            "radii": self._radii.copy(),
+            "plan_status": self._plan_status,
+            "mpc_status": self._mpc_status,
+            "mpc_slack": np.array(self._slack, dtype=np.float64),
+        }

@@ -1,0 +1,169 @@
+"""Navigation scenarios: start pose, goal pose and obstacle centres.
+
+A :class:`Scenario` is what an episode is made of. Random scenarios follow DESIGN §3: start and
+goal headings uniform, start–goal distance in ``ScenarioConfig.start_goal_distance``, K
+obstacles placed so that the straight start–goal line is usually blocked, start and goal clear of
+every keep-out circle, everything inside the arena. Named fixed scenarios (``"paper"`` is the
+paper's §V example) are selected by name.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from raven_gym._validation import require_array
+from raven_gym.config import ScenarioConfig, TaskConfig
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One navigation problem.
+
+    Attributes:
+        start: (3,) start pose (x [m], y [m], psi [rad]) in the world frame.
+        goal: (3,) goal pose (x, y, psi).
+        centers: (K, 2) obstacle centres [m].
+        name: scenario name (``"random"`` for sampled ones).
+    """
+
+    start: np.ndarray
+    goal: np.ndarray
+    centers: np.ndarray
+    name: str = "custom"
+
+    @property
+    def num_obstacles(self) -> int:
+        return int(self.centers.shape[0])
+
+    @classmethod
+    def from_values(cls, start, goal, centers, name: str = "custom") -> Scenario:
+        """Validated constructor from array-likes (raises ValueError naming the field)."""
+        start_a = require_array("start", start, (3,))
+        goal_a = require_array("goal", goal, (3,))
+        centers_a = require_array("obstacles", np.reshape(centers, (-1, 2)), (None, 2))
+        return cls(start_a, goal_a, centers_a, name)
+
+
+#: Named fixed scenarios. Each value is (start, goal, centers).
+NAMED_SCENARIOS: dict[
+    str, tuple[tuple[float, ...], tuple[float, ...], tuple[tuple[float, float], ...]]
+] = {
+    # The paper's representative scenario (§V-A, Fig. "example").
+    "paper": ((3.0, -1.0, -1.57), (6.0, 1.8, 0.0), ((5.4, -1.4), (4.4, 1.0), (3.0, 1.5))),
+    # A narrow gap between two keep-out circles straight ahead, a third one behind it.
+    "gap": ((0.5, 0.0, 0.0), (8.0, 0.3, 0.0), ((4.0, 1.15), (4.0, -1.15), (6.3, 0.6))),
+    # Slalom: alternate sides.
+    "slalom": ((0.5, 0.0, 0.0), (8.5, 0.0, 0.0), ((2.5, 0.5), (4.5, -0.5), (6.5, 0.5))),
+}
+
+
+def named_scenario(name: str, num_obstacles: int) -> Scenario:
+    """Return the named fixed scenario; it must have ``num_obstacles`` obstacles."""
+    if name not in NAMED_SCENARIOS:
+        raise ValueError(
+            f"scenario must be 'random' or one of {tuple(NAMED_SCENARIOS)}, got {name!r}"
+        )
+    start, goal, centers = NAMED_SCENARIOS[name]
+    if len(centers) != num_obstacles:
+        raise ValueError(
+            f"scenario {name!r} has {len(centers)} obstacles but num_obstacles={num_obstacles}; "
+            f"use num_obstacles={len(centers)} or scenario='random'"
+        )
+    return Scenario(
+        np.array(start, dtype=np.float64),
+        np.array(goal, dtype=np.float64),
+        np.array(centers, dtype=np.float64).reshape(-1, 2),
+        name,
+    )
+
+
+def _segment_point_distance(a: np.ndarray, b: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Distance from points p (n, 2) to the segment a–b."""
+    ab = b - a
+    t = np.clip(((p - a) @ ab) / max(float(ab @ ab), 1e-12), 0.0, 1.0)
+    return np.linalg.norm(a + t[:, None] * ab - p, axis=1)
+
+
+def sample_scenario(
+    rng: np.random.Generator,
+    config: ScenarioConfig,
+    task: TaskConfig,
+    max_tries: int = 1000,
+) -> Scenario:
+    """Sample a random scenario (DESIGN §3 "Episodes").
+
+    Start: uniform in the arena shrunk by ``r_pen``; goal: at a distance uniform in
+    ``start_goal_distance`` in a uniform direction, resampled until inside the arena. Headings
+    uniform in [-pi, pi). Obstacles: with probability ``blocked_fraction`` the first centre lies
+    within ``0.6 r_pen`` of the start–goal segment's middle part, so the straight line is blocked;
+    the others are placed near the corridor (within 2.5 m of the segment). Every centre keeps
+    ``r_pen + clearance`` from start and goal and ``min_obstacle_gap`` from the other centres.
+
+    The number of draws depends only on the generator state, so the same seed gives the same
+    scenario bit for bit.
+    """
+    cx, cy = config.arena_center
+    hx, hy = 0.5 * config.arena[0], 0.5 * config.arena[1]
+    lo = np.array([cx - hx, cy - hy])
+    hi = np.array([cx + hx, cy + hy])
+    margin = task.r_pen
+    keep = task.r_pen + config.clearance
+    d_lo, d_hi = config.start_goal_distance
+    k = config.num_obstacles
+    for _ in range(max_tries):
+        start_xy = rng.uniform(lo + margin, hi - margin)
+        dist = rng.uniform(d_lo, d_hi)
+        ang = rng.uniform(-math.pi, math.pi)
+        goal_xy = start_xy + dist * np.array([math.cos(ang), math.sin(ang)])
+        headings = rng.uniform(-math.pi, math.pi, size=2)
+        if np.any(goal_xy < lo + margin) or np.any(goal_xy > hi - margin):
+            continue
+        centers = np.zeros((k, 2))
+        blocked = rng.uniform() < config.blocked_fraction
+        ok = True
+        seg = goal_xy - start_xy
+        normal = np.array([-seg[1], seg[0]]) / max(float(np.linalg.norm(seg)), 1e-12)
+        for j in range(k):
+            placed = False
+            for _attempt in range(50):
+                if j == 0 and blocked:
+                    t = rng.uniform(0.3, 0.7)
+                    off = rng.uniform(-0.6, 0.6) * task.r_pen
+                else:
+                    t = rng.uniform(0.1, 0.9)
+                    off = rng.uniform(-2.5, 2.5)
+                c = start_xy + t * seg + off * normal
+                if np.any(c < lo) or np.any(c > hi):
+                    continue
+                if np.linalg.norm(c - start_xy) < keep or np.linalg.norm(c - goal_xy) < keep:
+                    continue
+                if (
+                    j > 0
+                    and np.min(np.linalg.norm(centers[:j] - c, axis=1)) < config.min_obstacle_gap
+                ):
+                    continue
+                centers[j] = c
+                placed = True
+                break
+            if not placed:
+                ok = False
+                break
+        if not ok:
+            continue
+        start = np.array([start_xy[0], start_xy[1], headings[0]])
+        goal = np.array([goal_xy[0], goal_xy[1], headings[1]])
+        return Scenario(start, goal, centers, "random")
+    raise RuntimeError(  # pragma: no cover - the defaults succeed within a few tries
+        f"could not sample a scenario in {max_tries} tries with {config!r}"
+    )
+
+
+def line_blocked(scenario: Scenario, r_pen: float) -> bool:
+    """Whether the straight start–goal segment enters any keep-out circle."""
+    if scenario.num_obstacles == 0:
+        return False
+    d = _segment_point_distance(scenario.start[:2], scenario.goal[:2], scenario.centers)
+    return bool(np.any(d < r_pen))
