@@ -287,6 +287,30 @@ def test_interface_is_forwarded() -> None:
         _ = wrapped.no_such_attribute
 
 
+def test_real_locomotion_trajectory_is_shifted_by_delay() -> None:
+    """With the real backend: the 0.06 s-delayed run is the undelayed run 3 ticks later."""
+    loc_mod = pytest.importorskip("raven_gym.envs.robot.locomotion")
+    from raven_gym.config import LocomotionConfig
+
+    def run(delay: float) -> np.ndarray:
+        inner = loc_mod.make_locomotion(LocomotionConfig(), 3)
+        loco = CommandDelay(inner, delay)
+        loco.set_obstacles(np.array([[50.0, 50.0], [60.0, 50.0], [70.0, 50.0]]))
+        loco.set_goal(np.array([5.0, 0.0, 0.0]))
+        loco.reset(np.zeros(3), np.random.default_rng(0))
+        poses = []
+        for _ in range(40):
+            loco.set_command(np.array([0.5, 0.0, 0.0]))
+            loco.step()
+            poses.append(loco.base_pose())
+        return np.array(poses)
+
+    p0, p3 = run(0.0), run(0.06)
+    np.testing.assert_allclose(p3[:3, :2], 0.0, atol=1e-4)  # stands still for 3 ticks
+    assert p0[20, 0] > p3[20, 0] + 1e-3  # the delayed robot lags behind ...
+    np.testing.assert_allclose(p3[3:], p0[:-3], atol=2e-4)  # ... by exactly 3 ticks
+
+
 def test_make_command_delay_uses_config() -> None:
     wrapped = make_command_delay(RecordingLocomotion(), DelayNoiseConfig(command_delay=0.06))
     assert wrapped.delay_ticks == 3
