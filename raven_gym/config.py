@@ -166,23 +166,39 @@ LOCOMOTION_BACKENDS = ("base",)
 class LocomotionConfig:
     """Locomotion layer: body-velocity command -> motion of the T1 in MuJoCo.
 
-    ``base`` backend chain: command -> slew limit (``accel_max``) -> first-order lag (``tau``)
-    -> velocity actuators (gain ``kv``, force limits ``force_max``) on planar joints.
+    ``base`` backend chain, per axis i in (vx, vy, wz), body frame:
+
+    1. slew limit at the control rate (as Booster's deploy code):
+       s_k = s_{k-1} + clip(u_k - s_{k-1}, -accel_max_i * ctrl_dt, +accel_max_i * ctrl_dt);
+    2. first-order lag in every physics substep (MuJoCo ``filterexact`` activation):
+       a_dot = (s + sway + noise - a) / tau_i;
+    3. body-frame velocity servo on the Trunk's imu site, force limited:
+       f_i = clamp(kv_i * (a - v_i), -force_max_i, +force_max_i).
+
+    Step response from rest to a step of size U (|U| small enough that the servo does not
+    saturate): s ramps at accel_max to U in U / accel_max seconds; v follows s through the lag
+    (tau) plus the servo lag m / kv (about 3 ms with the defaults, m = 31.6 kg, I_z = 2.0 kg m^2);
+    the steady-state error is zero (the servo has no steady-state error without contact); the peak
+    acceleration is accel_max * h / (tau (1 - exp(-h / tau))) with h = ctrl_dt (1.068 * accel_max
+    at the defaults, because the slew output is held for one tick).
 
     Attributes:
-        backend: locomotion backend name.
+        backend: locomotion backend name (``"base"``; ``"legged"`` later).
         sim_dt: physics step [s].
         ctrl_dt: control tick [s]; ``ctrl_dt / sim_dt`` must be an integer.
-        tau: first-order lag time constant per axis (vx, vy, wz) [s].
+        tau: first-order lag time constant per axis (vx, vy, wz) [s]; a command step smaller
+            than accel_max * ctrl_dt (no slew) gives v(t) = U (1 - exp(-t / tau)).
         accel_max: slew limit of the commanded velocity (m/s^2, m/s^2, rad/s^2).
-        kv: velocity-actuator gains (N s/m, N s/m, N m s/rad).
-        force_max: actuator force limits (N, N, N m).
-        gait_frequency: gait phase frequency while walking [Hz].
-        sway_amplitude: lateral gait sway amplitude [m] (0 disables).
-        velocity_noise: std of multiplicative-free additive velocity noise per tick
-            (m/s, m/s, rad/s) (0 disables).
-        standing_height: trunk height above the floor on the planar mount [m].
+        kv: velocity-servo gains (N s/m, N s/m, N m s/rad); servo time constant m / kv.
+        force_max: servo force limits (N, N, N m); bound the push into an obstacle.
+        gait_frequency: gait phase frequency while walking [Hz] (Booster Gym player: 1.5).
+        sway_amplitude: lateral gait sway amplitude of the base [m] (0 disables), a sinusoid
+            at ``gait_frequency`` in the body y direction.
+        velocity_noise: std of zero-mean Gaussian noise added to the lag input once per
+            control tick (m/s, m/s, rad/s) (0 disables); drawn from the reset rng.
+        standing_height: Trunk-origin height above the floor on the planar mount [m].
         obstacle_radius: physical radius of the obstacle cylinders [m].
+        obstacle_height: height of the obstacle cylinders [m] (taller than the 1.16 m T1).
     """
 
     backend: str = "base"
@@ -190,13 +206,14 @@ class LocomotionConfig:
     ctrl_dt: float = 0.02
     tau: tuple[float, float, float] = (0.15, 0.15, 0.15)
     accel_max: tuple[float, float, float] = (1.0, 1.0, 2.0)
-    kv: tuple[float, float, float] = (2000.0, 2000.0, 200.0)
-    force_max: tuple[float, float, float] = (600.0, 600.0, 100.0)
+    kv: tuple[float, float, float] = (1.0e4, 1.0e4, 1.0e3)
+    force_max: tuple[float, float, float] = (600.0, 600.0, 150.0)
     gait_frequency: float = 1.5
     sway_amplitude: float = 0.0
     velocity_noise: tuple[float, float, float] = (0.0, 0.0, 0.0)
     standing_height: float = 0.665
     obstacle_radius: float = 0.5
+    obstacle_height: float = 1.6
 
     def __post_init__(self) -> None:
         require_choice("backend", self.backend, LOCOMOTION_BACKENDS)
@@ -222,6 +239,7 @@ class LocomotionConfig:
         require_non_negative("sway_amplitude", self.sway_amplitude)
         require_positive("standing_height", self.standing_height)
         require_positive("obstacle_radius", self.obstacle_radius)
+        require_positive("obstacle_height", self.obstacle_height)
 
     @property
     def n_substeps(self) -> int:

@@ -1,0 +1,222 @@
+"""Names and constants of the Booster T1 model, in one place.
+
+Everything a backend needs to address the robot: the MJCF path, body / joint / site / sensor
+names, the 23-DoF joint order (Menagerie = Playground = Booster Gym serial), the Booster Gym
+12-DoF leg order, default poses, and the names that ``scene.py`` adds to the world. Numbers come
+from ``shared/reference/t1_facts.md``; names are resolved to integer ids once, at scene build
+time, never inside a tick.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+ROBOT_DIR: Path = Path(__file__).resolve().parent
+T1_XML: Path = ROBOT_DIR / "t1.xml"
+
+# ---------------------------------------------------------------------------------------------
+# Robot (t1.xml)
+# ---------------------------------------------------------------------------------------------
+
+ROOT_BODY = "Trunk"
+ROOT_JOINT = "root"  # the free joint of the standalone model (``legged`` backend)
+BODY_NAMES: tuple[str, ...] = (
+    "Trunk",
+    "H1",
+    "H2",
+    "AL1",
+    "AL2",
+    "AL3",
+    "left_hand_link",
+    "AR1",
+    "AR2",
+    "AR3",
+    "right_hand_link",
+    "Waist",
+    "Hip_Pitch_Left",
+    "Hip_Roll_Left",
+    "Hip_Yaw_Left",
+    "Shank_Left",
+    "Ankle_Cross_Left",
+    "left_foot_link",
+    "Hip_Pitch_Right",
+    "Hip_Roll_Right",
+    "Hip_Yaw_Right",
+    "Shank_Right",
+    "Ankle_Cross_Right",
+    "right_foot_link",
+)
+FEET_BODIES: tuple[str, str] = ("left_foot_link", "right_foot_link")
+
+# 23 hinge joints; index i -> qpos 7+i, dof 6+i in the free-floating model (fact sheet §1.1).
+JOINT_NAMES: tuple[str, ...] = (
+    "AAHead_yaw",
+    "Head_pitch",
+    "Left_Shoulder_Pitch",
+    "Left_Shoulder_Roll",
+    "Left_Elbow_Pitch",
+    "Left_Elbow_Yaw",
+    "Right_Shoulder_Pitch",
+    "Right_Shoulder_Roll",
+    "Right_Elbow_Pitch",
+    "Right_Elbow_Yaw",
+    "Waist",
+    "Left_Hip_Pitch",
+    "Left_Hip_Roll",
+    "Left_Hip_Yaw",
+    "Left_Knee_Pitch",
+    "Left_Ankle_Pitch",
+    "Left_Ankle_Roll",
+    "Right_Hip_Pitch",
+    "Right_Hip_Roll",
+    "Right_Hip_Yaw",
+    "Right_Knee_Pitch",
+    "Right_Ankle_Pitch",
+    "Right_Ankle_Roll",
+)
+# Actuators of t1.xml carry the joint names, in the same order.
+ACTUATOR_NAMES: tuple[str, ...] = JOINT_NAMES
+
+# Booster Gym 12-DoF policy order (= JOINT_NAMES[11:], deploy slices ``[11:]``).
+LEG_JOINT_NAMES: tuple[str, ...] = JOINT_NAMES[11:]
+LEG_JOINT_SLICE = slice(11, 23)
+HEAD_JOINT_NAMES: tuple[str, ...] = JOINT_NAMES[0:2]
+LEFT_ARM_JOINT_NAMES: tuple[str, ...] = JOINT_NAMES[2:6]
+RIGHT_ARM_JOINT_NAMES: tuple[str, ...] = JOINT_NAMES[6:10]
+WAIST_JOINT_NAME = "Waist"
+
+# Joint force limits [N m] as written in t1.xml (Menagerie / T1_serial.urdf efforts).
+JOINT_FORCE_LIMITS: tuple[float, ...] = (
+    7.0, 7.0,
+    18.0, 18.0, 18.0, 18.0,
+    18.0, 18.0, 18.0, 18.0,
+    30.0,
+    45.0, 30.0, 30.0, 60.0, 20.0, 15.0,
+    45.0, 30.0, 30.0, 60.0, 20.0, 15.0,
+)  # fmt: skip
+
+# Sites and sensors.
+IMU_SITE = "imu"
+FEET_SITES: tuple[str, str] = ("left_foot", "right_foot")
+HAND_SITES: tuple[str, str] = ("left_hand", "right_hand")
+ORIENTATION_SENSOR = "orientation"  # framequat of the imu site (w, x, y, z)
+GYRO_SENSOR = "angular-velocity"  # gyro at the imu site [rad/s], imu frame
+ACCELEROMETER_SENSOR = "linear-acceleration"  # accelerometer at the imu site [m/s^2]
+
+HOME_KEYFRAME = "home"
+
+# ---------------------------------------------------------------------------------------------
+# Default poses (23 joints in JOINT_NAMES order) [rad]
+# ---------------------------------------------------------------------------------------------
+
+# Menagerie / Playground ``home``: arms down, knees bent, feet flat (hip + knee + ankle = 0).
+HOME_QPOS_BASE: tuple[float, ...] = (0.0, 0.0, 0.665, 1.0, 0.0, 0.0, 0.0)
+HOME_JOINT_POSE: tuple[float, ...] = (
+    0.0, 0.0,
+    0.0, -1.4, 0.0, -0.4,
+    0.0, 1.4, 0.0, 0.4,
+    0.0,
+    -0.2, 0.0, 0.0, 0.4, -0.2, 0.0,
+    -0.2, 0.0, 0.0, 0.4, -0.2, 0.0,
+)  # fmt: skip
+
+# Booster Gym deploy ``common.default_qpos`` (the RL-gait pose; ankle -0.25 lifts the toes).
+BOOSTER_DEFAULT_JOINT_POSE: tuple[float, ...] = (
+    0.0, 0.0,
+    0.2, -1.35, 0.0, -0.5,
+    0.2, 1.35, 0.0, 0.5,
+    0.0,
+    -0.2, 0.0, 0.0, 0.4, -0.25, 0.0,
+    -0.2, 0.0, 0.0, 0.4, -0.25, 0.0,
+)  # fmt: skip
+
+# Booster Gym 12-DoF training default (``default_dof_pos``) and PD gains (envs/T1.yaml),
+# in LEG_JOINT_NAMES order: hip pitch, hip roll, hip yaw, knee, ankle pitch, ankle roll (x2).
+BOOSTER_LEG_DEFAULT_POSE: tuple[float, ...] = BOOSTER_DEFAULT_JOINT_POSE[11:]
+BOOSTER_LEG_KP: tuple[float, ...] = (200.0, 200.0, 200.0, 200.0, 50.0, 50.0) * 2  # N m/rad
+BOOSTER_LEG_KD: tuple[float, ...] = (5.0, 5.0, 5.0, 5.0, 1.0, 1.0) * 2  # N m s/rad
+BOOSTER_INIT_HEIGHT = 0.72  # m, Booster Gym init_state.pos z
+
+# Trunk-origin height in the home keyframe [m] (feet 0.85 mm into the floor, fact sheet §4).
+STANDING_HEIGHT = 0.665
+
+# ---------------------------------------------------------------------------------------------
+# Scene additions (scene.py)
+# ---------------------------------------------------------------------------------------------
+
+FLOOR_GEOM = "floor"
+OBSTACLE_BODY_PREFIX = "obstacle_"  # obstacle_0 .. obstacle_{K-1}, mocap bodies
+OBSTACLE_GEOM_PREFIX = "obstacle_geom_"
+GOAL_BODY = "goal"  # mocap body, visual only
+# Planar mount of the ``base`` backend (replaces the free joint of Trunk).
+BASE_JOINT_NAMES: tuple[str, str, str] = ("base_x", "base_y", "base_yaw")
+# Body-frame velocity servos on the imu site (vx, vy, wz).
+BASE_ACTUATOR_NAMES: tuple[str, str, str] = ("base_vx", "base_vy", "base_wz")
+
+# Contact bits: robot collision geoms are contype=2/conaffinity=1 (t1.xml) so they never collide
+# with one another; anything with contype=1/conaffinity=2 collides with the robot.
+ROBOT_CONTYPE, ROBOT_CONAFFINITY = 2, 1
+WORLD_CONTYPE, WORLD_CONAFFINITY = 1, 2
+
+
+def obstacle_body_name(k: int) -> str:
+    """Name of obstacle body ``k`` (0-based)."""
+    return f"{OBSTACLE_BODY_PREFIX}{k}"
+
+
+def obstacle_geom_name(k: int) -> str:
+    """Name of obstacle cylinder geom ``k`` (0-based)."""
+    return f"{OBSTACLE_GEOM_PREFIX}{k}"
+
+
+def home_joint_pose() -> np.ndarray:
+    """Fresh (23,) float64 copy of the home joint pose [rad]."""
+    return np.array(HOME_JOINT_POSE, dtype=np.float64)
+
+
+__all__ = [
+    "ACCELEROMETER_SENSOR",
+    "ACTUATOR_NAMES",
+    "BASE_ACTUATOR_NAMES",
+    "BASE_JOINT_NAMES",
+    "BODY_NAMES",
+    "BOOSTER_DEFAULT_JOINT_POSE",
+    "BOOSTER_INIT_HEIGHT",
+    "BOOSTER_LEG_DEFAULT_POSE",
+    "BOOSTER_LEG_KD",
+    "BOOSTER_LEG_KP",
+    "FEET_BODIES",
+    "FEET_SITES",
+    "FLOOR_GEOM",
+    "GOAL_BODY",
+    "GYRO_SENSOR",
+    "HAND_SITES",
+    "HEAD_JOINT_NAMES",
+    "HOME_JOINT_POSE",
+    "HOME_KEYFRAME",
+    "HOME_QPOS_BASE",
+    "IMU_SITE",
+    "JOINT_FORCE_LIMITS",
+    "JOINT_NAMES",
+    "LEFT_ARM_JOINT_NAMES",
+    "LEG_JOINT_NAMES",
+    "LEG_JOINT_SLICE",
+    "OBSTACLE_BODY_PREFIX",
+    "OBSTACLE_GEOM_PREFIX",
+    "ORIENTATION_SENSOR",
+    "RIGHT_ARM_JOINT_NAMES",
+    "ROBOT_CONAFFINITY",
+    "ROBOT_CONTYPE",
+    "ROOT_BODY",
+    "ROOT_JOINT",
+    "STANDING_HEIGHT",
+    "T1_XML",
+    "WAIST_JOINT_NAME",
+    "WORLD_CONAFFINITY",
+    "WORLD_CONTYPE",
+    "home_joint_pose",
+    "obstacle_body_name",
+    "obstacle_geom_name",
+]

@@ -1,0 +1,483 @@
+"""Scene assembly: the T1 of ``t1.xml`` + floor + K obstacle cylinders + goal marker.
+
+The scene is built programmatically with :class:`mujoco.MjSpec` from the same ``t1.xml`` that
+the standalone model uses, compiled once per ``(num_obstacles, backend, obstacle geometry,
+standing height)`` and cached; every caller gets its own copy of the compiled ``MjModel`` (so a
+backend may write run-time parameters such as actuator gains without affecting others).
+
+Moving obstacles without recompiling: each obstacle is a **mocap body** holding one cylinder.
+Its world position lives in ``data.mocap_pos`` (per-``MjData`` state, the model is never
+touched), and MuJoCo's collision detection uses it at the next ``mj_forward``/``mj_step``. The
+goal marker is a mocap body as well (visual geoms only). Obstacles are parked far away
+(``PARK_XY``) until ``set_obstacles`` places them, so unused ones never touch the robot.
+
+Backends:
+
+* ``"base"``: the T1's free joint is replaced by a planar mount at standing height -- slide
+  ``base_x`` (world x), slide ``base_y`` (world y), hinge ``base_yaw`` (world z through the Trunk
+  origin) -- and three body-frame velocity servos ``base_vx``, ``base_vy``, ``base_wz`` act on
+  the ``imu`` site (site transmission, gear along the site's x, y and z-rotation axes). The site
+  transmission's moment arms on the slide joints are (cos psi, sin psi) and (-sin psi, cos psi),
+  i.e. MuJoCo rotates the body-frame velocity command into world x/y inside every physics
+  substep. Each servo is ``general`` with ``dyntype=filterexact`` (the first-order lag, time
+  constant tau), fixed gain kv and affine bias -kv * velocity:
+
+      act_dot = (u - act) / tau,     f = clamp(kv * (act - v), -f_max, f_max)
+
+  where u is the (slew-limited) command and v the site velocity along the axis. The floor does
+  not collide (the planar robot floats at standing height, its feet must not be pushed by the
+  floor), the robot geoms never collide with each other, so the only contacts are
+  robot-obstacle. Gravity is disabled (the planar joints are horizontal and the yaw axis is
+  vertical, so gravity does no work on the base; without it the visual limbs need no holding
+  torque), as are joint frictionloss and limits (limbs are animated kinematically) and sensors
+  (pose and velocity are read from qpos/qvel).
+* ``"legged"``: the free-floating 23-DoF T1 (free joint kept), trunk at the home height, and a
+  floor that collides with the robot; all physics flags at their defaults.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import functools
+
+import mujoco
+import numpy as np
+
+from raven_gym._validation import require_choice, require_int, require_positive
+from raven_gym.envs.robot import constants as c
+
+SCENE_BACKENDS = ("base", "legged")
+
+OBSTACLE_HEIGHT = 1.6  # m; taller than the T1 (about 1.16 m), so it hits trunk, head and legs
+PARK_XY = (-100.0, 0.0)  # m; parked obstacle k sits at PARK_XY + (0, 3 k)
+GOAL_DISC_RADIUS = 0.2  # m
+GOAL_ARROW_LENGTH = 0.35  # m
+
+# Defaults of the base servos written into the compiled model; BaseLocomotion overwrites them
+# from its LocomotionConfig on its own copy of the model.
+_DEFAULT_TAU = 0.15  # s
+_DEFAULT_KV = (1.0e4, 1.0e4, 1.0e3)  # N s/m, N s/m, N m s/rad
+_DEFAULT_FORCE_MAX = (600.0, 600.0, 150.0)  # N, N, N m
+
+
+@dataclasses.dataclass(frozen=True)
+class SceneIds:
+    """Integer ids and addresses resolved once from names (see ``constants``).
+
+    Attributes:
+        trunk_body: body id of ``Trunk``.
+        imu_site: site id of ``imu``.
+        joint_qpos: (23,) qpos addresses of the hinge joints in ``JOINT_NAMES`` order.
+        joint_dof: (23,) dof addresses of the same joints.
+        joint_actuators: (23,) actuator ids of the joint position servos.
+        joint_range: (23, 2) joint ranges [rad].
+        base_qpos: (3,) qpos addresses of ``base_x, base_y, base_yaw`` (base backend; else empty).
+        base_dof: (3,) dof addresses of the planar joints (base backend; else empty).
+        base_actuators: (3,) actuator ids of ``base_vx, base_vy, base_wz`` (base; else empty).
+        root_qpos: qpos address of the free joint (legged backend; -1 otherwise).
+        root_dof: dof address of the free joint (legged backend; -1 otherwise).
+        obstacle_mocap: (K,) mocap indices of the obstacle bodies.
+        obstacle_geoms: (K,) geom ids of the obstacle cylinders.
+        goal_mocap: mocap index of the goal marker.
+        robot_geoms: geom ids of the robot's collision geoms (contype != 0).
+        floor_geom: geom id of the floor.
+    """
+
+    trunk_body: int
+    imu_site: int
+    joint_qpos: np.ndarray
+    joint_dof: np.ndarray
+    joint_actuators: np.ndarray
+    joint_range: np.ndarray
+    base_qpos: np.ndarray
+    base_dof: np.ndarray
+    base_actuators: np.ndarray
+    root_qpos: int
+    root_dof: int
+    obstacle_mocap: np.ndarray
+    obstacle_geoms: np.ndarray
+    goal_mocap: int
+    robot_geoms: np.ndarray
+    floor_geom: int
+
+
+@dataclasses.dataclass(frozen=True)
+class Scene:
+    """A compiled scene (own ``MjModel`` copy) with its ids resolved.
+
+    Attributes:
+        model: the compiled model (a private copy; safe to modify run-time parameters).
+        ids: resolved ids and addresses.
+        num_obstacles: K.
+        backend: ``"base"`` or ``"legged"``.
+        obstacle_radius: cylinder radius [m].
+        obstacle_height: cylinder height [m].
+        standing_height: Trunk-origin height [m] (planar mount height, or initial height).
+    """
+
+    model: mujoco.MjModel
+    ids: SceneIds
+    num_obstacles: int
+    backend: str
+    obstacle_radius: float
+    obstacle_height: float
+    standing_height: float
+
+
+def build_scene(
+    num_obstacles: int,
+    backend: str = "base",
+    *,
+    obstacle_radius: float = 0.5,
+    obstacle_height: float = OBSTACLE_HEIGHT,
+    standing_height: float = c.STANDING_HEIGHT,
+) -> Scene:
+    """Return the scene for ``num_obstacles`` obstacles and ``backend`` (compiled once, cached).
+
+    Args:
+        num_obstacles: K >= 0 obstacle cylinders.
+        backend: ``"base"`` (planar mount) or ``"legged"`` (free joint + colliding floor).
+        obstacle_radius: physical cylinder radius [m] (> 0).
+        obstacle_height: cylinder height [m] (> 0).
+        standing_height: Trunk-origin height above the floor [m] (> 0).
+
+    Returns:
+        A :class:`Scene` holding a fresh copy of the cached compiled model.
+
+    Raises:
+        ValueError: on a bad argument (the message names it and shows the value).
+    """
+    k = require_int("num_obstacles", num_obstacles, minimum=0)
+    require_choice("backend", backend, SCENE_BACKENDS)
+    radius = require_positive("obstacle_radius", obstacle_radius)
+    height = require_positive("obstacle_height", obstacle_height)
+    z0 = require_positive("standing_height", standing_height)
+    cached = _compiled(k, backend, radius, height, z0)
+    model = copy.deepcopy(cached)
+    return Scene(
+        model=model,
+        ids=resolve_ids(model, k),
+        num_obstacles=k,
+        backend=backend,
+        obstacle_radius=radius,
+        obstacle_height=height,
+        standing_height=z0,
+    )
+
+
+def clear_scene_cache() -> None:
+    """Drop the compiled-model cache (tests use it to count compilations)."""
+    _compiled.cache_clear()
+
+
+def scene_cache_info() -> functools._CacheInfo:
+    """``functools.lru_cache`` statistics of the compiled-model cache."""
+    return _compiled.cache_info()
+
+
+def scene_spec(
+    num_obstacles: int,
+    backend: str = "base",
+    *,
+    obstacle_radius: float = 0.5,
+    obstacle_height: float = OBSTACLE_HEIGHT,
+    standing_height: float = c.STANDING_HEIGHT,
+) -> mujoco.MjSpec:
+    """Build (without compiling) the :class:`mujoco.MjSpec` of the scene; see :func:`build_scene`."""
+    k = require_int("num_obstacles", num_obstacles, minimum=0)
+    require_choice("backend", backend, SCENE_BACKENDS)
+    radius = require_positive("obstacle_radius", obstacle_radius)
+    height = require_positive("obstacle_height", obstacle_height)
+    z0 = require_positive("standing_height", standing_height)
+
+    spec = mujoco.MjSpec.from_file(str(c.T1_XML))
+    spec.modelname = f"t1_scene_{backend}_k{k}"
+    _add_world(spec, backend)
+    _add_obstacles(spec, k, radius, height)
+    _add_goal(spec)
+    if backend == "base":
+        _mount_planar(spec, z0)
+    else:
+        trunk = spec.body(c.ROOT_BODY)
+        trunk.pos = [0.0, 0.0, z0]
+        key = spec.key(c.HOME_KEYFRAME)
+        qpos = list(key.qpos)
+        qpos[2] = z0
+        key.qpos = qpos
+    return spec
+
+
+@functools.lru_cache(maxsize=32)
+def _compiled(
+    num_obstacles: int, backend: str, radius: float, height: float, z0: float
+) -> mujoco.MjModel:
+    return scene_spec(
+        num_obstacles,
+        backend,
+        obstacle_radius=radius,
+        obstacle_height=height,
+        standing_height=z0,
+    ).compile()
+
+
+# ---------------------------------------------------------------------------------------------
+# spec building blocks
+# ---------------------------------------------------------------------------------------------
+
+
+def _add_world(spec: mujoco.MjSpec, backend: str) -> None:
+    """Floor with a checker texture, two lights, a soft headlight; no skybox."""
+    spec.visual.headlight.ambient = [0.35, 0.35, 0.38]
+    spec.visual.headlight.diffuse = [0.55, 0.55, 0.55]
+    spec.visual.headlight.specular = [0.05, 0.05, 0.05]
+    spec.add_texture(
+        name="floor_grid",
+        type=mujoco.mjtTexture.mjTEXTURE_2D,
+        builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+        mark=mujoco.mjtMark.mjMARK_EDGE,
+        rgb1=[0.30, 0.34, 0.38],
+        rgb2=[0.24, 0.27, 0.31],
+        markrgb=[0.55, 0.58, 0.62],
+        width=300,
+        height=300,
+    )
+    floor_mat = spec.add_material(name="floor", texrepeat=[1.0, 1.0], texuniform=True,
+                                  reflectance=0.15)
+    floor_mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "floor_grid"
+    spec.add_material(name="obstacle", rgba=[0.78, 0.30, 0.25, 1.0], specular=0.3,
+                      shininess=0.3)
+    spec.add_material(name="goal", rgba=[0.15, 0.75, 0.35, 0.7], emission=0.2)
+
+    world = spec.worldbody
+    collide = backend == "legged"
+    world.add_geom(
+        name=c.FLOOR_GEOM,
+        type=mujoco.mjtGeom.mjGEOM_PLANE,
+        size=[0.0, 0.0, 0.05],  # infinite plane; 0.05 m is the rendering grid spacing
+        material="floor",
+        # base: the floor touches nothing (feet must not be pushed); legged: collides with robot
+        contype=c.WORLD_CONTYPE if collide else 0,
+        conaffinity=c.WORLD_CONAFFINITY if collide else 0,
+        condim=3,
+        friction=[0.6, 0.01, 0.005],
+        group=0,
+    )
+    world.add_light(
+        name="sun",
+        type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
+        pos=[0.0, 0.0, 6.0],
+        dir=[0.3, 0.2, -1.0],
+        diffuse=[0.6, 0.6, 0.6],
+        specular=[0.2, 0.2, 0.2],
+        castshadow=True,
+    )
+    world.add_light(
+        name="fill",
+        type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
+        pos=[0.0, 0.0, 6.0],
+        dir=[-0.4, -0.3, -1.0],
+        diffuse=[0.25, 0.25, 0.28],
+        specular=[0.0, 0.0, 0.0],
+        castshadow=False,
+    )
+
+
+def _add_obstacles(spec: mujoco.MjSpec, k: int, radius: float, height: float) -> None:
+    for i in range(k):
+        body = spec.worldbody.add_body(
+            name=c.obstacle_body_name(i),
+            mocap=True,
+            pos=[PARK_XY[0], PARK_XY[1] + 3.0 * i, 0.0],
+        )
+        body.add_geom(
+            name=c.obstacle_geom_name(i),
+            type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+            size=[radius, 0.5 * height, 0.0],
+            pos=[0.0, 0.0, 0.5 * height],  # body origin on the floor, cylinder stands on it
+            material="obstacle",
+            contype=c.WORLD_CONTYPE,
+            conaffinity=c.WORLD_CONAFFINITY,
+            condim=3,
+            group=0,
+        )
+
+
+def _add_goal(spec: mujoco.MjSpec) -> None:
+    body = spec.worldbody.add_body(name=c.GOAL_BODY, mocap=True, pos=[0.0, 0.0, 0.0])
+    visual = {"contype": 0, "conaffinity": 0, "group": 0, "material": "goal"}
+    body.add_geom(
+        name="goal_disc",
+        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+        size=[GOAL_DISC_RADIUS, 0.002, 0.0],
+        pos=[0.0, 0.0, 0.003],
+        **visual,
+    )
+    # Arrow along the goal heading (body +x): shaft box + head box rotated 45 deg.
+    half = 0.5 * GOAL_ARROW_LENGTH
+    body.add_geom(
+        name="goal_arrow_shaft",
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=[half, 0.02, 0.004],
+        pos=[half, 0.0, 0.008],
+        **visual,
+    )
+    body.add_geom(
+        name="goal_arrow_head",
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=[0.05, 0.05, 0.004],
+        pos=[GOAL_ARROW_LENGTH, 0.0, 0.008],
+        quat=[np.cos(np.pi / 8), 0.0, 0.0, np.sin(np.pi / 8)],
+        **visual,
+    )
+
+
+def _mount_planar(spec: mujoco.MjSpec, z0: float) -> None:
+    """Replace Trunk's free joint by slide x, slide y, hinge yaw and add the base servos."""
+    trunk = spec.body(c.ROOT_BODY)
+    spec.delete(spec.joint(c.ROOT_JOINT))
+    trunk.pos = [0.0, 0.0, z0]
+    trunk.quat = [1.0, 0.0, 0.0, 0.0]
+    # Joints are created in the Trunk frame, before the limb joints, so qpos/dof 0..2 are the base.
+    axes = ([1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0])
+    types = (mujoco.mjtJoint.mjJNT_SLIDE, mujoco.mjtJoint.mjJNT_SLIDE, mujoco.mjtJoint.mjJNT_HINGE)
+    for name, axis, jtype in zip(c.BASE_JOINT_NAMES, axes, types):
+        joint = trunk.add_joint(name=name, type=jtype, axis=axis, pos=[0.0, 0.0, 0.0])
+        joint.armature = 0.0
+        joint.frictionloss = 0.0
+        joint.damping = [0.0, 0.0, 0.0]
+        joint.limited = mujoco.mjtLimited.mjLIMITED_FALSE
+        joint.actfrclimited = mujoco.mjtLimited.mjLIMITED_FALSE
+
+    gears = ([1, 0, 0, 0, 0, 0], [0, 1, 0, 0, 0, 0], [0, 0, 0, 0, 0, 1])
+    for name, gear, kv, fmax in zip(c.BASE_ACTUATOR_NAMES, gears, _DEFAULT_KV, _DEFAULT_FORCE_MAX):
+        act = spec.add_actuator(
+            name=name,
+            trntype=mujoco.mjtTrn.mjTRN_SITE,
+            target=c.IMU_SITE,
+            gear=[float(g) for g in gear],
+        )
+        act.dyntype = mujoco.mjtDyn.mjDYN_FILTEREXACT
+        act.dynprm = _prm(_DEFAULT_TAU)
+        act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+        act.gainprm = _prm(kv)
+        act.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+        act.biasprm = _prm(0.0, 0.0, -kv)
+        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
+        act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        act.forcerange = [-fmax, fmax]
+
+    key = spec.key(c.HOME_KEYFRAME)
+    joints = list(key.qpos)[7:]
+    key.qpos = [0.0, 0.0, 0.0, *joints]
+    key.ctrl = [*list(key.ctrl), 0.0, 0.0, 0.0]
+
+    opt = spec.option
+    opt.disableflags |= (
+        mujoco.mjtDisableBit.mjDSBL_GRAVITY
+        | mujoco.mjtDisableBit.mjDSBL_FRICTIONLOSS
+        | mujoco.mjtDisableBit.mjDSBL_LIMIT
+        | mujoco.mjtDisableBit.mjDSBL_SENSOR
+    )
+
+
+def _prm(*values: float) -> list[float]:
+    """Pad a parameter vector to MuJoCo's mjNGAIN/mjNBIAS/mjNDYN = 10 entries."""
+    out = [0.0] * 10
+    out[: len(values)] = [float(v) for v in values]
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# ids
+# ---------------------------------------------------------------------------------------------
+
+
+def resolve_ids(model: mujoco.MjModel, num_obstacles: int) -> SceneIds:
+    """Resolve every name the backends use to integer ids/addresses (raises on a missing name)."""
+
+    def _id(obj: mujoco.mjtObj, name: str) -> int:
+        i = mujoco.mj_name2id(model, obj, name)
+        if i < 0:
+            raise ValueError(f"scene model has no {obj.name} named {name!r}")
+        return int(i)
+
+    def _opt_id(obj: mujoco.mjtObj, name: str) -> int:
+        return int(mujoco.mj_name2id(model, obj, name))
+
+    jnt = mujoco.mjtObj.mjOBJ_JOINT
+    joint_ids = np.array([_id(jnt, n) for n in c.JOINT_NAMES], dtype=np.intp)
+    act_ids = np.array(
+        [_id(mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in c.ACTUATOR_NAMES], dtype=np.intp
+    )
+    base_j = [_opt_id(jnt, n) for n in c.BASE_JOINT_NAMES]
+    if all(j >= 0 for j in base_j):
+        base_qpos = np.array([model.jnt_qposadr[j] for j in base_j], dtype=np.intp)
+        base_dof = np.array([model.jnt_dofadr[j] for j in base_j], dtype=np.intp)
+        base_act = np.array(
+            [_id(mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in c.BASE_ACTUATOR_NAMES], dtype=np.intp
+        )
+    else:
+        base_qpos = base_dof = base_act = np.zeros(0, dtype=np.intp)
+    root = _opt_id(jnt, c.ROOT_JOINT)
+
+    body = mujoco.mjtObj.mjOBJ_BODY
+    obstacle_mocap = np.array(
+        [model.body_mocapid[_id(body, c.obstacle_body_name(i))] for i in range(num_obstacles)],
+        dtype=np.intp,
+    )
+    obstacle_geoms = np.array(
+        [_id(mujoco.mjtObj.mjOBJ_GEOM, c.obstacle_geom_name(i)) for i in range(num_obstacles)],
+        dtype=np.intp,
+    )
+    trunk = _id(body, c.ROOT_BODY)
+    # Robot collision geoms: every colliding geom whose body lies in the Trunk subtree.
+    in_robot = np.zeros(model.nbody, dtype=bool)
+    for b in range(model.nbody):
+        r = b
+        while r > 0 and r != trunk:
+            r = int(model.body_parentid[r])
+        in_robot[b] = r == trunk
+    colliding = (model.geom_contype != 0) | (model.geom_conaffinity != 0)
+    robot_geoms = np.flatnonzero(in_robot[model.geom_bodyid] & colliding).astype(np.intp)
+    for arr in (joint_ids, act_ids, base_qpos, base_dof, base_act, obstacle_mocap, obstacle_geoms,
+                robot_geoms):
+        arr.setflags(write=False)
+    joint_range = model.jnt_range[joint_ids].copy()
+    joint_range.setflags(write=False)
+    joint_qpos = model.jnt_qposadr[joint_ids].astype(np.intp)
+    joint_dof = model.jnt_dofadr[joint_ids].astype(np.intp)
+    joint_qpos.setflags(write=False)
+    joint_dof.setflags(write=False)
+    return SceneIds(
+        trunk_body=trunk,
+        imu_site=_id(mujoco.mjtObj.mjOBJ_SITE, c.IMU_SITE),
+        joint_qpos=joint_qpos,
+        joint_dof=joint_dof,
+        joint_actuators=act_ids,
+        joint_range=joint_range,
+        base_qpos=base_qpos,
+        base_dof=base_dof,
+        base_actuators=base_act,
+        root_qpos=int(model.jnt_qposadr[root]) if root >= 0 else -1,
+        root_dof=int(model.jnt_dofadr[root]) if root >= 0 else -1,
+        obstacle_mocap=obstacle_mocap,
+        obstacle_geoms=obstacle_geoms,
+        goal_mocap=int(model.body_mocapid[_id(body, c.GOAL_BODY)]),
+        robot_geoms=robot_geoms,
+        floor_geom=_id(mujoco.mjtObj.mjOBJ_GEOM, c.FLOOR_GEOM),
+    )
+
+
+__all__ = [
+    "OBSTACLE_HEIGHT",
+    "PARK_XY",
+    "SCENE_BACKENDS",
+    "Scene",
+    "SceneIds",
+    "build_scene",
+    "clear_scene_cache",
+    "resolve_ids",
+    "scene_cache_info",
+    "scene_spec",
+]
