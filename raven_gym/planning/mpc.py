@@ -1,0 +1,729 @@
+"""Collision-free MPC (cf-MPC): an LTV quadratic program that tracks the DAVG reference.
+
+Model (state ``x = (p_x, p_y, psi)`` world [m, m, rad], input ``u = (v_x, v_y, w_z)`` body frame
+[m/s, m/s, rad/s], forward Euler with ``dt = dt_mpc``)::
+
+    p_{k+1}   = p_k + dt R(psi_bar_k) (v_x, v_y)_k
+    psi_{k+1} = psi_k + dt w_z,k                         k = 0..N-1
+
+The rotation is evaluated at a fixed *nominal heading* ``psi_bar_k`` (zeroth-order
+linearisation in psi; the first-order term ``dR/dpsi (psi - psi_bar) v_bar`` is dropped, which
+keeps the QP free of a nominal input guess and is exact whenever the heading follows the
+nominal one). ``psi_bar_0`` is the measured heading, so the first move, the one that is sent,
+is rotated exactly. For ``k >= 1`` ``psi_bar_k`` is the reference heading rate-limited from the
+measured heading, ``psi_bar_k = psi_0 + clip(psi_ref,k - psi_0, k dt w_min, k dt w_max)``: equal
+to the reference heading once the robot tracks it (DESIGN §3 "linearised about the reference
+headings") but not a heading the robot cannot reach while it is still turning onto the path.
+
+QP over ``z = (x_1..x_N, u_0..u_{N-1}, delta_1..delta_K)`` (``n = 6N + K`` variables)::
+
+    min  sum_{k=1}^{N} w_k [q_pos |p_k - p_ref,k|^2 + q_psi (psi_k - psi_ref,k)^2]
+         + sum_k sum_i r_u,i (u_k,i - u_ff,k,i)^2 + sum_k sum_i r_du,i (u_k,i - u_{k-1},i)^2
+         + sum_j (slack_linear delta_j + slack_quadratic delta_j^2)
+    s.t. dynamics above                               (3N equalities, x_0 = measured state)
+         u_min <= u_k <= u_max                        (3N)
+         |u_0 - u_prev| <= du_max ctrl_dt             (3;  the first move is one tick later)
+         |u_k - u_{k-1}| <= du_max dt,  k >= 1        (3N - 3)
+         n_kj . (p_k - o_j) >= R_j - delta_j          (N K; k = 1..N)
+         delta_j >= 0                                 (K)
+
+with ``w_k = 1`` and ``w_N = q_terminal``, ``u_{-1} = u_prev``, ``n_kj`` the unit vector from
+obstacle centre ``o_j`` to the reference point ``k`` (the paper's linearised collision constraint
+with ``V_kj`` taken along the reference) and ``u_ff`` the feed-forward input that moves the model
+exactly along the reference (body-frame finite differences, clipped to the input box). Weighting
+``u - u_ff`` rather than ``u`` makes a feasible reference an exact zero-cost solution, so there is
+no steady-state lag. One slack per obstacle with a large exact penalty keeps the QP feasible;
+at the optimum ``delta_j`` is the largest violation of obstacle ``j``'s half-planes.
+
+Two backends share one data fill (:meth:`CfMpc._fill`, numpy only, no Python loop over the
+horizon):
+
+* ``solver="osqp"``: OSQP's own API. ``setup`` runs once in the constructor on a fixed sparsity
+  pattern that holds every entry that can ever be nonzero (so an entry that happens to be 0.0
+  keeps its slot); each tick calls ``update(q=, l=, u=, Ax=)`` (``P`` is constant) and warm-starts
+  from the previous solution. Settings are explicit: ``eps_abs``/``eps_rel``/``max_iter`` from
+  the config, ``polishing`` from the config (default off), ``adaptive_rho_interval = 25`` (a fixed
+  iteration count, never OSQP's time-based choice, so results are bit-for-bit reproducible).
+* any ``qpsolvers`` solver (``"daqp"``, ``"qpsolvers:osqp"``, ...): :meth:`CfMpc.build_qp` in
+  textbook form ``min 1/2 z'Pz + q'z  s.t.  Gz <= h, Az = b, lb <= z <= ub``, re-solved each
+  tick with the previous solution as ``initvals``.
+
+:meth:`CfMpc.solve` never raises for a runtime failure: when the solver does not return a usable
+solution it reuses the shifted previous plan (``"fallback_shifted"``, if one is younger than
+``max_plan_age``) or brakes towards zero within the rate bounds (``"fallback_brake"``). Every
+returned plan is projected onto the input box and rate bounds (the projection moves a converged
+solution by at most the solver tolerance), and its predicted states are the model rollout of
+the returned inputs.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+import osqp
+import qpsolvers
+import scipy.sparse as sp
+
+from raven_gym._validation import require_array, require_int, require_positive
+from raven_gym.config import MpcConfig
+from raven_gym.planning.reference import Reference
+
+__all__ = [
+    "MPC_STATUSES",
+    "CfMpc",
+    "MpcResult",
+    "OsqpForm",
+    "QpProblem",
+]
+
+#: Every value of :attr:`MpcResult.status`.
+MPC_STATUSES = ("solved", "solved_inaccurate", "fallback_shifted", "fallback_brake")
+
+_NATIVE = "osqp"
+_QPSOLVERS_PREFIX = "qpsolvers:"
+# Fixed rho-adaptation interval (iterations). OSQP can also pick it from the measured setup
+# time (interval 0), which would make results depend on the machine's load.
+_ADAPTIVE_RHO_INTERVAL = 25
+# Below this distance [m] the direction from an obstacle centre to a reference point is
+# undefined; the constraint normal then points from the centre to the robot instead.
+_NORMAL_EPS = 1.0e-9
+
+
+@dataclass(frozen=True)
+class MpcResult:
+    """Outcome of one :meth:`CfMpc.solve`.
+
+    Attributes:
+        command: (3,) body-frame command ``(v_x [m/s], v_y [m/s], w_z [rad/s])`` to send now
+            (``inputs[0]``).
+        states: (N+1, 3) predicted ``(x, y, psi)``; row 0 is the measured state.
+        inputs: (N, 3) planned inputs, within the input box and the rate bounds.
+        slack: (K,) obstacle slacks ``delta_j >= 0`` [m] (solved), or the largest half-plane
+            violation of the fallback plan (fallback).
+        status: one of :data:`MPC_STATUSES`.
+        ok: the QP was solved (``"solved"`` or ``"solved_inaccurate"``).
+        iterations: solver iterations (0 when the backend does not report them).
+        solver_status: the backend's own status text (for diagnostics).
+    """
+
+    command: np.ndarray
+    states: np.ndarray
+    inputs: np.ndarray
+    slack: np.ndarray
+    status: str
+    ok: bool
+    iterations: int
+    solver_status: str
+
+
+@dataclass(frozen=True)
+class OsqpForm:
+    """The QP in OSQP's form ``min 1/2 z'Pz + q'z  s.t.  l <= A z <= u``.
+
+    Attributes:
+        P: (n, n) upper triangle of the cost Hessian, CSC with the fixed pattern.
+        q: (n,) linear cost.
+        A: (m, n) constraint matrix, CSC with the fixed pattern (explicit zeros kept).
+        l: (m,) lower bounds (``-inf`` where none).
+        u: (m,) upper bounds (``+inf`` where none).
+    """
+
+    P: sp.csc_matrix
+    q: np.ndarray
+    A: sp.csc_matrix
+    l: np.ndarray
+    u: np.ndarray
+
+
+@dataclass(frozen=True)
+class QpProblem:
+    """One cf-MPC QP, built but not solved (see the module docstring for the math).
+
+    Textbook form ``min 1/2 z'Pz + q'z  s.t.  G z <= h,  A z = b,  lb <= z <= ub`` with
+    ``z = (x_1..x_N, u_0..u_{N-1}, delta)``; ``osqp`` holds the same problem in OSQP's form.
+
+    Attributes:
+        P: (n, n) symmetric cost Hessian, n = 6N + K.
+        q: (n,) linear cost.
+        G: (2 (3N) + N K, n) inequalities: rate bounds (both sides) and collision half-planes.
+        h: (2 (3N) + N K,) their right-hand sides.
+        A: (3N, n) dynamics equalities.
+        b: (3N,) their right-hand sides (the measured state enters the first three rows).
+        lb, ub: (n,) variable bounds (input box, ``delta >= 0``; states unbounded).
+        osqp: the same QP as :class:`OsqpForm`.
+        states_index, inputs_index, slack_index: slices of ``z`` holding ``x_1..x_N`` (3N),
+            ``u_0..u_{N-1}`` (3N) and ``delta`` (K), each stored row-major (step, component).
+    """
+
+    P: sp.csc_matrix
+    q: np.ndarray
+    G: sp.csc_matrix
+    h: np.ndarray
+    A: sp.csc_matrix
+    b: np.ndarray
+    lb: np.ndarray
+    ub: np.ndarray
+    osqp: OsqpForm
+    states_index: slice
+    inputs_index: slice
+    slack_index: slice
+
+    def to_qpsolvers(self, dense: bool = False) -> qpsolvers.Problem:
+        """The textbook form as a :class:`qpsolvers.Problem` (dense arrays if ``dense``)."""
+        if dense:
+            return qpsolvers.Problem(
+                self.P.toarray(), self.q, self.G.toarray(), self.h, self.A.toarray(), self.b,
+                self.lb, self.ub,
+            )
+        return qpsolvers.Problem(self.P, self.q, self.G, self.h, self.A, self.b, self.lb, self.ub)
+
+
+@dataclass(frozen=True)
+class _Tick:
+    """Per-tick QP data in OSQP form plus what decoding the solution needs."""
+
+    x0: np.ndarray  # (3,) measured state, heading as given
+    u_prev: np.ndarray  # (3,) previous command clipped into the input box
+    cos: np.ndarray  # (N,) cos(psi_bar_k)
+    sin: np.ndarray  # (N,) sin(psi_bar_k)
+    normals: np.ndarray  # (N, K, 2) n_kj
+    offsets: np.ndarray  # (N, K) R_j + n_kj . o_j  (constraint: n_kj . p_k + delta_j >= offset)
+    q: np.ndarray  # (n,)
+    l: np.ndarray  # (m,)
+    u: np.ndarray  # (m,)
+    Ax: np.ndarray  # (nnz(A),) values of A in its CSC order
+
+
+def _csc(rows: np.ndarray, cols: np.ndarray, vals: np.ndarray, shape: tuple[int, int]
+         ) -> tuple[sp.csc_matrix, np.ndarray]:
+    """CSC matrix from COO triplets *without* dropping zeros, and the COO -> CSC positions.
+
+    Returns ``(M, pos)`` with ``M.data[pos[e]]`` the value of triplet ``e``; scipy's converters
+    may drop explicit zeros, which would change the fixed sparsity pattern OSQP was set up with.
+    """
+    order = np.lexsort((rows, cols))  # column-major, rows sorted within a column
+    r, c = rows[order], cols[order]
+    if r.size and np.any((np.diff(c) == 0) & (np.diff(r) == 0)):
+        raise AssertionError("duplicate entry in the QP sparsity pattern")
+    indptr = np.zeros(shape[1] + 1, dtype=np.int64)
+    np.cumsum(np.bincount(c, minlength=shape[1]), out=indptr[1:])
+    mat = sp.csc_matrix((vals[order].astype(np.float64), r, indptr), shape=shape)
+    pos = np.empty_like(order)
+    pos[order] = np.arange(order.size)
+    return mat, pos
+
+
+class _Layout:
+    """Index bookkeeping of the QP for horizon ``N`` and ``K`` obstacles (built once).
+
+    Rows of the OSQP constraint matrix: dynamics ``[0, 3N)``, input box ``[3N, 6N)``, rate
+    ``[6N, 9N)``, collision ``[9N, 9N + NK)`` (row ``9N + (k-1) K + j`` for step ``k``), slack
+    ``[9N + NK, 9N + NK + K)``.
+    """
+
+    def __init__(self, horizon: int, num_obstacles: int, dt: float) -> None:
+        n_h, n_k = horizon, num_obstacles
+        self.N, self.K = n_h, n_k
+        self.n = 6 * n_h + n_k
+        self.m = 9 * n_h + n_h * n_k + n_k
+        self.x = slice(0, 3 * n_h)
+        self.uu = slice(3 * n_h, 6 * n_h)
+        self.d = slice(6 * n_h, 6 * n_h + n_k)
+        self.dyn = slice(0, 3 * n_h)
+        self.box = slice(3 * n_h, 6 * n_h)
+        self.rate = slice(6 * n_h, 9 * n_h)
+        self.coll = slice(9 * n_h, 9 * n_h + n_h * n_k)
+        self.slack = slice(9 * n_h + n_h * n_k, self.m)
+
+        k = np.arange(n_h)
+        ucol = 3 * n_h + 3 * k  # column of u_k,0
+        blocks: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        sizes: list[int] = []
+
+        def add(rows: np.ndarray, cols: np.ndarray, vals: np.ndarray | float) -> int:
+            """Append triplets; return the offset of the first one."""
+            start = sum(sizes)
+            rows, cols = np.asarray(rows, np.int64), np.asarray(cols, np.int64)
+            blocks.append((rows, cols, np.broadcast_to(np.asarray(vals, np.float64), rows.shape)))
+            sizes.append(rows.size)
+            return start
+
+        j3 = np.arange(3 * n_h)
+        add(j3, j3, 1.0)  # +x_{k+1}
+        add(j3[3:], j3[:-3], -1.0)  # -x_k for k >= 1 (x_0 is data)
+        # -dt R(psi_bar_k) on (v_x, v_y); placeholders 1.0 so no slot is mistaken for a zero.
+        b00 = add(3 * k, ucol, 1.0)
+        b01 = add(3 * k, ucol + 1, 1.0)
+        b10 = add(3 * k + 1, ucol, 1.0)
+        b11 = add(3 * k + 1, ucol + 1, 1.0)
+        add(3 * k + 2, ucol + 2, -dt)
+        add(3 * n_h + j3, 3 * n_h + j3, 1.0)  # input box
+        add(6 * n_h + j3, 3 * n_h + j3, 1.0)  # rate: +u_k
+        add(6 * n_h + j3[3:], 3 * n_h + j3[:-3], -1.0)  # rate: -u_{k-1}
+        kk, jj = np.meshgrid(k, np.arange(n_k), indexing="ij")  # (N, K)
+        crow = (9 * n_h + kk * n_k + jj).ravel()
+        nx = add(crow, 3 * kk.ravel(), 1.0)  # n_kj,x on p_x of x_{k+1}
+        ny = add(crow, 3 * kk.ravel() + 1, 1.0)  # n_kj,y on p_y
+        add(crow, 6 * n_h + jj.ravel(), 1.0)  # +delta_j
+        add(9 * n_h + n_h * n_k + np.arange(n_k), 6 * n_h + np.arange(n_k), 1.0)  # delta >= 0
+
+        rows = np.concatenate([b[0] for b in blocks])
+        cols = np.concatenate([b[1] for b in blocks])
+        vals = np.concatenate([b[2] for b in blocks])
+        self.A_pattern, pos = _csc(rows, cols, vals, (self.m, self.n))
+        self.A_base = self.A_pattern.data.copy()
+        self.pos_b00 = pos[b00 : b00 + n_h]
+        self.pos_b01 = pos[b01 : b01 + n_h]
+        self.pos_b10 = pos[b10 : b10 + n_h]
+        self.pos_b11 = pos[b11 : b11 + n_h]
+        self.pos_nx = pos[nx : nx + n_h * n_k]
+        self.pos_ny = pos[ny : ny + n_h * n_k]
+
+
+class CfMpc:
+    """cf-MPC tracking a :class:`~raven_gym.planning.reference.Reference` (module docstring).
+
+    Args:
+        config: MPC parameters (horizon N, dt_mpc, bounds, weights, solver, tolerances).
+        num_obstacles: K, fixed for the life of the object (the QP structure depends on it).
+        ctrl_dt: control tick [s]; the first move may differ from the previous command by at
+            most ``du_max * ctrl_dt``.
+
+    Raises:
+        ValueError: ``config.solver`` is not ``"osqp"``, a name in
+            ``qpsolvers.available_solvers`` or ``"qpsolvers:<available name>"``; or a bad
+            ``num_obstacles`` / ``ctrl_dt``.
+    """
+
+    def __init__(
+        self, config: MpcConfig | None = None, num_obstacles: int = 3, ctrl_dt: float = 0.02
+    ) -> None:
+        config = MpcConfig() if config is None else config
+        if not isinstance(config, MpcConfig):
+            raise ValueError(f"config must be an MpcConfig, got {type(config).__name__}")
+        self.config = config
+        self.num_obstacles = require_int("num_obstacles", num_obstacles, minimum=0)
+        self.ctrl_dt = require_positive("ctrl_dt", ctrl_dt)
+        self.horizon = config.horizon
+        self.dt = config.dt
+        self._native, self._qp_solver = _parse_solver(config.solver)
+
+        n_h, dt = self.horizon, self.dt
+        lay = self._layout = _Layout(n_h, self.num_obstacles, dt)
+        self._u_min = np.asarray(config.u_min, dtype=np.float64)
+        self._u_max = np.asarray(config.u_max, dtype=np.float64)
+        du = np.asarray(config.du_max, dtype=np.float64)
+        self._du_first = du * self.ctrl_dt  # (3,) first-move rate bound
+        self._du_step = du * dt  # (3,) rate bound between MPC steps
+        k = np.arange(n_h)
+        # Cumulative turn the heading can make by step k (k = 0..N-1), for psi_bar.
+        self._turn_lo = config.u_min[2] * dt * k
+        self._turn_hi = config.u_max[2] * dt * k
+
+        # Cost weights (OSQP's 1/2 z'Pz convention: P = 2 * weight).
+        stage = np.array([config.q_pos, config.q_pos, config.q_psi])
+        w_x = np.tile(stage, (n_h, 1))
+        w_x[-1] *= config.q_terminal
+        self._wx2 = 2.0 * w_x  # (N, 3)
+        r_u = np.asarray(config.r_u, dtype=np.float64)
+        r_du = np.asarray(config.r_du, dtype=np.float64)
+        self._ru2 = 2.0 * r_u  # (3,)
+        self._rdu2 = 2.0 * r_du  # (3,)
+        self._P_upper, self._P_full = self._build_hessian(w_x, r_u, r_du)
+
+        # Constant parts of q, l, u (the per-tick fill overwrites the rest).
+        self._q_base = np.zeros(lay.n)
+        self._q_base[lay.d] = config.slack_linear
+        self._l_base = np.zeros(lay.m)
+        self._u_base = np.zeros(lay.m)
+        self._l_base[lay.box] = np.tile(self._u_min, n_h)
+        self._u_base[lay.box] = np.tile(self._u_max, n_h)
+        self._l_base[lay.rate] = np.tile(-self._du_step, n_h)
+        self._u_base[lay.rate] = np.tile(self._du_step, n_h)
+        self._u_base[lay.coll] = np.inf
+        self._u_base[lay.slack] = np.inf
+
+        self._osqp: osqp.OSQP | None = None
+        self.reset()
+
+    # ------------------------------------------------------------------------------ public
+
+    @property
+    def solver(self) -> str:
+        """The backend in use: ``"osqp"`` (native API) or ``"qpsolvers:<name>"``."""
+        return _NATIVE if self._native else _QPSOLVERS_PREFIX + self._qp_solver
+
+    def reset(self) -> None:
+        """Forget the warm start and the previous plan (start of an episode).
+
+        The native OSQP solver is set up afresh, so its adapted ``rho`` is forgotten too and a
+        reset object behaves bit for bit like a new one.
+        """
+        self._last_z: np.ndarray | None = None  # last solved z (warm start)
+        self._last_y: np.ndarray | None = None  # its duals (native OSQP only)
+        self._last_plan: np.ndarray | None = None  # (N, 3) inputs of the last solved QP
+        self._plan_age = 0  # control ticks since _last_plan was computed
+        if self._native:
+            self._setup_osqp()
+
+    def build_qp(
+        self,
+        state: np.ndarray,
+        reference: Reference | np.ndarray,
+        centers: np.ndarray,
+        radii: np.ndarray,
+        u_prev: np.ndarray,
+    ) -> QpProblem:
+        """Build this tick's QP without solving it.
+
+        Args:
+            state: (3,) measured ``(x, y, psi)`` [m, m, rad].
+            reference: :class:`Reference` or its (N+1, 3) states.
+            centers: (K, 2) obstacle centres [m].
+            radii: (K,) radii R_j the planner used [m].
+            u_prev: (3,) previous command (body frame).
+
+        Returns:
+            The :class:`QpProblem` (textbook and OSQP forms, fresh arrays).
+        """
+        tick = self._fill(*self._validate(state, reference, centers, radii, u_prev))
+        return self._assemble(tick)
+
+    def solve(
+        self,
+        state: np.ndarray,
+        reference: Reference | np.ndarray,
+        centers: np.ndarray,
+        radii: np.ndarray,
+        u_prev: np.ndarray,
+    ) -> MpcResult:
+        """Solve this tick's QP (arguments as :meth:`build_qp`) and return the plan.
+
+        Raises ``ValueError`` only for invalid input (shape, finiteness, negative radius).
+        Solver failures become ``status`` ``"fallback_shifted"`` or ``"fallback_brake"``.
+        """
+        tick = self._fill(*self._validate(state, reference, centers, radii, u_prev))
+        self._plan_age += 1
+        if self._native:
+            z, status, raw, iters = self._solve_native(tick)
+        else:
+            z, status, raw, iters = self._solve_qpsolvers(tick)
+
+        lay = self._layout
+        if z is not None:
+            inputs = self._project(z[lay.uu].reshape(lay.N, 3), tick.u_prev)
+            slack = np.maximum(z[lay.d], 0.0)
+            self._last_z = z
+            self._last_plan = inputs
+            self._plan_age = 0
+        else:
+            inputs, status = self._fallback(tick)
+            slack = None
+        states = self._rollout(tick, inputs)
+        if slack is None:
+            slack = self._violation(tick, states)
+        for arr in (inputs, states, slack):
+            arr.flags.writeable = False
+        return MpcResult(
+            command=inputs[0].copy(),
+            states=states,
+            inputs=inputs,
+            slack=slack,
+            status=status,
+            ok=status in ("solved", "solved_inaccurate"),
+            iterations=int(iters),
+            solver_status=raw,
+        )
+
+    # ------------------------------------------------------------------------------ build
+
+    def _build_hessian(self, w_x: np.ndarray, r_u: np.ndarray, r_du: np.ndarray
+                       ) -> tuple[sp.csc_matrix, sp.csc_matrix]:
+        """Constant cost Hessian: (upper triangle for OSQP, full symmetric for qpsolvers)."""
+        lay, n_h = self._layout, self.horizon
+        # Each u_k sits in the rate terms k and k+1, except u_{N-1} (one term).
+        n_terms = np.full((n_h, 1), 2.0)
+        n_terms[-1] = 1.0
+        diag = np.concatenate([
+            2.0 * w_x.ravel(),
+            (2.0 * r_u + 2.0 * r_du * n_terms).ravel(),
+            np.full(self.num_obstacles, 2.0 * self.config.slack_quadratic),
+        ])
+        idx = np.arange(lay.n)
+        off_r = 3 * n_h + np.arange(3 * n_h - 3)  # u_{k-1,i}
+        off_c = off_r + 3  # u_{k,i}
+        off_v = np.tile(-2.0 * r_du, n_h - 1)
+        upper, _ = _csc(np.concatenate([idx, off_r]), np.concatenate([idx, off_c]),
+                        np.concatenate([diag, off_v]), (lay.n, lay.n))
+        full, _ = _csc(np.concatenate([idx, off_r, off_c]), np.concatenate([idx, off_c, off_r]),
+                       np.concatenate([diag, off_v, off_v]), (lay.n, lay.n))
+        return upper, full
+
+    def _setup_osqp(self) -> None:
+        lay, cfg = self._layout, self.config
+        solver = osqp.OSQP()
+        l0 = self._l_base.copy()
+        u0 = self._u_base.copy()
+        l0[lay.coll] = -np.inf
+        solver.setup(
+            P=self._P_upper, q=self._q_base.copy(), A=self._layout.A_pattern.copy(), l=l0, u=u0,
+            verbose=False,
+            eps_abs=cfg.eps_abs,
+            eps_rel=cfg.eps_rel,
+            max_iter=cfg.max_iter,
+            polishing=cfg.polishing,
+            warm_starting=True,
+            adaptive_rho=True,
+            adaptive_rho_interval=_ADAPTIVE_RHO_INTERVAL,
+        )
+        self._osqp = solver
+
+    def _validate(
+        self,
+        state: np.ndarray,
+        reference: Reference | np.ndarray,
+        centers: np.ndarray,
+        radii: np.ndarray,
+        u_prev: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        n_h, n_k = self.horizon, self.num_obstacles
+        x0 = require_array("state", state, (3,))
+        ref_states = reference.states if isinstance(reference, Reference) else reference
+        ref = require_array("reference", ref_states, (n_h + 1, 3))
+        c = require_array("centers", np.reshape(centers, (-1, 2)) if np.size(centers) == 0
+                          else centers, (n_k, 2))
+        r = require_array("radii", radii, (n_k,))
+        if np.any(r < 0.0):
+            raise ValueError(f"radii must be >= 0, got {r.tolist()}")
+        up = require_array("u_prev", u_prev, (3,))
+        return x0, ref, c, r, up
+
+    def _fill(
+        self,
+        x0: np.ndarray,
+        ref: np.ndarray,
+        centers: np.ndarray,
+        radii: np.ndarray,
+        u_prev: np.ndarray,
+    ) -> _Tick:
+        """All per-tick QP data, vectorised over the horizon (no Python loop)."""
+        lay, dt, n_h = self._layout, self.dt, self.horizon
+        psi0 = x0[2]
+        # Same branch of the angle as the state, whatever the caller's reference used.
+        psi_ref = ref[:, 2] + 2.0 * math.pi * round((psi0 - ref[0, 2]) / (2.0 * math.pi))
+        # A previous command outside the box would make box and first-move bound infeasible.
+        u_prev = np.minimum(np.maximum(u_prev, self._u_min), self._u_max)
+
+        psi_bar = psi0 + np.clip(psi_ref[:-1] - psi0, self._turn_lo, self._turn_hi)
+        cos, sin = np.cos(psi_bar), np.sin(psi_bar)
+
+        ax = lay.A_base.copy()
+        ax[lay.pos_b00] = -dt * cos
+        ax[lay.pos_b01] = dt * sin
+        ax[lay.pos_b10] = -dt * sin
+        ax[lay.pos_b11] = -dt * cos
+
+        # Collision half-planes at steps 1..N, normals from o_j to the reference point.
+        rel = ref[1:, None, :2] - centers[None, :, :]  # (N, K, 2)
+        dist = np.sqrt(np.einsum("nkd,nkd->nk", rel, rel))
+        if np.any(dist < _NORMAL_EPS):
+            to_robot = x0[None, :2] - centers  # (K, 2)
+            to_robot = np.where(np.linalg.norm(to_robot, axis=1, keepdims=True) < _NORMAL_EPS,
+                                np.array([1.0, 0.0]), to_robot)
+            rel = np.where((dist < _NORMAL_EPS)[..., None], to_robot[None], rel)
+            dist = np.sqrt(np.einsum("nkd,nkd->nk", rel, rel))
+        normals = rel / dist[..., None]
+        offsets = radii[None, :] + np.einsum("nkd,kd->nk", normals, centers)
+        ax[lay.pos_nx] = normals[..., 0].ravel()
+        ax[lay.pos_ny] = normals[..., 1].ravel()
+
+        lo = self._l_base.copy()
+        hi = self._u_base.copy()
+        lo[0:3] = x0[0], x0[1], psi0
+        hi[0:3] = lo[0:3]
+        lo[lay.rate.start : lay.rate.start + 3] = u_prev - self._du_first
+        hi[lay.rate.start : lay.rate.start + 3] = u_prev + self._du_first
+        lo[lay.coll] = offsets.ravel()
+
+        # Feed-forward input that moves the model exactly along the reference.
+        dp = (ref[1:, :2] - ref[:-1, :2]) / dt  # (N, 2) world velocity
+        u_ff = np.empty((n_h, 3))
+        u_ff[:, 0] = cos * dp[:, 0] + sin * dp[:, 1]
+        u_ff[:, 1] = -sin * dp[:, 0] + cos * dp[:, 1]
+        u_ff[:, 2] = np.diff(psi_ref) / dt
+        np.clip(u_ff, self._u_min, self._u_max, out=u_ff)
+
+        q = self._q_base.copy()
+        target = np.column_stack([ref[1:, :2], psi_ref[1:]])
+        q[lay.x] = (-self._wx2 * target).ravel()
+        qu = -self._ru2 * u_ff
+        qu[0] -= self._rdu2 * u_prev
+        q[lay.uu] = qu.ravel()
+        return _Tick(x0=x0, u_prev=u_prev, cos=cos, sin=sin, normals=normals, offsets=offsets,
+                     q=q, l=lo, u=hi, Ax=ax)
+
+    def _assemble(self, tick: _Tick) -> QpProblem:
+        """Matrices of both forms from one tick's data (fresh copies)."""
+        lay = self._layout
+        a_osqp = lay.A_pattern.copy()
+        a_osqp.data = tick.Ax.copy()
+        a_csr = a_osqp.tocsr()
+        a_rate = a_csr[lay.rate]
+        a_coll = a_csr[lay.coll]
+        g = sp.vstack([a_rate, -a_rate, -a_coll], format="csc")
+        h = np.concatenate([tick.u[lay.rate], -tick.l[lay.rate], -tick.l[lay.coll]])
+        lb = np.full(lay.n, -np.inf)
+        ub = np.full(lay.n, np.inf)
+        lb[lay.uu] = tick.l[lay.box]
+        ub[lay.uu] = tick.u[lay.box]
+        lb[lay.d] = 0.0
+        form = OsqpForm(P=self._P_upper.copy(), q=tick.q.copy(), A=a_osqp, l=tick.l.copy(),
+                        u=tick.u.copy())
+        return QpProblem(
+            P=self._P_full.copy(), q=tick.q.copy(), G=g, h=h,
+            A=sp.csc_matrix(a_csr[lay.dyn]), b=tick.l[lay.dyn].copy(), lb=lb, ub=ub,
+            osqp=form, states_index=lay.x, inputs_index=lay.uu, slack_index=lay.d,
+        )
+
+    # ------------------------------------------------------------------------------ solve
+
+    def _solve_native(self, tick: _Tick) -> tuple[np.ndarray | None, str, str, int]:
+        solver = self._osqp
+        assert solver is not None
+        solver.update(q=tick.q, l=tick.l, u=tick.u, Ax=tick.Ax)
+        res = solver.solve(raise_error=False)
+        status_val = res.info.status_val
+        raw = str(res.info.status)
+        iters = int(res.info.iter)
+        if status_val == osqp.SolverStatus.OSQP_SOLVED:
+            status = "solved"
+        elif status_val == osqp.SolverStatus.OSQP_SOLVED_INACCURATE:
+            status = "solved_inaccurate"
+        else:
+            status = ""
+        z = None
+        if status and res.x is not None and np.all(np.isfinite(res.x)):
+            z = np.array(res.x, dtype=np.float64)
+        if z is None:
+            # The failed iterate is a poor warm start; restart from the last good solution.
+            if self._last_z is not None and self._last_y is not None:
+                solver.warm_start(x=self._last_z, y=self._last_y)
+            else:
+                solver.warm_start(x=np.zeros(self._layout.n), y=np.zeros(self._layout.m))
+        else:
+            self._last_y = np.array(res.y, dtype=np.float64)
+        return z, status, raw, iters
+
+    def _solve_qpsolvers(self, tick: _Tick) -> tuple[np.ndarray | None, str, str, int]:
+        qp = self._assemble(tick)
+        name = self._qp_solver
+        problem = qp.to_qpsolvers(dense=name not in qpsolvers.sparse_solvers)
+        kwargs: dict[str, object] = {}
+        if name == "osqp":
+            cfg = self.config
+            kwargs = dict(eps_abs=cfg.eps_abs, eps_rel=cfg.eps_rel, max_iter=cfg.max_iter,
+                          polishing=cfg.polishing, adaptive_rho_interval=_ADAPTIVE_RHO_INTERVAL)
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # failures are reported through the status
+                sol = qpsolvers.solve_problem(problem, solver=name, initvals=self._last_z,
+                                              **kwargs)
+        except Exception as exc:  # any backend error is a runtime failure here
+            return None, "", f"{type(exc).__name__}: {exc}", 0
+        iters = _iterations(sol.extras)
+        found = bool(sol.found) and sol.x is not None and np.all(np.isfinite(sol.x))
+        if not found:
+            return None, "", "not found", iters
+        return np.array(sol.x, dtype=np.float64), "solved", "found", iters
+
+    # ------------------------------------------------------------------------------ plans
+
+    def _project(self, inputs: np.ndarray, u_prev: np.ndarray) -> np.ndarray:
+        """Clip inputs in sequence onto the box and the rate bounds around their predecessor.
+
+        Python floats: for a 3 x N chain this is faster than numpy calls per step, and the
+        sequential dependency rules out a vectorised clip. Each interval is non-empty since
+        the predecessor lies in the box.
+        """
+        u_min, u_max = self._u_min.tolist(), self._u_max.tolist()
+        first, step = self._du_first.tolist(), self._du_step.tolist()
+        prev = u_prev.tolist()
+        rows = inputs.tolist()
+        lim = first
+        for row in rows:
+            for i in range(3):
+                lo = max(u_min[i], prev[i] - lim[i])
+                hi = min(u_max[i], prev[i] + lim[i])
+                v = row[i]
+                row[i] = lo if v < lo else (hi if v > hi else v)
+            prev = row
+            lim = step
+        return np.array(rows, dtype=np.float64)
+
+    def _rollout(self, tick: _Tick, inputs: np.ndarray) -> np.ndarray:
+        """(N+1, 3) states of the QP's model driven by ``inputs`` (N, 3) from ``tick.x0``."""
+        dt = self.dt
+        steps = np.empty_like(inputs)
+        steps[:, 0] = dt * (tick.cos * inputs[:, 0] - tick.sin * inputs[:, 1])
+        steps[:, 1] = dt * (tick.sin * inputs[:, 0] + tick.cos * inputs[:, 1])
+        steps[:, 2] = dt * inputs[:, 2]
+        states = np.empty((self.horizon + 1, 3))
+        states[0] = tick.x0
+        np.cumsum(steps, axis=0, out=states[1:])
+        states[1:] += tick.x0
+        return states
+
+    def _violation(self, tick: _Tick, states: np.ndarray) -> np.ndarray:
+        """(K,) largest violation ``max_k (R_j - n_kj . (p_k - o_j))^+`` of ``states``."""
+        if self.num_obstacles == 0:
+            return np.zeros(0)
+        lhs = np.einsum("nkd,nd->nk", tick.normals, states[1:, :2])
+        return np.maximum((tick.offsets - lhs).max(axis=0), 0.0)
+
+    def _fallback(self, tick: _Tick) -> tuple[np.ndarray, str]:
+        """Inputs after a solver failure: shifted previous plan if fresh, else braking."""
+        n_h = self.horizon
+        if self._last_plan is not None and self._plan_age * self.ctrl_dt <= (
+            self.config.max_plan_age + 1e-12
+        ):
+            shift = math.floor(self._plan_age * self.ctrl_dt / self.dt + 1e-9)
+            if shift < n_h:
+                plan = self._last_plan
+                shifted = np.concatenate([plan[shift:], np.repeat(plan[-1:], shift, axis=0)])
+                return self._project(shifted, tick.u_prev), "fallback_shifted"
+        # Brake: every step moves each axis towards zero as fast as the rate bound allows.
+        reach = self._du_first + self._du_step * np.arange(n_h)[:, None]  # (N, 3)
+        mag = np.maximum(np.abs(tick.u_prev) - reach, 0.0)
+        return np.sign(tick.u_prev) * mag, "fallback_brake"
+
+
+def _parse_solver(name: str) -> tuple[bool, str]:
+    """``(native, qpsolvers_name)`` for ``MpcConfig.solver``; ValueError if unknown."""
+    available = list(qpsolvers.available_solvers)
+    if name == _NATIVE:
+        return True, _NATIVE
+    inner = name[len(_QPSOLVERS_PREFIX):] if name.startswith(_QPSOLVERS_PREFIX) else name
+    if inner in available:
+        return False, inner
+    allowed = [_NATIVE, *[s for s in available if s != _NATIVE],
+               *[_QPSOLVERS_PREFIX + s for s in available]]
+    raise ValueError(
+        f"config.solver (MpcConfig.solver) must be one of {allowed} ('osqp' = OSQP's own API; "
+        f"other names from qpsolvers.available_solvers), got {name!r}"
+    )
+
+
+def _iterations(extras: dict) -> int:
+    """Best-effort iteration count from a qpsolvers ``Solution.extras``."""
+    info = extras.get("info") if isinstance(extras, dict) else None
+    for source in (info, extras):
+        if source is None:
+            continue
+        for key in ("iter", "iterations", "iter_count"):
+            val = source.get(key) if isinstance(source, dict) else getattr(source, key, None)
+            if isinstance(val, (int, np.integer, float)) and not isinstance(val, bool):
+                return int(val)
+    return 0

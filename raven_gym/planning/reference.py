@@ -1,0 +1,135 @@
+"""Reference trajectory for the cf-MPC, re-sampled from the planned path every control tick.
+
+Given an arc-length parametrised path ``s -> (x(s), y(s))`` of length ``L`` (a DAVG
+:class:`~raven_gym.planning.visibility_graph.Path`), the robot pose ``(x, y, psi)`` and the goal
+pose ``(x_g, y_g, psi_g)``, the reference of horizon ``N`` and step ``dt`` is
+
+::
+
+    s_0     = argmin_s |p(s) - p_robot|                  (closest-point projection)
+    v_ref   = min(v_max, k_goal (L - s_0))               (remaining path length to the goal)
+    s_k     = min(s_0 + k v_ref dt, L),   k = 0..N
+    psi_k   = psi_g - (1 - w(s_k)) wrap(psi_g - theta(s_k))
+
+with ``theta(s)`` the path tangent heading and ``w`` the smoothstep blend weight that rises from
+0 to 1 over the last ``heading_blend_distance`` metres of path (``w = 1`` exactly at ``s = L``,
+so at the goal the heading reference *is* the goal heading and a robot that has arrived turns
+in place). Restarting at the projection every tick is what keeps a delayed or slowed robot from
+being left behind by a reference that runs away on a clock. Near the goal ``v_ref`` shrinks with
+the remaining distance and the clamped samples pile up at the goal.
+
+The heading sequence is unwrapped (continuous) and shifted by a multiple of 2 pi so that its first
+sample lies within pi of the robot's current heading, which makes a plain quadratic heading cost
+in the MPC meaningful.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from raven_gym._validation import require_array, require_int, require_positive
+from raven_gym.config import ReferenceConfig
+
+if TYPE_CHECKING:  # the planner module is only needed for the type
+    from raven_gym.planning.visibility_graph import Path
+
+__all__ = ["Reference", "build_reference", "wrap_angle"]
+
+_TWO_PI = 2.0 * np.pi
+
+
+def wrap_angle(angle: np.ndarray | float) -> np.ndarray | float:
+    """Wrap angles [rad] into [-pi, pi)."""
+    return (np.asarray(angle) + np.pi) % _TWO_PI - np.pi
+
+
+@dataclass(frozen=True)
+class Reference:
+    """Reference states for one MPC solve.
+
+    Attributes:
+        states: (N+1, 3) reference ``(x [m], y [m], psi [rad])`` at ``t = k dt``, ``k = 0..N``;
+            ``psi`` continuous (unwrapped) and ``states[0, 2]`` within pi of the robot heading.
+        speed: v_ref [m/s] used for the spacing ``v_ref * dt`` of the samples.
+        s0: arc length [m] of the robot's closest-point projection onto the path.
+        s: (N+1,) arc lengths [m] of the samples (clamped to the path length).
+    """
+
+    states: np.ndarray
+    speed: float
+    s0: float
+    s: np.ndarray
+
+    @property
+    def horizon(self) -> int:
+        """N, the number of MPC steps this reference covers."""
+        return self.states.shape[0] - 1
+
+
+def build_reference(
+    path: Path,
+    state: np.ndarray,
+    goal: np.ndarray,
+    config: ReferenceConfig,
+    horizon: int,
+    dt: float,
+) -> Reference:
+    """Sample the reference of ``horizon + 1`` states from ``path`` (see the module docstring).
+
+    Args:
+        path: planned path (anything with ``length``, ``project(p) -> s`` and
+            ``sample(s) -> (points (n, 2), tangent_heading (n,))``, ``s`` clamped to [0, L]).
+        state: (3,) robot pose ``(x, y, psi)`` [m, m, rad].
+        goal: (3,) goal pose ``(x, y, psi)`` [m, m, rad].
+        config: reference parameters (``v_max``, ``k_goal``, ``heading_blend_distance``).
+        horizon: N >= 1, number of MPC steps.
+        dt: MPC step dt_mpc [s].
+
+    Returns:
+        The :class:`Reference` (fresh read-only arrays).
+
+    Raises:
+        ValueError: on a wrong shape, a non-finite value, ``horizon < 1`` or ``dt <= 0``.
+    """
+    state = require_array("state", state, (3,))
+    goal = require_array("goal", goal, (3,))
+    horizon = require_int("horizon", horizon, minimum=1)
+    dt = require_positive("dt", dt)
+
+    length = float(path.length)
+    s0 = min(max(float(path.project(state[:2])), 0.0), length)
+    remaining = length - s0
+    speed = min(config.v_max, config.k_goal * remaining)
+
+    s = np.minimum(s0 + speed * dt * np.arange(horizon + 1), length)
+    points, tangent = path.sample(s)
+    points = np.asarray(points, dtype=np.float64)
+    tangent = np.asarray(tangent, dtype=np.float64)
+
+    blend = _blend_weight(length - s, config.heading_blend_distance)
+    # Written as psi_g - (1 - w) * error so that w == 1 gives psi_g exactly (no round-off).
+    psi = goal[2] - (1.0 - blend) * wrap_angle(goal[2] - tangent)
+    psi = np.unwrap(psi)
+    psi = psi + _TWO_PI * np.round((state[2] - psi[0]) / _TWO_PI)
+
+    states = np.empty((horizon + 1, 3))
+    states[:, :2] = points
+    states[:, 2] = psi
+    states.flags.writeable = False
+    s.flags.writeable = False
+    return Reference(states=states, speed=float(speed), s0=s0, s=s)
+
+
+def _blend_weight(distance_to_end: np.ndarray, blend_distance: float) -> np.ndarray:
+    """Smoothstep weight: 0 more than ``blend_distance`` before the path end, 1 at the end.
+
+    ``3 t^2 - 2 t^3`` with ``t = 1 - d / D`` has zero slope at both ends, so the heading reference
+    has no kink where the blend starts or where it reaches the goal heading.
+    """
+    if blend_distance <= 0.0:
+        return (distance_to_end <= 0.0).astype(np.float64)
+    t = np.clip(1.0 - distance_to_end / blend_distance, 0.0, 1.0)
+    return t * t * (3.0 - 2.0 * t)
