@@ -73,14 +73,27 @@ def _check_outcome(success: Any, fell: Any) -> tuple[bool, bool]:
     return bool(success), bool(fell)
 
 
-def _position(name: str, pose: Any) -> np.ndarray:
-    """Position (2,) from a pose (3,) = (x, y, psi) or a position (2,)."""
+def _position(name: str, pose: Any) -> tuple[float, float]:
+    """Position (x, y) from a pose (3,) = (x, y, psi) or a position (2,), validated."""
+    if type(pose) is np.ndarray and pose.shape in ((2,), (3,)) and pose.dtype == np.float64:
+        x, y = float(pose[0]), float(pose[1])
+        if math.isfinite(x) and math.isfinite(y) and math.isfinite(float(pose[-1])):
+            return x, y
     arr = np.asarray(pose, dtype=np.float64)
     if arr.shape not in ((2,), (3,)):
         raise ValueError(f"{name} must have shape (3,) (x, y, psi) or (2,), got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must contain only finite values, got {arr.tolist()!r}")
-    return arr[:2].copy()
+    return float(arr[0]), float(arr[1])
+
+
+def _centers_list(centers: Any) -> list[list[float]]:
+    """Obstacle centres (K, 2) as a list of [x, y], validated."""
+    if type(centers) is np.ndarray and centers.ndim == 2 and centers.shape[1] == 2:
+        out = centers.tolist()
+        if all(math.isfinite(v) for row in out for v in row):
+            return out
+    return require_array("centers", centers, (None, 2)).tolist()
 
 
 class MetricsTracker:
@@ -104,18 +117,20 @@ class MetricsTracker:
     def __init__(self, r_pen: float = 1.0) -> None:
         self.r_pen = require_positive("r_pen", r_pen)
         self._started = False
-        self._prev = np.zeros(2)
+        self._prev = (0.0, 0.0)
         self._t0 = 0.0
         self._t = 0.0
         self._n = 0
         self._length = 0.0
         self._min_dist = math.inf
 
-    def _observe(self, p: np.ndarray, centers: Any) -> None:
-        c = require_array("centers", centers, (None, 2))
-        if c.shape[0]:
-            d = float(np.min(np.hypot(c[:, 0] - p[0], c[:, 1] - p[1])))
-            self._min_dist = min(self._min_dist, d)
+    def _observe(self, p: tuple[float, float], centers: Any) -> None:
+        # K is small (a handful of obstacles): plain floats beat numpy's per-call overhead.
+        x, y = p
+        for cx, cy in _centers_list(centers):
+            d = math.hypot(cx - x, cy - y)
+            if d < self._min_dist:
+                self._min_dist = d
 
     def reset(self, pose: Any, centers: Any, time: float = 0.0) -> None:
         """Start an episode at the reset state: ``pose`` (3,) or (2,), ``centers`` (K, 2) [m],

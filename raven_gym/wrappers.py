@@ -123,6 +123,22 @@ class _DelaySampler:
         return self.ticks * self.ctrl_dt
 
 
+def _checked_array(name: str, value: Any, shape: tuple[int | None, ...]) -> np.ndarray:
+    """Fresh float64 copy of ``value`` with the given shape (``None`` = any), all finite.
+
+    Fast path for the per-tick case (a float64 ndarray of the right shape); anything else goes
+    through :func:`require_array`, which raises the descriptive ``ValueError``.
+    """
+    if (
+        type(value) is np.ndarray
+        and value.dtype == np.float64
+        and (value.shape == shape or (shape[0] is None and value.shape[1:] == shape[1:]))
+        and all(map(math.isfinite, value.ravel().tolist()))
+    ):
+        return value.copy()
+    return require_array(name, value, shape)
+
+
 def _require_generator(rng: Any) -> np.random.Generator:
     if not isinstance(rng, np.random.Generator):
         raise ValueError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
@@ -253,7 +269,7 @@ class CommandDelay:
     def set_command(self, command: np.ndarray) -> None:
         """Hold ``command`` (3,) = (vx [m/s], vy [m/s], wz [rad/s]) body frame; it reaches the
         inner locomotion ``delay_ticks`` steps later."""
-        self._held = require_array("command", command, (3,))
+        self._held = _checked_array("command", command, (3,))
 
     def step(self) -> None:
         """One control tick: push the held command, hand the ``d``-ticks-old one to the inner
@@ -333,8 +349,8 @@ class TrueState(Estimator):
 
     def measure(self, pose: np.ndarray, centers: np.ndarray) -> Estimate:
         return Estimate(
-            pose=require_array("pose", pose, (3,)),
-            centers=require_array("centers", centers, (None, 2)),
+            pose=_checked_array("pose", pose, (3,)),
+            centers=_checked_array("centers", centers, (None, 2)),
         )
 
     def __repr__(self) -> str:
@@ -365,8 +381,17 @@ class EstimatorWrapper(Estimator):
 
 
 def wrap_angle(angle: np.ndarray | float) -> np.ndarray | float:
-    """Wrap an angle [rad] to ``[-pi, pi)``: ``(a + pi) mod 2pi - pi``."""
-    return np.mod(np.asarray(angle) + np.pi, 2.0 * np.pi) - np.pi
+    """Wrap an angle [rad] to ``[-pi, pi)``: ``(a + pi) mod 2pi - pi`` (elementwise)."""
+    out = np.mod(np.asarray(angle, dtype=np.float64) + np.pi, 2.0 * np.pi) - np.pi
+    # (a + pi) mod 2pi can round up to 2pi itself for a tiny negative a + pi.
+    out = np.where(out >= np.pi, out - 2.0 * np.pi, out)
+    return float(out) if out.ndim == 0 else out
+
+
+def _wrap_scalar(angle: float) -> float:
+    """:func:`wrap_angle` for one Python float (fast path used every tick)."""
+    out = (angle + math.pi) % (2.0 * math.pi) - math.pi
+    return out - 2.0 * math.pi if out >= math.pi else out
 
 
 class StateNoise(EstimatorWrapper):
@@ -397,6 +422,7 @@ class StateNoise(EstimatorWrapper):
         self.sigma_psi = require_non_negative("sigma_psi", sigma_psi)
         self.sigma_obs = require_non_negative("sigma_obs", sigma_obs)
         self._rng: np.random.Generator | None = None
+        self._scale = np.zeros(0)  # per-draw std [sigma_pos, sigma_pos, sigma_psi, sigma_obs...]
 
     def reset(self, rng: np.random.Generator) -> None:
         _require_generator(rng)
@@ -406,13 +432,19 @@ class StateNoise(EstimatorWrapper):
     def measure(self, pose: np.ndarray, centers: np.ndarray) -> Estimate:
         if self._rng is None:
             raise RuntimeError("StateNoise.measure called before reset(rng)")
-        est = self.estimator.measure(pose, centers)
+        est = self.estimator.measure(pose, centers)  # fresh arrays: safe to modify in place
         k = est.centers.shape[0]
-        n = self._rng.standard_normal(3 + 2 * k)
-        noisy_pose = est.pose.copy()
-        noisy_pose[:2] += self.sigma_pos * n[:2]
-        noisy_pose[2] = float(wrap_angle(noisy_pose[2] + self.sigma_psi * n[2]))
-        noisy_centers = est.centers + self.sigma_obs * n[3:].reshape(k, 2)
+        if self._scale.shape[0] != 3 + 2 * k:
+            self._scale = np.array(
+                [self.sigma_pos, self.sigma_pos, self.sigma_psi] + [self.sigma_obs] * (2 * k)
+            )
+        noise = self._rng.standard_normal(3 + 2 * k)
+        noise *= self._scale
+        noisy_pose = est.pose
+        noisy_pose += noise[:3]
+        noisy_pose[2] = _wrap_scalar(float(noisy_pose[2]))
+        noisy_centers = est.centers
+        noisy_centers += noise[3:].reshape(k, 2)
         return Estimate(pose=noisy_pose, centers=noisy_centers)
 
     def __repr__(self) -> str:
@@ -468,7 +500,10 @@ class StateDelay(EstimatorWrapper):
         self.estimator.reset(rng)
 
     def measure(self, pose: np.ndarray, centers: np.ndarray) -> Estimate:
-        self._history.append(self.estimator.measure(pose, centers))
+        est = self.estimator.measure(pose, centers)
+        if self._delay.ticks == 0:
+            return est  # fresh, and never handed out again
+        self._history.append(est)
         return self._history[0].copy()
 
     def __repr__(self) -> str:
