@@ -381,6 +381,35 @@ def test_heading_noise_wraps() -> None:
     assert abs(err.std(ddof=1) - sigma) < 5 * sigma / np.sqrt(2 * n)
 
 
+@pytest.mark.parametrize(
+    "angle",
+    [
+        0.0,
+        1.0,
+        -1.0,
+        math.pi,
+        -math.pi,
+        3 * math.pi,
+        -3 * math.pi,
+        7.5,
+        -7.5,
+        100.0,
+        float(np.nextafter(-math.pi, -np.inf)),
+        float(np.nextafter(math.pi, np.inf)),
+        -1e-17,
+    ],
+)
+def test_wrap_angle_range_and_value(angle: float) -> None:
+    from raven_gym.wrappers import _wrap_scalar
+
+    for out in (wrap_angle(angle), _wrap_scalar(angle)):
+        assert -math.pi <= out < math.pi
+        assert math.isclose(math.cos(out), math.cos(angle), abs_tol=1e-12)
+        assert math.isclose(math.sin(out), math.sin(angle), abs_tol=1e-12)
+    vec = wrap_angle(np.array([angle, angle + 2 * math.pi]))
+    assert vec.shape == (2,) and np.all(vec >= -math.pi) and np.all(vec < math.pi)
+
+
 def test_zero_sigma_is_exact_truth() -> None:
     est = make_estimator(DelayNoiseConfig.clean(), CTRL_DT)
     est.reset(np.random.default_rng(0))
