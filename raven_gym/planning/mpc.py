@@ -40,10 +40,12 @@ horizon):
 
 * ``solver="osqp"``: OSQP's own API. ``setup`` runs once in the constructor on a fixed sparsity
   pattern that holds every entry that can ever be nonzero (so an entry that happens to be 0.0
-  keeps its slot); each tick calls ``update(q=, l=, u=, Ax=)`` (``P`` is constant) and warm-starts
-  from the previous solution. Settings are explicit: ``eps_abs``/``eps_rel``/``max_iter`` from
-  the config, ``polishing`` from the config (default off), ``adaptive_rho_interval = 25`` (a fixed
-  iteration count, never OSQP's time-based choice, so results are bit-for-bit reproducible).
+  keeps its slot); each tick updates ``q, l, u`` and the values of ``A`` (``P`` is constant) and
+  warm-starts from the previous solution. Settings are explicit: ``eps_abs``/``eps_rel``/
+  ``max_iter`` and ``polishing`` (default off) from the config; ``adaptive_rho_interval = 25`` (a
+  fixed iteration count, never OSQP's time-based choice, so results are bit-for-bit
+  reproducible); ``check_termination = 5``; ``scaling = 3`` Ruiz passes (OSQP re-equilibrates on
+  every matrix update, so the pass count is a per-tick cost).
 * any ``qpsolvers`` solver (``"daqp"``, ``"qpsolvers:osqp"``, ...): :meth:`CfMpc.build_qp` in
   textbook form ``min 1/2 z'Pz + q'z  s.t.  Gz <= h, Az = b, lb <= z <= ub``, re-solved each
   tick with the previous solution as ``initvals``.
@@ -52,8 +54,8 @@ horizon):
 solution it reuses the shifted previous plan (``"fallback_shifted"``, if one is younger than
 ``max_plan_age``) or brakes towards zero within the rate bounds (``"fallback_brake"``). Every
 returned plan is projected onto the input box and rate bounds (the projection moves a converged
-solution by at most the solver tolerance), and its predicted states are the model rollout of
-the returned inputs.
+solution by at most the solver tolerance). Predicted states are the QP's own (the model holds
+to the solver tolerance); a fallback plan's states are the model rollout of its inputs.
 """
 
 from __future__ import annotations
@@ -61,6 +63,7 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import osqp
@@ -87,9 +90,20 @@ _QPSOLVERS_PREFIX = "qpsolvers:"
 # Fixed rho-adaptation interval (iterations). OSQP can also pick it from the measured setup
 # time (interval 0), which would make results depend on the machine's load.
 _ADAPTIVE_RHO_INTERVAL = 25
+# Convergence check every 5 iterations (OSQP's default is 25): a warm-started tick typically
+# converges in 10-20 iterations, and a check costs far less than the iterations it saves.
+_CHECK_TERMINATION = 5
+# Ruiz equilibration passes. OSQP re-runs them on every matrix update (unscale, update,
+# rescale): 10 passes (its default) cost ~80 us a tick here, 3 cost ~40 us and converge as well
+# on this structured problem.
+_SCALING = 3
+_OSQP_SOLVED = osqp.SolverStatus.OSQP_SOLVED
+_OSQP_SOLVED_INACCURATE = osqp.SolverStatus.OSQP_SOLVED_INACCURATE
 # Below this distance [m] the direction from an obstacle centre to a reference point is
 # undefined; the constraint normal then points from the centre to the robot instead.
 _NORMAL_EPS = 1.0e-9
+_TWO_PI = 2.0 * math.pi
+_OSQP_INF = 1.0e30  # OSQP_INFTY: bounds at or beyond it are treated as absent
 
 
 @dataclass(frozen=True)
@@ -99,7 +113,7 @@ class MpcResult:
     Attributes:
         command: (3,) body-frame command ``(v_x [m/s], v_y [m/s], w_z [rad/s])`` to send now
             (``inputs[0]``).
-        states: (N+1, 3) predicted ``(x, y, psi)``; row 0 is the measured state.
+        states: (N+1, 3) predicted world ``(x, y, psi)``; row 0 is the measured state.
         inputs: (N, 3) planned inputs, within the input box and the rate bounds.
         slack: (K,) obstacle slacks ``delta_j >= 0`` [m] (solved), or the largest half-plane
             violation of the fallback plan (fallback).
@@ -181,16 +195,16 @@ class QpProblem:
         return qpsolvers.Problem(self.P, self.q, self.G, self.h, self.A, self.b, self.lb, self.ub)
 
 
-@dataclass(frozen=True)
-class _Tick:
+class _Tick(NamedTuple):
     """Per-tick QP data in OSQP form plus what decoding the solution needs."""
 
     x0: np.ndarray  # (3,) measured state, heading as given
     u_prev: np.ndarray  # (3,) previous command clipped into the input box
     cos: np.ndarray  # (N,) cos(psi_bar_k)
     sin: np.ndarray  # (N,) sin(psi_bar_k)
-    normals: np.ndarray  # (N, K, 2) n_kj
-    offsets: np.ndarray  # (N, K) R_j + n_kj . o_j  (constraint: n_kj . p_k + delta_j >= offset)
+    nx: np.ndarray  # (N, K) x component of n_kj
+    ny: np.ndarray  # (N, K) y component of n_kj
+    offsets: np.ndarray  # (N, K) R_j + n_kj . (o_j - p_0): n_kj . (p_k - p_0) + delta_j >= it
     q: np.ndarray  # (n,)
     l: np.ndarray  # (m,)
     u: np.ndarray  # (m,)
@@ -275,12 +289,12 @@ class _Layout:
         vals = np.concatenate([b[2] for b in blocks])
         self.A_pattern, pos = _csc(rows, cols, vals, (self.m, self.n))
         self.A_base = self.A_pattern.data.copy()
-        self.pos_b00 = pos[b00 : b00 + n_h]
-        self.pos_b01 = pos[b01 : b01 + n_h]
-        self.pos_b10 = pos[b10 : b10 + n_h]
-        self.pos_b11 = pos[b11 : b11 + n_h]
-        self.pos_nx = pos[nx : nx + n_h * n_k]
-        self.pos_ny = pos[ny : ny + n_h * n_k]
+        # CSC positions of every value that changes per tick, in the order
+        # (b00, b01, b10, b11) x N, then (n_x, n_y) x N K: one fancy assignment per tick.
+        self.pos_var = np.concatenate([
+            pos[b00 : b00 + n_h], pos[b01 : b01 + n_h], pos[b10 : b10 + n_h],
+            pos[b11 : b11 + n_h], pos[nx : nx + n_h * n_k], pos[ny : ny + n_h * n_k],
+        ])
 
 
 class CfMpc:
@@ -318,6 +332,7 @@ class CfMpc:
         du = np.asarray(config.du_max, dtype=np.float64)
         self._du_first = du * self.ctrl_dt  # (3,) first-move rate bound
         self._du_step = du * dt  # (3,) rate bound between MPC steps
+        self._rate_lim = np.vstack([self._du_first, np.tile(self._du_step, (n_h - 1, 1))])
         k = np.arange(n_h)
         # Cumulative turn the heading can make by step k (k = 0..N-1), for psi_bar.
         self._turn_lo = config.u_min[2] * dt * k
@@ -327,10 +342,10 @@ class CfMpc:
         stage = np.array([config.q_pos, config.q_pos, config.q_psi])
         w_x = np.tile(stage, (n_h, 1))
         w_x[-1] *= config.q_terminal
-        self._wx2 = 2.0 * w_x  # (N, 3)
+        self._wx2_neg = -2.0 * w_x  # (N, 3)
         r_u = np.asarray(config.r_u, dtype=np.float64)
         r_du = np.asarray(config.r_du, dtype=np.float64)
-        self._ru2 = 2.0 * r_u  # (3,)
+        self._ru2_neg = -2.0 * r_u  # (3,)
         self._rdu2 = 2.0 * r_du  # (3,)
         self._P_upper, self._P_full = self._build_hessian(w_x, r_u, r_du)
 
@@ -343,9 +358,16 @@ class CfMpc:
         self._u_base[lay.box] = np.tile(self._u_max, n_h)
         self._l_base[lay.rate] = np.tile(-self._du_step, n_h)
         self._u_base[lay.rate] = np.tile(self._du_step, n_h)
-        self._u_base[lay.coll] = np.inf
-        self._u_base[lay.slack] = np.inf
+        # OSQP's own "infinity", so its clamp in update() changes nothing.
+        self._u_base[lay.coll] = _OSQP_INF
+        self._u_base[lay.slack] = _OSQP_INF
 
+        # Multipliers of the per-tick A values in lay.pos_var order: -dt R(psi_bar) entries
+        # (b00 = -dt cos, b01 = +dt sin, b10 = -dt sin, b11 = -dt cos), then the normals.
+        self._var_scale = np.concatenate([
+            np.full(n_h, -dt), np.full(n_h, dt), np.full(n_h, -dt), np.full(n_h, -dt),
+            np.ones(2 * n_h * self.num_obstacles),
+        ])
         self._osqp: osqp.OSQP | None = None
         self.reset()
 
@@ -415,15 +437,16 @@ class CfMpc:
         lay = self._layout
         if z is not None:
             inputs = self._project(z[lay.uu].reshape(lay.N, 3), tick.u_prev)
+            states = np.empty((lay.N + 1, 3))
+            states[0] = tick.x0
+            np.add(z[lay.x].reshape(lay.N, 3), tick.x0, out=states[1:])
             slack = np.maximum(z[lay.d], 0.0)
             self._last_z = z
             self._last_plan = inputs
             self._plan_age = 0
         else:
             inputs, status = self._fallback(tick)
-            slack = None
-        states = self._rollout(tick, inputs)
-        if slack is None:
+            states = self._rollout(tick, inputs)
             slack = self._violation(tick, states)
         for arr in (inputs, states, slack):
             arr.flags.writeable = False
@@ -467,7 +490,7 @@ class CfMpc:
         solver = osqp.OSQP()
         l0 = self._l_base.copy()
         u0 = self._u_base.copy()
-        l0[lay.coll] = -np.inf
+        l0[lay.coll] = -_OSQP_INF
         solver.setup(
             P=self._P_upper, q=self._q_base.copy(), A=self._layout.A_pattern.copy(), l=l0, u=u0,
             verbose=False,
@@ -478,8 +501,13 @@ class CfMpc:
             warm_starting=True,
             adaptive_rho=True,
             adaptive_rho_interval=_ADAPTIVE_RHO_INTERVAL,
+            check_termination=_CHECK_TERMINATION,
+            scaling=_SCALING,
         )
         self._osqp = solver
+        ext = getattr(solver, "_solver", None)
+        needed = ("update_data_vec", "update_data_mat", "solve", "info", "solution")
+        self._osqp_ext = ext if ext is not None and all(hasattr(ext, a) for a in needed) else None
 
     def _validate(
         self,
@@ -490,15 +518,16 @@ class CfMpc:
         u_prev: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         n_h, n_k = self.horizon, self.num_obstacles
-        x0 = require_array("state", state, (3,))
         ref_states = reference.states if isinstance(reference, Reference) else reference
-        ref = require_array("reference", ref_states, (n_h + 1, 3))
-        c = require_array("centers", np.reshape(centers, (-1, 2)) if np.size(centers) == 0
-                          else centers, (n_k, 2))
-        r = require_array("radii", radii, (n_k,))
-        if np.any(r < 0.0):
+        if n_k == 0 and np.size(centers) == 0:
+            centers = np.zeros((0, 2))
+        x0 = _checked("state", state, (3,))
+        ref = _checked("reference", ref_states, (n_h + 1, 3))
+        c = _checked("centers", centers, (n_k, 2))
+        r = _checked("radii", radii, (n_k,))
+        if n_k and r.min() < 0.0:
             raise ValueError(f"radii must be >= 0, got {r.tolist()}")
-        up = require_array("u_prev", u_prev, (3,))
+        up = _checked("u_prev", u_prev, (3,))
         return x0, ref, c, r, up
 
     def _fill(
@@ -509,61 +538,66 @@ class CfMpc:
         radii: np.ndarray,
         u_prev: np.ndarray,
     ) -> _Tick:
-        """All per-tick QP data, vectorised over the horizon (no Python loop)."""
-        lay, dt, n_h = self._layout, self.dt, self.horizon
-        psi0 = x0[2]
+        """All per-tick QP data, vectorised over the horizon (no Python loop).
+
+        The QP is posed in coordinates relative to the measured state, ``x~_k = x_k - x_0``:
+        the dynamics right-hand side is then identically zero and the data are independent of
+        where the robot is in the world, which keeps OSQP's relative tolerances meaningful.
+        """
+        lay, dt = self._layout, self.dt
+        psi0 = float(x0[2])
+        rel = ref - x0  # (N+1, 3) reference relative to the measured state
         # Same branch of the angle as the state, whatever the caller's reference used.
-        psi_ref = ref[:, 2] + 2.0 * math.pi * round((psi0 - ref[0, 2]) / (2.0 * math.pi))
+        turns = round(float(rel[0, 2]) / -_TWO_PI)
+        if turns:
+            rel[:, 2] += _TWO_PI * turns
         # A previous command outside the box would make box and first-move bound infeasible.
         u_prev = np.minimum(np.maximum(u_prev, self._u_min), self._u_max)
 
-        psi_bar = psi0 + np.clip(psi_ref[:-1] - psi0, self._turn_lo, self._turn_hi)
+        psi_bar = np.minimum(np.maximum(rel[:-1, 2], self._turn_lo), self._turn_hi)
+        psi_bar += psi0
         cos, sin = np.cos(psi_bar), np.sin(psi_bar)
 
-        ax = lay.A_base.copy()
-        ax[lay.pos_b00] = -dt * cos
-        ax[lay.pos_b01] = dt * sin
-        ax[lay.pos_b10] = -dt * sin
-        ax[lay.pos_b11] = -dt * cos
+        # Collision half-planes at steps 1..N, normals from o_j to the reference point;
+        # relative to the robot they read n . p~ + delta >= R + n . (o - p_0).
+        co = centers - x0[:2]  # (K, 2)
+        rx = rel[1:, 0:1] - co[:, 0]  # (N, K)
+        ry = rel[1:, 1:2] - co[:, 1]
+        dist = np.hypot(rx, ry)
+        if self.num_obstacles and dist.min() < _NORMAL_EPS:
+            rx, ry, dist = _repair_normals(rx, ry, dist, co)
+        nx = rx / dist
+        ny = ry / dist
+        offsets = nx * co[:, 0]
+        offsets += ny * co[:, 1]
+        offsets += radii
 
-        # Collision half-planes at steps 1..N, normals from o_j to the reference point.
-        rel = ref[1:, None, :2] - centers[None, :, :]  # (N, K, 2)
-        dist = np.sqrt(np.einsum("nkd,nkd->nk", rel, rel))
-        if np.any(dist < _NORMAL_EPS):
-            to_robot = x0[None, :2] - centers  # (K, 2)
-            to_robot = np.where(np.linalg.norm(to_robot, axis=1, keepdims=True) < _NORMAL_EPS,
-                                np.array([1.0, 0.0]), to_robot)
-            rel = np.where((dist < _NORMAL_EPS)[..., None], to_robot[None], rel)
-            dist = np.sqrt(np.einsum("nkd,nkd->nk", rel, rel))
-        normals = rel / dist[..., None]
-        offsets = radii[None, :] + np.einsum("nkd,kd->nk", normals, centers)
-        ax[lay.pos_nx] = normals[..., 0].ravel()
-        ax[lay.pos_ny] = normals[..., 1].ravel()
+        ax = lay.A_base.copy()
+        ax[lay.pos_var] = np.concatenate((cos, sin, sin, cos, nx.ravel(), ny.ravel()))
+        ax[lay.pos_var] *= self._var_scale
 
         lo = self._l_base.copy()
         hi = self._u_base.copy()
-        lo[0:3] = x0[0], x0[1], psi0
-        hi[0:3] = lo[0:3]
-        lo[lay.rate.start : lay.rate.start + 3] = u_prev - self._du_first
-        hi[lay.rate.start : lay.rate.start + 3] = u_prev + self._du_first
+        r0 = lay.rate.start
+        lo[r0 : r0 + 3] = u_prev - self._du_first
+        hi[r0 : r0 + 3] = u_prev + self._du_first
         lo[lay.coll] = offsets.ravel()
 
         # Feed-forward input that moves the model exactly along the reference.
-        dp = (ref[1:, :2] - ref[:-1, :2]) / dt  # (N, 2) world velocity
-        u_ff = np.empty((n_h, 3))
-        u_ff[:, 0] = cos * dp[:, 0] + sin * dp[:, 1]
-        u_ff[:, 1] = -sin * dp[:, 0] + cos * dp[:, 1]
-        u_ff[:, 2] = np.diff(psi_ref) / dt
-        np.clip(u_ff, self._u_min, self._u_max, out=u_ff)
+        step = rel[1:] - rel[:-1]  # (N, 3) reference displacement per MPC step
+        u_ff = np.empty((self.horizon, 3))
+        u_ff[:, 0] = cos * step[:, 0] + sin * step[:, 1]
+        u_ff[:, 1] = cos * step[:, 1] - sin * step[:, 0]
+        u_ff[:, 2] = step[:, 2]
+        u_ff *= 1.0 / dt
+        u_ff = np.minimum(np.maximum(u_ff, self._u_min), self._u_max)
 
         q = self._q_base.copy()
-        target = np.column_stack([ref[1:, :2], psi_ref[1:]])
-        q[lay.x] = (-self._wx2 * target).ravel()
-        qu = -self._ru2 * u_ff
+        q[lay.x] = (self._wx2_neg * rel[1:]).ravel()
+        qu = self._ru2_neg * u_ff
         qu[0] -= self._rdu2 * u_prev
         q[lay.uu] = qu.ravel()
-        return _Tick(x0=x0, u_prev=u_prev, cos=cos, sin=sin, normals=normals, offsets=offsets,
-                     q=q, l=lo, u=hi, Ax=ax)
+        return _Tick(x0, u_prev, cos, sin, nx, ny, offsets, q, lo, hi, ax)
 
     def _assemble(self, tick: _Tick) -> QpProblem:
         """Matrices of both forms from one tick's data (fresh copies)."""
@@ -591,30 +625,43 @@ class CfMpc:
     # ------------------------------------------------------------------------------ solve
 
     def _solve_native(self, tick: _Tick) -> tuple[np.ndarray | None, str, str, int]:
-        solver = self._osqp
-        assert solver is not None
-        solver.update(q=tick.q, l=tick.l, u=tick.u, Ax=tick.Ax)
-        res = solver.solve(raise_error=False)
-        status_val = res.info.status_val
-        raw = str(res.info.status)
-        iters = int(res.info.iter)
-        if status_val == osqp.SolverStatus.OSQP_SOLVED:
+        ext = self._osqp_ext
+        if ext is not None:
+            # The extension object behind osqp.OSQP: the same update/solve calls without the
+            # wrapper's per-call bound clamping and info-namespace copy (~40 us a tick, 10% of
+            # the budget). Bounds are already within OSQP_INFTY and the structure is fixed.
+            ext.update_data_vec(q=tick.q, l=tick.l, u=tick.u)
+            ext.update_data_mat(P_x=None, P_i=None, A_x=tick.Ax, A_i=None)
+            ext.solve()
+            info, sol = ext.info, ext.solution
+        else:
+            solver = self._osqp
+            assert solver is not None
+            solver.update(q=tick.q, l=tick.l, u=tick.u, Ax=tick.Ax)
+            sol = solver.solve(raise_error=False)
+            info = sol.info
+        status_val = info.status_val
+        raw = str(info.status)
+        iters = int(info.iter)
+        if status_val == _OSQP_SOLVED:
             status = "solved"
-        elif status_val == osqp.SolverStatus.OSQP_SOLVED_INACCURATE:
+        elif status_val == _OSQP_SOLVED_INACCURATE:
             status = "solved_inaccurate"
         else:
             status = ""
         z = None
-        if status and res.x is not None and np.all(np.isfinite(res.x)):
-            z = np.array(res.x, dtype=np.float64)
+        if status:
+            x = np.array(sol.x, dtype=np.float64)
+            if math.isfinite(x.sum()):
+                z = x
         if z is None:
             # The failed iterate is a poor warm start; restart from the last good solution.
             if self._last_z is not None and self._last_y is not None:
-                solver.warm_start(x=self._last_z, y=self._last_y)
+                self._osqp.warm_start(x=self._last_z, y=self._last_y)
             else:
-                solver.warm_start(x=np.zeros(self._layout.n), y=np.zeros(self._layout.m))
+                self._osqp.warm_start(x=np.zeros(self._layout.n), y=np.zeros(self._layout.m))
         else:
-            self._last_y = np.array(res.y, dtype=np.float64)
+            self._last_y = np.array(sol.y, dtype=np.float64)
         return z, status, raw, iters
 
     def _solve_qpsolvers(self, tick: _Tick) -> tuple[np.ndarray | None, str, str, int]:
@@ -625,7 +672,8 @@ class CfMpc:
         if name == "osqp":
             cfg = self.config
             kwargs = dict(eps_abs=cfg.eps_abs, eps_rel=cfg.eps_rel, max_iter=cfg.max_iter,
-                          polishing=cfg.polishing, adaptive_rho_interval=_ADAPTIVE_RHO_INTERVAL)
+                          polishing=cfg.polishing, adaptive_rho_interval=_ADAPTIVE_RHO_INTERVAL,
+                          check_termination=_CHECK_TERMINATION, scaling=_SCALING)
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # failures are reported through the status
@@ -642,45 +690,40 @@ class CfMpc:
     # ------------------------------------------------------------------------------ plans
 
     def _project(self, inputs: np.ndarray, u_prev: np.ndarray) -> np.ndarray:
-        """Clip inputs in sequence onto the box and the rate bounds around their predecessor.
+        """Make ``inputs`` (N, 3) satisfy the input box and the rate bounds exactly.
 
-        Python floats: for a 3 x N chain this is faster than numpy calls per step, and the
-        sequential dependency rules out a vectorised clip. Each interval is non-empty since
-        the predecessor lies in the box.
+        ``u'_k = clip_box(u_prev + sum_{i<=k} clip(u_i - u_{i-1}, +-du_i))``: clipping the steps
+        bounds every step of the unclipped chain, and the box clip is 1-Lipschitz and leaves
+        ``u_prev`` (in the box) fixed, so each step of the result is still within its bound.
+        On a converged solution this moves the inputs by at most the solver's tolerance.
         """
-        u_min, u_max = self._u_min.tolist(), self._u_max.tolist()
-        first, step = self._du_first.tolist(), self._du_step.tolist()
-        prev = u_prev.tolist()
-        rows = inputs.tolist()
-        lim = first
-        for row in rows:
-            for i in range(3):
-                lo = max(u_min[i], prev[i] - lim[i])
-                hi = min(u_max[i], prev[i] + lim[i])
-                v = row[i]
-                row[i] = lo if v < lo else (hi if v > hi else v)
-            prev = row
-            lim = step
-        return np.array(rows, dtype=np.float64)
+        steps = np.empty_like(inputs)
+        steps[0] = inputs[0] - u_prev
+        np.subtract(inputs[1:], inputs[:-1], out=steps[1:])
+        steps = np.minimum(np.maximum(steps, -self._rate_lim), self._rate_lim)
+        out = np.cumsum(steps, axis=0)
+        out += u_prev
+        return np.minimum(np.maximum(out, self._u_min), self._u_max)
 
     def _rollout(self, tick: _Tick, inputs: np.ndarray) -> np.ndarray:
         """(N+1, 3) states of the QP's model driven by ``inputs`` (N, 3) from ``tick.x0``."""
-        dt = self.dt
+        vx, vy = inputs[:, 0], inputs[:, 1]
         steps = np.empty_like(inputs)
-        steps[:, 0] = dt * (tick.cos * inputs[:, 0] - tick.sin * inputs[:, 1])
-        steps[:, 1] = dt * (tick.sin * inputs[:, 0] + tick.cos * inputs[:, 1])
-        steps[:, 2] = dt * inputs[:, 2]
+        steps[:, 0] = tick.cos * vx - tick.sin * vy
+        steps[:, 1] = tick.sin * vx + tick.cos * vy
+        steps[:, 2] = inputs[:, 2]
         states = np.empty((self.horizon + 1, 3))
-        states[0] = tick.x0
+        states[0] = 0.0
         np.cumsum(steps, axis=0, out=states[1:])
-        states[1:] += tick.x0
+        states *= self.dt
+        states += tick.x0
         return states
 
     def _violation(self, tick: _Tick, states: np.ndarray) -> np.ndarray:
         """(K,) largest violation ``max_k (R_j - n_kj . (p_k - o_j))^+`` of ``states``."""
         if self.num_obstacles == 0:
             return np.zeros(0)
-        lhs = np.einsum("nkd,nd->nk", tick.normals, states[1:, :2])
+        lhs = tick.nx * (states[1:, 0:1] - tick.x0[0]) + tick.ny * (states[1:, 1:2] - tick.x0[1])
         return np.maximum((tick.offsets - lhs).max(axis=0), 0.0)
 
     def _fallback(self, tick: _Tick) -> tuple[np.ndarray, str]:
@@ -698,6 +741,36 @@ class CfMpc:
         reach = self._du_first + self._du_step * np.arange(n_h)[:, None]  # (N, 3)
         mag = np.maximum(np.abs(tick.u_prev) - reach, 0.0)
         return np.sign(tick.u_prev) * mag, "fallback_brake"
+
+
+def _checked(name: str, value: object, shape: tuple[int, ...]) -> np.ndarray:
+    """``value`` as a float64 array of ``shape`` with finite entries, else ValueError.
+
+    Fast path for the per-tick call; the error message comes from ``require_array``.
+    """
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        arr = None
+    if arr is None or arr.shape != shape or not math.isfinite(arr.sum()):
+        # Raises with the standard message; a huge-but-finite sum falls through to here too.
+        arr = require_array(name, value, shape)
+    return arr
+
+
+def _repair_normals(rx: np.ndarray, ry: np.ndarray, dist: np.ndarray, co: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Replace undefined directions (reference point on a centre) by centre -> robot, or +x.
+
+    ``co`` (K, 2) holds the centres relative to the robot, so centre -> robot is ``-co``.
+    """
+    bad = dist < _NORMAL_EPS
+    tx, ty = -co[:, 0], -co[:, 1]  # (K,)
+    flat = np.hypot(tx, ty) < _NORMAL_EPS
+    tx, ty = np.where(flat, 1.0, tx), np.where(flat, 0.0, ty)
+    rx = np.where(bad, tx, rx)
+    ry = np.where(bad, ty, ry)
+    return rx, ry, np.sqrt(rx * rx + ry * ry)
 
 
 def _parse_solver(name: str) -> tuple[bool, str]:

@@ -32,18 +32,14 @@ import numpy as np
 
 from raven_gym._validation import require_array, require_int, require_positive
 from raven_gym.config import ReferenceConfig
+from raven_gym.planning.geometry import wrap_angle
 
 if TYPE_CHECKING:  # the planner module is only needed for the type
     from raven_gym.planning.visibility_graph import Path
 
-__all__ = ["Reference", "build_reference", "wrap_angle"]
+__all__ = ["Reference", "build_reference"]
 
 _TWO_PI = 2.0 * np.pi
-
-
-def wrap_angle(angle: np.ndarray | float) -> np.ndarray | float:
-    """Wrap angles [rad] into [-pi, pi)."""
-    return (np.asarray(angle) + np.pi) % _TWO_PI - np.pi
 
 
 @dataclass(frozen=True)
