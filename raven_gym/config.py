@@ -177,7 +177,7 @@ class LocomotionConfig:
 
     Step response from rest to a step of size U (|U| small enough that the servo does not
     saturate): s ramps at accel_max to U in U / accel_max seconds; v follows s through the lag
-    (tau) plus the servo lag m / kv (about 3 ms with the defaults, m = 31.6 kg, I_z = 2.0 kg m^2);
+    (tau) plus the servo lag m / kv (about 3 ms with the defaults, m = 31.6 kg, I_z = 0.49 kg m^2);
     the steady-state error is zero (the servo has no steady-state error without contact); the peak
     acceleration is accel_max * h / (tau (1 - exp(-h / tau))) with h = ctrl_dt (1.068 * accel_max
     at the defaults, because the slew output is held for one tick).
@@ -206,8 +206,8 @@ class LocomotionConfig:
     ctrl_dt: float = 0.02
     tau: tuple[float, float, float] = (0.15, 0.15, 0.15)
     accel_max: tuple[float, float, float] = (1.0, 1.0, 2.0)
-    kv: tuple[float, float, float] = (1.0e4, 1.0e4, 1.0e3)
-    force_max: tuple[float, float, float] = (600.0, 600.0, 150.0)
+    kv: tuple[float, float, float] = (1.0e4, 1.0e4, 150.0)
+    force_max: tuple[float, float, float] = (600.0, 600.0, 100.0)
     gait_frequency: float = 1.5
     sway_amplitude: float = 0.0
     velocity_noise: tuple[float, float, float] = (0.0, 0.0, 0.0)

@@ -1,0 +1,36 @@
+"""Booster T1 robot: MJCF from primitives, scene assembly, locomotion backends.
+
+Public names:
+    T1_XML            path of the standalone T1 MJCF (free joint on Trunk, no floor)
+    constants         the robot's names and default poses (``raven_gym.envs.robot.constants``)
+    build_scene       compiled (cached) scene with K obstacles for a backend
+    Locomotion        the locomotion interface every backend implements
+    make_locomotion   backend registry by ``LocomotionConfig.backend``
+    BaseLocomotion    the ``base`` backend (planar mount + body-velocity servos)
+"""
+
+from raven_gym.envs.robot import constants
+from raven_gym.envs.robot.base import BaseLocomotion
+from raven_gym.envs.robot.constants import T1_XML
+from raven_gym.envs.robot.locomotion import (
+    Locomotion,
+    SceneLocomotion,
+    make_locomotion,
+    register_locomotion,
+    registered_backends,
+)
+from raven_gym.envs.robot.scene import Scene, SceneIds, build_scene
+
+__all__ = [
+    "T1_XML",
+    "BaseLocomotion",
+    "Locomotion",
+    "Scene",
+    "SceneIds",
+    "SceneLocomotion",
+    "build_scene",
+    "constants",
+    "make_locomotion",
+    "register_locomotion",
+    "registered_backends",
+]

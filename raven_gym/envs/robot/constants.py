@@ -76,6 +76,26 @@ JOINT_NAMES: tuple[str, ...] = (
     "Right_Ankle_Pitch",
     "Right_Ankle_Roll",
 )
+# Body that each joint moves (its child body), in JOINT_NAMES order (fact sheet §3.1).
+JOINT_BODIES: tuple[str, ...] = (
+    "H1", "H2",
+    "AL1", "AL2", "AL3", "left_hand_link",
+    "AR1", "AR2", "AR3", "right_hand_link",
+    "Waist",
+    "Hip_Pitch_Left", "Hip_Roll_Left", "Hip_Yaw_Left", "Shank_Left", "Ankle_Cross_Left",
+    "left_foot_link",
+    "Hip_Pitch_Right", "Hip_Roll_Right", "Hip_Yaw_Right", "Shank_Right", "Ankle_Cross_Right",
+    "right_foot_link",
+)  # fmt: skip
+# Hinge axis of each joint in its body frame (x = 0, y = 1, z = 2), JOINT_NAMES order.
+JOINT_AXES: tuple[int, ...] = (
+    2, 1,
+    1, 0, 1, 2,
+    1, 0, 1, 2,
+    2,
+    1, 0, 2, 1, 1, 0,
+    1, 0, 2, 1, 1, 0,
+)  # fmt: skip
 # Actuators of t1.xml carry the joint names, in the same order.
 ACTUATOR_NAMES: tuple[str, ...] = JOINT_NAMES
 
@@ -86,6 +106,16 @@ HEAD_JOINT_NAMES: tuple[str, ...] = JOINT_NAMES[0:2]
 LEFT_ARM_JOINT_NAMES: tuple[str, ...] = JOINT_NAMES[2:6]
 RIGHT_ARM_JOINT_NAMES: tuple[str, ...] = JOINT_NAMES[6:10]
 WAIST_JOINT_NAME = "Waist"
+
+# Joint ranges [rad] as written in t1.xml (Menagerie; hip-roll inner limit 0.2 rad).
+JOINT_RANGES: tuple[tuple[float, float], ...] = (
+    (-1.57, 1.57), (-0.35, 1.22),
+    (-3.31, 1.22), (-1.74, 1.57), (-2.27, 2.27), (-2.44, 0.0),
+    (-3.31, 1.22), (-1.57, 1.74), (-2.27, 2.27), (0.0, 2.44),
+    (-1.57, 1.57),
+    (-1.8, 1.57), (-0.2, 1.57), (-1.0, 1.0), (0.0, 2.34), (-0.87, 0.35), (-0.44, 0.44),
+    (-1.8, 1.57), (-1.57, 0.2), (-1.0, 1.0), (0.0, 2.34), (-0.87, 0.35), (-0.44, 0.44),
+)  # fmt: skip
 
 # Joint force limits [N m] as written in t1.xml (Menagerie / T1_serial.urdf efforts).
 JOINT_FORCE_LIMITS: tuple[float, ...] = (
@@ -198,8 +228,11 @@ __all__ = [
     "HOME_KEYFRAME",
     "HOME_QPOS_BASE",
     "IMU_SITE",
+    "JOINT_AXES",
+    "JOINT_BODIES",
     "JOINT_FORCE_LIMITS",
     "JOINT_NAMES",
+    "JOINT_RANGES",
     "LEFT_ARM_JOINT_NAMES",
     "LEG_JOINT_NAMES",
     "LEG_JOINT_SLICE",

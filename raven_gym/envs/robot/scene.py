@@ -27,10 +27,12 @@ Backends:
   where u is the (slew-limited) command and v the site velocity along the axis. The floor does
   not collide (the planar robot floats at standing height, its feet must not be pushed by the
   floor), the robot geoms never collide with each other, so the only contacts are
-  robot-obstacle. Gravity is disabled (the planar joints are horizontal and the yaw axis is
-  vertical, so gravity does no work on the base; without it the visual limbs need no holding
-  torque), as are joint frictionloss and limits (limbs are animated kinematically) and sensors
-  (pose and velocity are read from qpos/qvel).
+  robot-obstacle. The 23 hinge joints and their servos are removed: the limbs are animated
+  kinematically by writing the limb bodies' ``body_quat`` in the backend's private model copy
+  (a rigid multi-body whose shape changes per tick), so nq = nv = 3. Gravity is disabled (the
+  planar joints are horizontal and the yaw axis is vertical, so gravity does no work on the
+  base), as are frictionloss and limits (no joint has them) and sensors (pose and velocity are
+  read from qpos/qvel).
 * ``"legged"``: the free-floating 23-DoF T1 (free joint kept), trunk at the home height, and a
   floor that collides with the robot; all physics flags at their defaults.
 """
@@ -57,8 +59,8 @@ GOAL_ARROW_LENGTH = 0.35  # m
 # Defaults of the base servos written into the compiled model; BaseLocomotion overwrites them
 # from its LocomotionConfig on its own copy of the model.
 _DEFAULT_TAU = 0.15  # s
-_DEFAULT_KV = (1.0e4, 1.0e4, 1.0e3)  # N s/m, N s/m, N m s/rad
-_DEFAULT_FORCE_MAX = (600.0, 600.0, 150.0)  # N, N, N m
+_DEFAULT_KV = (1.0e4, 1.0e4, 150.0)  # N s/m, N s/m, N m s/rad
+_DEFAULT_FORCE_MAX = (600.0, 600.0, 100.0)  # N, N, N m
 
 
 @dataclasses.dataclass(frozen=True)
@@ -68,10 +70,12 @@ class SceneIds:
     Attributes:
         trunk_body: body id of ``Trunk``.
         imu_site: site id of ``imu``.
-        joint_qpos: (23,) qpos addresses of the hinge joints in ``JOINT_NAMES`` order.
-        joint_dof: (23,) dof addresses of the same joints.
-        joint_actuators: (23,) actuator ids of the joint position servos.
-        joint_range: (23, 2) joint ranges [rad].
+        joint_qpos: (23,) qpos addresses of the hinge joints in ``JOINT_NAMES`` order
+            (legged; empty in the base scene, whose limbs have no joints).
+        joint_dof: (23,) dof addresses of the same joints (legged; base: empty).
+        joint_actuators: (23,) actuator ids of the joint position servos (legged; base: empty).
+        joint_range: (23, 2) joint ranges [rad] (``constants.JOINT_RANGES``).
+        joint_bodies: (23,) body id moved by each joint (``constants.JOINT_BODIES``).
         base_qpos: (3,) qpos addresses of ``base_x, base_y, base_yaw`` (base backend; else empty).
         base_dof: (3,) dof addresses of the planar joints (base backend; else empty).
         base_actuators: (3,) actuator ids of ``base_vx, base_vy, base_wz`` (base; else empty).
@@ -90,6 +94,7 @@ class SceneIds:
     joint_dof: np.ndarray
     joint_actuators: np.ndarray
     joint_range: np.ndarray
+    joint_bodies: np.ndarray
     base_qpos: np.ndarray
     base_dof: np.ndarray
     base_actuators: np.ndarray
@@ -349,6 +354,15 @@ def _mount_planar(spec: mujoco.MjSpec, z0: float) -> None:
         joint.limited = mujoco.mjtLimited.mjLIMITED_FALSE
         joint.actfrclimited = mujoco.mjtLimited.mjLIMITED_FALSE
 
+    # The limbs are animated kinematically: the 23 hinge joints and their servos are removed, so
+    # the robot is one rigid multi-body whose limb poses the backend writes into its private
+    # model's body_quat every tick. The base servos then see the whole mass (31.6 kg, I_z of the
+    # current pose) and the substep costs a 3-dof system instead of a 26-dof one.
+    for act in list(spec.actuators):
+        spec.delete(act)
+    for name in c.JOINT_NAMES:
+        spec.delete(spec.joint(name))
+
     gears = ([1, 0, 0, 0, 0, 0], [0, 1, 0, 0, 0, 0], [0, 0, 0, 0, 0, 1])
     for name, gear, kv, fmax in zip(c.BASE_ACTUATOR_NAMES, gears, _DEFAULT_KV, _DEFAULT_FORCE_MAX):
         act = spec.add_actuator(
@@ -368,9 +382,8 @@ def _mount_planar(spec: mujoco.MjSpec, z0: float) -> None:
         act.forcerange = [-fmax, fmax]
 
     key = spec.key(c.HOME_KEYFRAME)
-    joints = list(key.qpos)[7:]
-    key.qpos = [0.0, 0.0, 0.0, *joints]
-    key.ctrl = [*list(key.ctrl), 0.0, 0.0, 0.0]
+    key.qpos = [0.0, 0.0, 0.0]
+    key.ctrl = [0.0, 0.0, 0.0]
 
     opt = spec.option
     opt.disableflags |= (
@@ -406,10 +419,16 @@ def resolve_ids(model: mujoco.MjModel, num_obstacles: int) -> SceneIds:
         return int(mujoco.mj_name2id(model, obj, name))
 
     jnt = mujoco.mjtObj.mjOBJ_JOINT
-    joint_ids = np.array([_id(jnt, n) for n in c.JOINT_NAMES], dtype=np.intp)
-    act_ids = np.array(
-        [_id(mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in c.ACTUATOR_NAMES], dtype=np.intp
+    body = mujoco.mjtObj.mjOBJ_BODY
+    # The base scene has no hinge joints (limbs animated through body_quat); legged has all 23.
+    joint_ids = np.array(
+        [j for j in (_opt_id(jnt, n) for n in c.JOINT_NAMES) if j >= 0], dtype=np.intp
     )
+    joint_bodies = np.array([_id(body, n) for n in c.JOINT_BODIES], dtype=np.intp)
+    act = mujoco.mjtObj.mjOBJ_ACTUATOR
+    joint_act = [_opt_id(act, n) for n in c.ACTUATOR_NAMES]
+    # The base scene has no joint servos (limbs are kinematic); the legged scene has all 23.
+    act_ids = np.array([a for a in joint_act if a >= 0], dtype=np.intp)
     base_j = [_opt_id(jnt, n) for n in c.BASE_JOINT_NAMES]
     if all(j >= 0 for j in base_j):
         base_qpos = np.array([model.jnt_qposadr[j] for j in base_j], dtype=np.intp)
@@ -421,7 +440,6 @@ def resolve_ids(model: mujoco.MjModel, num_obstacles: int) -> SceneIds:
         base_qpos = base_dof = base_act = np.zeros(0, dtype=np.intp)
     root = _opt_id(jnt, c.ROOT_JOINT)
 
-    body = mujoco.mjtObj.mjOBJ_BODY
     obstacle_mocap = np.array(
         [model.body_mocapid[_id(body, c.obstacle_body_name(i))] for i in range(num_obstacles)],
         dtype=np.intp,
@@ -441,9 +459,9 @@ def resolve_ids(model: mujoco.MjModel, num_obstacles: int) -> SceneIds:
     colliding = (model.geom_contype != 0) | (model.geom_conaffinity != 0)
     robot_geoms = np.flatnonzero(in_robot[model.geom_bodyid] & colliding).astype(np.intp)
     for arr in (joint_ids, act_ids, base_qpos, base_dof, base_act, obstacle_mocap, obstacle_geoms,
-                robot_geoms):
+                robot_geoms, joint_bodies):
         arr.setflags(write=False)
-    joint_range = model.jnt_range[joint_ids].copy()
+    joint_range = np.array(c.JOINT_RANGES, dtype=np.float64)
     joint_range.setflags(write=False)
     joint_qpos = model.jnt_qposadr[joint_ids].astype(np.intp)
     joint_dof = model.jnt_dofadr[joint_ids].astype(np.intp)
@@ -456,6 +474,7 @@ def resolve_ids(model: mujoco.MjModel, num_obstacles: int) -> SceneIds:
         joint_dof=joint_dof,
         joint_actuators=act_ids,
         joint_range=joint_range,
+        joint_bodies=joint_bodies,
         base_qpos=base_qpos,
         base_dof=base_dof,
         base_actuators=base_act,

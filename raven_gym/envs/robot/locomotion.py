@@ -1,0 +1,283 @@
+"""The locomotion interface: body-velocity command -> motion of the T1 in MuJoCo.
+
+Every backend (``base`` now: planar mount + velocity servos; ``legged`` later: the free-floating
+23-DoF T1 driven by a Booster Gym TorchScript policy, fact sheet §6) implements
+:class:`Locomotion`. The environment core only talks to this interface:
+
+    loco = make_locomotion(LocomotionConfig(), num_obstacles=3)
+    loco.set_obstacles(centers)            # (K, 2) world [m]
+    loco.set_goal(goal_pose)               # (3,) x [m], y [m], psi [rad]
+    loco.reset(start_pose, rng)            # at rest, command 0, gait phase 0
+    for _ in range(n):
+        loco.set_command(u)                # (3,) body frame vx [m/s], vy [m/s], wz [rad/s]
+        loco.step()                        # one control tick = ctrl_dt / sim_dt physics steps
+        pose, vel = loco.base_pose(), loco.base_velocity()
+        if loco.fallen: ...
+
+Rates: ``ctrl_dt`` (0.02 s) per :meth:`Locomotion.step`, ``sim_dt`` (0.002 s) per physics step.
+All randomness comes from the generator given to :meth:`Locomotion.reset`.
+
+:class:`SceneLocomotion` is the shared partial implementation over the MuJoCo scene of
+``scene.py`` (obstacle / goal placement, contact-based fall detection, input validation); a
+backend adds its command handling and its ``step``.
+"""
+
+from __future__ import annotations
+
+import abc
+import importlib
+from collections.abc import Callable
+
+import mujoco
+import numpy as np
+
+from raven_gym._validation import require_array, require_int
+from raven_gym.config import LocomotionConfig
+from raven_gym.envs.robot import constants as c
+from raven_gym.envs.robot.scene import Scene, build_scene
+
+TWO_PI = 2.0 * np.pi
+
+
+def wrap_angle(angle: float) -> float:
+    """Wrap an angle [rad] to [-pi, pi)."""
+    return float((angle + np.pi) % TWO_PI - np.pi)
+
+
+class Locomotion(abc.ABC):
+    """Abstract locomotion backend.
+
+    Attributes:
+        config: the backend's :class:`~raven_gym.config.LocomotionConfig`.
+        model: the backend's own compiled ``MjModel`` (scene with K obstacles).
+        data: the ``MjData`` it steps.
+        ctrl_dt: control tick [s] (one :meth:`step`).
+        sim_dt: physics step [s].
+        num_obstacles: K.
+    """
+
+    config: LocomotionConfig
+    model: mujoco.MjModel
+    data: mujoco.MjData
+    ctrl_dt: float
+    sim_dt: float
+    num_obstacles: int
+
+    @abc.abstractmethod
+    def set_obstacles(self, centers: np.ndarray) -> None:
+        """Move the K obstacle cylinders to ``centers`` (K, 2) world x, y [m] (no recompile)."""
+
+    @abc.abstractmethod
+    def set_goal(self, pose: np.ndarray) -> None:
+        """Move the goal marker to ``pose`` (3,) = x [m], y [m], psi [rad] (visual only)."""
+
+    @abc.abstractmethod
+    def reset(self, pose: np.ndarray, rng: np.random.Generator) -> None:
+        """Put the base at ``pose`` (3,) = x, y, psi, at rest; command 0; gait phase 0.
+
+        ``rng`` is the only source of randomness until the next reset (velocity noise, ...).
+        Clears the fall latch. Obstacles and goal keep their last positions.
+        """
+
+    @abc.abstractmethod
+    def set_command(self, command: np.ndarray) -> None:
+        """Set the body-frame velocity command (3,) = vx [m/s], vy [m/s], wz [rad/s].
+
+        Held until the next call.
+        """
+
+    @abc.abstractmethod
+    def step(self) -> None:
+        """Advance one control tick (``ctrl_dt / sim_dt`` physics substeps)."""
+
+    @abc.abstractmethod
+    def base_pose(self) -> np.ndarray:
+        """(3,) fresh array: x [m], y [m], psi [rad] wrapped to [-pi, pi) of the Trunk origin."""
+
+    @abc.abstractmethod
+    def base_velocity(self) -> np.ndarray:
+        """(3,) fresh array: actual body-frame vx [m/s], vy [m/s], wz [rad/s] of the Trunk."""
+
+    @property
+    @abc.abstractmethod
+    def time(self) -> float:
+        """Simulation time since reset [s]."""
+
+    @property
+    @abc.abstractmethod
+    def fallen(self) -> bool:
+        """True once the robot fell (touched an obstacle; legged: also height/orientation).
+
+        Latched until :meth:`reset`.
+        """
+
+    @property
+    @abc.abstractmethod
+    def obstacle_contact(self) -> bool:
+        """True if a robot geom touches an obstacle geom after the last tick."""
+
+
+class SceneLocomotion(Locomotion):
+    """Shared implementation over the ``scene.py`` world: obstacles, goal, contacts, validation.
+
+    Subclasses implement :meth:`reset`, :meth:`set_command`, :meth:`step`, :meth:`base_pose`,
+    :meth:`base_velocity`; they call :meth:`_update_contacts` after the physics of a tick and
+    :meth:`_reset_common` inside ``reset``.
+    """
+
+    def __init__(self, config: LocomotionConfig, num_obstacles: int, backend: str) -> None:
+        if not isinstance(config, LocomotionConfig):
+            raise ValueError(f"config must be a LocomotionConfig, got {type(config).__name__}")
+        k = require_int("num_obstacles", num_obstacles, minimum=0)
+        self.config = config
+        self.num_obstacles = k
+        self.scene: Scene = build_scene(
+            k,
+            backend,
+            obstacle_radius=config.obstacle_radius,
+            obstacle_height=config.obstacle_height,
+            standing_height=config.standing_height,
+        )
+        self.model = self.scene.model
+        self.model.opt.timestep = config.sim_dt
+        self.data = mujoco.MjData(self.model)
+        self.sim_dt = float(config.sim_dt)
+        self.ctrl_dt = float(config.ctrl_dt)
+        self.n_substeps = config.n_substeps
+        self.ids = self.scene.ids
+        self._key_id = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_KEY, c.HOME_KEYFRAME)
+        # Masks over geoms: a contact counts as an obstacle contact if it pairs the two sets.
+        self._is_obstacle_geom = np.zeros(self.model.ngeom, dtype=bool)
+        self._is_obstacle_geom[self.ids.obstacle_geoms] = True
+        self._is_robot_geom = np.zeros(self.model.ngeom, dtype=bool)
+        self._is_robot_geom[self.ids.robot_geoms] = True
+        self._obstacle_xyz = np.zeros((k, 3))
+        self._obstacle_xyz[:, :2] = self.data.mocap_pos[self.ids.obstacle_mocap, :2]
+        self._goal_pos = np.zeros(3)
+        self._goal_quat = np.array([1.0, 0.0, 0.0, 0.0])
+        self._fallen = False
+        self._contact = False
+
+    # -- obstacles and goal ---------------------------------------------------------------
+
+    def set_obstacles(self, centers: np.ndarray) -> None:
+        arr = require_array("centers", centers, (self.num_obstacles, 2))
+        self._obstacle_xyz[:, :2] = arr
+        self._apply_markers()
+        mujoco.mj_forward(self.model, self.data)
+
+    def set_goal(self, pose: np.ndarray) -> None:
+        p = require_array("pose", pose, (3,))
+        self._goal_pos[:2] = p[:2]
+        half = 0.5 * p[2]
+        self._goal_quat[:] = (np.cos(half), 0.0, 0.0, np.sin(half))
+        self._apply_markers()
+        mujoco.mj_forward(self.model, self.data)
+
+    def obstacle_centers(self) -> np.ndarray:
+        """(K, 2) fresh array of the obstacle centres currently in the scene [m]."""
+        return self._obstacle_xyz[:, :2].copy()
+
+    def _apply_markers(self) -> None:
+        self.data.mocap_pos[self.ids.obstacle_mocap] = self._obstacle_xyz
+        self.data.mocap_pos[self.ids.goal_mocap] = self._goal_pos
+        self.data.mocap_quat[self.ids.goal_mocap] = self._goal_quat
+
+    # -- common state -----------------------------------------------------------------------
+
+    def _reset_common(self) -> None:
+        """Home keyframe (limbs, ctrl, act = 0), markers re-applied, latches cleared."""
+        mujoco.mj_resetDataKeyframe(self.model, self.data, self._key_id)
+        self._apply_markers()
+        self._fallen = False
+        self._contact = False
+
+    def _update_contacts(self) -> None:
+        """Evaluate robot-obstacle contact from ``data.contact`` and latch the fall flag."""
+        ncon = self.data.ncon
+        if ncon == 0:
+            self._contact = False
+            return
+        geom = self.data.contact.geom[:ncon]
+        g1, g2 = geom[:, 0], geom[:, 1]
+        hit = (self._is_obstacle_geom[g1] & self._is_robot_geom[g2]) | (
+            self._is_obstacle_geom[g2] & self._is_robot_geom[g1]
+        )
+        self._contact = bool(hit.any())
+        if self._contact:
+            self._fallen = True
+
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    @property
+    def fallen(self) -> bool:
+        return self._fallen
+
+    @property
+    def obstacle_contact(self) -> bool:
+        return self._contact
+
+    @staticmethod
+    def _check_rng(rng: np.random.Generator) -> np.random.Generator:
+        if not isinstance(rng, np.random.Generator):
+            raise ValueError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+        return rng
+
+
+# ---------------------------------------------------------------------------------------------
+# registry
+# ---------------------------------------------------------------------------------------------
+
+LocomotionFactory = Callable[[LocomotionConfig, int], Locomotion]
+
+# name -> factory, or "module:attribute" resolved lazily (avoids an import cycle with base.py).
+_REGISTRY: dict[str, LocomotionFactory | str] = {
+    "base": "raven_gym.envs.robot.base:BaseLocomotion",
+}
+
+
+def register_locomotion(name: str, factory: LocomotionFactory | str) -> None:
+    """Register a backend ``name`` -> ``factory(config, num_obstacles)`` (or "module:attr")."""
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"name must be a non-empty string, got {name!r}")
+    _REGISTRY[name] = factory
+
+
+def registered_backends() -> tuple[str, ...]:
+    """Names accepted by :func:`make_locomotion`."""
+    return tuple(_REGISTRY)
+
+
+def make_locomotion(config: LocomotionConfig, num_obstacles: int) -> Locomotion:
+    """Build the locomotion backend named by ``config.backend`` for K = ``num_obstacles``.
+
+    Raises:
+        ValueError: unknown backend (the message lists the registered ones), a config that is
+            not a :class:`LocomotionConfig`, or a bad ``num_obstacles``.
+    """
+    if not isinstance(config, LocomotionConfig):
+        raise ValueError(f"config must be a LocomotionConfig, got {type(config).__name__}")
+    require_int("num_obstacles", num_obstacles, minimum=0)
+    entry = _REGISTRY.get(config.backend)
+    if entry is None:
+        raise ValueError(
+            f"config.backend must be one of {registered_backends()}, got {config.backend!r}"
+        )
+    if isinstance(entry, str):
+        module, attr = entry.split(":")
+        entry = getattr(importlib.import_module(module), attr)
+        _REGISTRY[config.backend] = entry
+    return entry(config, num_obstacles)
+
+
+__all__ = [
+    "Locomotion",
+    "LocomotionFactory",
+    "SceneLocomotion",
+    "make_locomotion",
+    "register_locomotion",
+    "registered_backends",
+    "wrap_angle",
+]
