@@ -581,6 +581,9 @@ class CfMpc:
         r0 = lay.rate.start
         lo[r0 : r0 + 3] = u_prev - self._du_first
         hi[r0 : r0 + 3] = u_prev + self._du_first
+        if self.num_obstacles and radii.min() <= 0.0:
+            # R_j = 0: the planner dropped obstacle j, so its half-planes are switched off.
+            offsets[:, radii <= 0.0] = -_OSQP_INF
         lo[lay.coll] = offsets.ravel()
 
         # Feed-forward input that moves the model exactly along the reference.

@@ -20,7 +20,8 @@ the remaining distance and the clamped samples pile up at the goal.
 
 The heading sequence is unwrapped (continuous) and shifted by a multiple of 2 pi so that its first
 sample lies within pi of the robot's current heading, which makes a plain quadratic heading cost
-in the MPC meaningful.
+in the MPC meaningful. The blend turns the shorter way from the tangent to the goal heading; when
+the two are almost exactly opposite inside the blend zone that choice can flip between samples.
 """
 
 from __future__ import annotations
@@ -108,12 +109,15 @@ def build_reference(
     blend = _blend_weight(length - s, config.heading_blend_distance)
     # Written as psi_g - (1 - w) * error so that w == 1 gives psi_g exactly (no round-off).
     psi = goal[2] - (1.0 - blend) * wrap_angle(goal[2] - tangent)
-    psi = np.unwrap(psi)
-    psi = psi + _TWO_PI * np.round((state[2] - psi[0]) / _TWO_PI)
-
     states = np.empty((horizon + 1, 3))
     states[:, :2] = points
-    states[:, 2] = psi
+    # Unwrap: consecutive samples differ by far less than pi, so wrapping the steps and summing
+    # them gives the continuous sequence; then the branch nearest the robot heading.
+    first = float(psi[0])
+    first += _TWO_PI * round((float(state[2]) - first) / _TWO_PI)
+    states[0, 2] = first
+    np.cumsum(wrap_angle(psi[1:] - psi[:-1]), out=states[1:, 2])
+    states[1:, 2] += first
     states.flags.writeable = False
     s.flags.writeable = False
     return Reference(states=states, speed=float(speed), s0=s0, s=s)
@@ -127,5 +131,5 @@ def _blend_weight(distance_to_end: np.ndarray, blend_distance: float) -> np.ndar
     """
     if blend_distance <= 0.0:
         return (distance_to_end <= 0.0).astype(np.float64)
-    t = np.clip(1.0 - distance_to_end / blend_distance, 0.0, 1.0)
+    t = np.minimum(np.maximum(1.0 - distance_to_end / blend_distance, 0.0), 1.0)
     return t * t * (3.0 - 2.0 * t)

@@ -1,0 +1,159 @@
+"""DAVG + cf-MPC navigation controller: pose, goal and obstacles in, body velocity out.
+
+Every control tick (DESIGN §1)::
+
+    path      = planner.plan(state, goal, centers, radii)           # DAVG, radii R_j per obstacle
+    reference = build_reference(path, state, goal, ref_cfg, N, dt)   # starts at the projection
+    result    = mpc.solve(state, reference, centers, path.radii, u_prev)
+    u_prev    = result.command
+
+The MPC's collision radii are ``path.radii``, the radii the planner actually used (an obstacle
+shrunk because the robot or the goal lies inside it keeps that smaller radius in the MPC, so
+the two layers never disagree about what is free). Nothing here raises for a runtime failure:
+planner and MPC report through ``info["plan_status"]`` and ``info["mpc_status"]``.
+
+The paper's MPC baseline is this controller with every radius fixed at 1.0 m:
+:meth:`DavgCfMpcController.baseline` builds it, and its :meth:`~DavgCfMpcController.command`
+then takes ``radii=None``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from raven_gym._validation import require_array, require_int, require_positive
+from raven_gym.config import MpcConfig, ReferenceConfig
+from raven_gym.planning.mpc import CfMpc, MpcResult
+from raven_gym.planning.reference import Reference, build_reference
+from raven_gym.planning.visibility_graph import Path, VisibilityGraphPlanner
+
+__all__ = ["DavgCfMpcController"]
+
+
+class DavgCfMpcController:
+    """DAVG planner + reference + cf-MPC, with the previous command kept as ``u_prev``.
+
+    Args:
+        planner: DAVG planner (default ``VisibilityGraphPlanner()``).
+        mpc: cf-MPC (default ``CfMpc(MpcConfig(), num_obstacles, ctrl_dt)``); its
+            ``num_obstacles`` and ``ctrl_dt`` must match the arguments below.
+        reference: reference parameters (default ``ReferenceConfig()``).
+        num_obstacles: K.
+        ctrl_dt: control tick [s].
+        fixed_radius: if set, the radius [m] of every obstacle when :meth:`command` gets
+            ``radii=None`` (the MPC baseline uses 1.0 m).
+
+    Raises:
+        ValueError: on an inconsistent ``mpc`` or a bad argument.
+    """
+
+    def __init__(
+        self,
+        planner: VisibilityGraphPlanner | None = None,
+        mpc: CfMpc | None = None,
+        reference: ReferenceConfig | None = None,
+        num_obstacles: int = 3,
+        ctrl_dt: float = 0.02,
+        fixed_radius: float | None = None,
+    ) -> None:
+        self.num_obstacles = require_int("num_obstacles", num_obstacles, minimum=0)
+        self.ctrl_dt = require_positive("ctrl_dt", ctrl_dt)
+        self.planner = VisibilityGraphPlanner() if planner is None else planner
+        if mpc is None:
+            mpc = CfMpc(MpcConfig(), self.num_obstacles, self.ctrl_dt)
+        if not isinstance(mpc, CfMpc):
+            raise ValueError(f"mpc must be a CfMpc, got {type(mpc).__name__}")
+        if mpc.num_obstacles != self.num_obstacles:
+            raise ValueError(
+                f"mpc.num_obstacles must equal num_obstacles={self.num_obstacles}, "
+                f"got {mpc.num_obstacles}"
+            )
+        if mpc.ctrl_dt != self.ctrl_dt:
+            raise ValueError(f"mpc.ctrl_dt must equal ctrl_dt={self.ctrl_dt}, got {mpc.ctrl_dt}")
+        self.mpc = mpc
+        self.reference_config = ReferenceConfig() if reference is None else reference
+        if not isinstance(self.reference_config, ReferenceConfig):
+            raise ValueError(
+                f"reference must be a ReferenceConfig, got {type(self.reference_config).__name__}"
+            )
+        self.fixed_radius = None if fixed_radius is None else require_positive(
+            "fixed_radius", fixed_radius)
+        self._u_prev = np.zeros(3)
+
+    @classmethod
+    def baseline(cls, radius: float = 1.0, **kwargs: Any) -> DavgCfMpcController:
+        """The paper's MPC baseline: DAVG + cf-MPC with every obstacle radius fixed.
+
+        ``kwargs`` go to the constructor (``num_obstacles``, ``ctrl_dt``, ``mpc``, ...). Call
+        :meth:`command` with ``radii=None``.
+        """
+        return cls(fixed_radius=radius, **kwargs)
+
+    @property
+    def u_prev(self) -> np.ndarray:
+        """(3,) the last command sent (zeros after :meth:`reset`)."""
+        return self._u_prev.copy()
+
+    def reset(self) -> None:
+        """Start of an episode: zero previous command, MPC warm start and plan forgotten."""
+        self._u_prev = np.zeros(3)
+        self.mpc.reset()
+
+    def command(
+        self,
+        state: np.ndarray,
+        goal: np.ndarray,
+        centers: np.ndarray,
+        radii: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """One control tick.
+
+        Args:
+            state: (3,) estimated robot pose ``(x [m], y [m], psi [rad])``.
+            goal: (3,) goal pose.
+            centers: (K, 2) obstacle centres [m].
+            radii: (K,) planning radii [m]; ``None`` means ``fixed_radius`` for every obstacle.
+
+        Returns:
+            ``(command, info)``: the body-frame command ``(v_x, v_y, w_z)`` (3,) and
+            ``info`` with ``plan_status`` (str), ``mpc_status`` (str), ``path``
+            (:class:`~raven_gym.planning.visibility_graph.Path`), ``reference``
+            (:class:`~raven_gym.planning.reference.Reference`) and ``mpc``
+            (:class:`~raven_gym.planning.mpc.MpcResult`). No timings (determinism).
+
+        Raises:
+            ValueError: wrong shape or non-finite input, or ``radii=None`` without
+                ``fixed_radius``.
+        """
+        n_k = self.num_obstacles
+        state = require_array("state", state, (3,))
+        goal = require_array("goal", goal, (3,))
+        if n_k == 0 and np.size(centers) == 0:
+            centers = np.zeros((0, 2))
+        centers = require_array("centers", centers, (n_k, 2))
+        if radii is None:
+            if self.fixed_radius is None:
+                raise ValueError(
+                    "radii must be a (K,) array unless the controller has a fixed_radius "
+                    "(see DavgCfMpcController.baseline), got None"
+                )
+            radii = np.full(n_k, self.fixed_radius)
+        radii = require_array("radii", radii, (n_k,))
+
+        path: Path = self.planner.plan(state, goal, centers, radii)
+        reference: Reference = build_reference(
+            path, state, goal, self.reference_config, self.mpc.horizon, self.mpc.dt
+        )
+        result: MpcResult = self.mpc.solve(state, reference, centers, path.radii, self._u_prev)
+        command = result.command.copy()
+        self._u_prev = command.copy()
+        info = {
+            "plan_status": path.status,
+            "mpc_status": result.status,
+            "path": path,
+            "reference": reference,
+            "mpc": result,
+        }
+        return command, info
