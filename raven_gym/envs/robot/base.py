@@ -8,10 +8,11 @@ Chain per control tick k (h = ctrl_dt, axis i in vx, vy, wz, body frame):
        s_k = s_{k-1} + clip(u_k - s_{k-1}, -A_i h, +A_i h)        A = accel_max
 
 2. **Lag input** r_k = s_k + sway_k + noise_k, held for the tick (zero-order hold).
-   * sway (body vy only, while walking): r_sway = (a omega / |H|) cos(2 pi phi_mid + atan(omega tau_y))
-     with omega = 2 pi f_gait, |H| = 1 / sqrt(1 + (omega tau_y)^2), phi_mid the gait phase at
-     mid-tick; after the lag this is the velocity a omega cos(2 pi phi), i.e. a lateral
-     displacement a sin(2 pi phi) of amplitude ``sway_amplitude`` in steady state.
+   * sway (body vy only, while walking):
+     r_sway = (a omega / |H|) cos(2 pi phi_mid + atan(omega tau_y)) with omega = 2 pi f_gait,
+     |H| = 1 / sqrt(1 + (omega tau_y)^2), phi_mid the gait phase at mid-tick; after the lag
+     this is the velocity a omega cos(2 pi phi), i.e. a lateral displacement a sin(2 pi phi)
+     of amplitude a = ``sway_amplitude`` in steady state.
    * noise: sigma_i * N(0, 1) per tick from the reset rng (``velocity_noise``). Through the
      lag its stationary std is sigma_i sqrt((1 - e^{-h/tau}) / (1 + e^{-h/tau})) (0.26 sigma at
      the defaults).
@@ -27,8 +28,9 @@ Chain per control tick k (h = ctrl_dt, axis i in vx, vy, wz, body frame):
    The site transmission maps the body-frame force onto the planar joints with moment arms
    (cos psi, sin psi) / (-sin psi, cos psi), so MuJoCo rotates the body-frame command into world
    x/y in every substep; the whole tick is one ``mj_step(model, data, nstep)`` call. The servo
-   adds a lag m / kv (3.2 ms for x/y with m = 31.6 kg, 3.3 ms in yaw with I_z = 0.49 kg m^2) and no steady-state
-   error. Contacts with obstacles are physical: the servo pushes with at most F_i.
+   adds a lag m / kv (3.2 ms for x/y with m = 31.6 kg, 3.3 ms in yaw with I_z = 0.49 kg m^2)
+   and no steady-state error. Contacts with obstacles are physical: the servo pushes with at
+   most F_i.
 
 Step-response facts (what ``tests/test_locomotion.py`` measures): from rest, a step U has
 s(t) = sign(U) min(|U|, A h ceil(t / h)); v = lag(s) + O(m / kv); steady-state error 0; the
@@ -39,9 +41,9 @@ The limbs are animated kinematically from the gait phase (visual only): at every
 angles are computed from a gait pattern (hip/knee/ankle pitch swing and lift, hip roll and yaw
 for side steps and turns, arm swing) scaled with the lagged velocity, and written as the limb
 bodies' ``body_quat`` of the backend's private model (the base scene has no hinge joints, so the
-robot is one rigid multi-body whose shape changes per tick; its collision geoms follow the gait). The gait phase advances at ``gait_frequency`` while the slew-limited
-command is non-zero (Booster deploy: gait off when ||smoothed command|| < 1e-5) and is reset to
-0 by ``reset``.
+robot is one rigid multi-body whose shape changes per tick; its collision geoms follow the
+gait). The gait phase advances at ``gait_frequency`` while the slew-limited command is non-zero
+(Booster deploy: gait off when ||smoothed command|| < 1e-5) and is reset to 0 by ``reset``.
 """
 
 from __future__ import annotations

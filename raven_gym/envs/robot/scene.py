@@ -189,7 +189,7 @@ def scene_spec(
     obstacle_height: float = OBSTACLE_HEIGHT,
     standing_height: float = c.STANDING_HEIGHT,
 ) -> mujoco.MjSpec:
-    """Build (without compiling) the :class:`mujoco.MjSpec` of the scene; see :func:`build_scene`."""
+    """Build (without compiling) the ``MjSpec`` of the scene; arguments as :func:`build_scene`."""
     k = require_int("num_obstacles", num_obstacles, minimum=0)
     require_choice("backend", backend, SCENE_BACKENDS)
     radius = require_positive("obstacle_radius", obstacle_radius)
