@@ -178,7 +178,10 @@ class LocomotionConfig:
     Step response from rest to a step of size U (|U| small enough that the servo does not
     saturate): s ramps at accel_max to U in U / accel_max seconds; v follows s through the lag
     (tau) plus the servo lag m / kv (about 3 ms with the defaults, m = 31.6 kg, I_z = 0.49 kg m^2);
-    the steady-state error is zero (the servo has no steady-state error without contact); the peak
+    the steady-state error of a single-axis step is zero; combined walking and turning needs the
+    centripetal force m v w at the CoM (0.064 m ahead of the servo point), held by the
+    proportional servos with errors m v w / kv_y (vy) and 0.064 m v w / kv_wz (wz, 0.5 % of w at
+    0.8 m/s, 0.5 rad/s); the peak
     acceleration is accel_max * h / (tau (1 - exp(-h / tau))) with h = ctrl_dt (1.068 * accel_max
     at the defaults, because the slew output is held for one tick).
 

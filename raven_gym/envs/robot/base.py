@@ -33,7 +33,9 @@ Chain per control tick k (h = ctrl_dt, axis i in vx, vy, wz, body frame):
    most F_i.
 
 Step-response facts (what ``tests/test_locomotion.py`` measures): from rest, a step U has
-s(t) = sign(U) min(|U|, A h ceil(t / h)); v = lag(s) + O(m / kv); steady-state error 0; the
+s(t) = sign(U) min(|U|, A h ceil(t / h)); v = lag(s) + O(m / kv); steady-state error 0 (for
+combined walking and turning the CoM, d = 0.064 m ahead of the servo point, needs the centripetal
+force m v w, which the proportional servos hold with errors m v w / kv_y and m v w d / kv_wz); the
 acceleration is bounded by A h / (tau (1 - exp(-h / tau))) = 1.068 A at h = 0.02 s,
 tau = 0.15 s; a step no larger than A h gives v(t) = U (1 - exp(-t / tau)).
 

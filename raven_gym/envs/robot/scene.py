@@ -305,12 +305,13 @@ def _add_obstacles(spec: mujoco.MjSpec, k: int, radius: float, height: float) ->
             conaffinity=c.WORLD_CONAFFINITY,
             condim=3,
             group=0,
+            density=0.0,  # mocap bodies are kinematic; no mass in the model totals
         )
 
 
 def _add_goal(spec: mujoco.MjSpec) -> None:
     body = spec.worldbody.add_body(name=c.GOAL_BODY, mocap=True, pos=[0.0, 0.0, 0.0])
-    visual = {"contype": 0, "conaffinity": 0, "group": 0, "material": "goal"}
+    visual = {"contype": 0, "conaffinity": 0, "group": 0, "material": "goal", "density": 0.0}
     body.add_geom(
         name="goal_disc",
         type=mujoco.mjtGeom.mjGEOM_CYLINDER,
