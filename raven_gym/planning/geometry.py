@@ -55,6 +55,7 @@ __all__ = [
     "regular_polygon",
     "segment_enters_disc",
     "segment_enters_polygon",
+    "segments_enter_any_disc",
     "tangent_angles",
     "tangent_points",
     "unit",
@@ -188,7 +189,8 @@ def bitangents(
     phi = np.arctan2(delta[..., 1], delta[..., 0])[..., None, None]
     num = ra - _S1S2 * rb
     valid = np.abs(num) < d
-    gamma = np.arccos(np.clip(num / np.where(d > 0.0, d, 1.0), -1.0, 1.0))
+    ratio = num / np.where(d > 0.0, d, 1.0)
+    gamma = np.arccos(np.minimum(np.maximum(ratio, -1.0), 1.0))
     theta1 = phi - _S1 * gamma
     theta2 = theta1 + _INNER_PI
     length = d * np.sin(gamma)
@@ -383,18 +385,22 @@ def circle_blocked_intervals(
     """
     c = np.asarray(centers, dtype=np.float64)
     r = np.asarray(radii, dtype=np.float64)
-    delta = c[None, :, :] - c[:, None, :]
-    d = np.hypot(delta[..., 0], delta[..., 1])
-    phi = np.arctan2(delta[..., 1], delta[..., 0])
+    dx = c[None, :, 0] - c[:, None, 0]
+    dy = c[None, :, 1] - c[:, None, 1]
+    d = np.hypot(dx, dy)
+    phi = np.arctan2(dy, dx)
     ri = r[:, None]
     rj = r[None, :]
     partial = (d > np.abs(ri - rj) + tol) & (d < ri + rj - tol) & (ri > 0.0)
+    # d = 0 only on the diagonal or for concentric circles, never ``partial``.
+    den = 2.0 * ri * d
+    den[~partial] = 1.0
+    cos_alpha = (ri * ri + d * d - rj * rj) / den
+    alpha = np.arccos(np.minimum(np.maximum(cos_alpha, -1.0), 1.0))
+    alpha[~partial] = 0.0
     inside = (d <= rj - ri + tol) & (rj > tol)
-    np.fill_diagonal(inside, False)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        cos_alpha = (ri**2 + d**2 - rj**2) / (2.0 * ri * d)
-    alpha = np.where(partial, np.arccos(np.clip(np.nan_to_num(cos_alpha), -1.0, 1.0)), 0.0)
-    alpha = np.where(inside, np.pi, alpha)
+    inside[np.diag_indices(c.shape[0])] = False
+    alpha[inside] = np.pi
     return phi, alpha, inside
 
 
@@ -479,3 +485,41 @@ def regular_polygon(
     circumradius = np.asarray(apothems, dtype=np.float64) / np.cos(np.pi / sides)
     angles = phase + TWO_PI * np.arange(sides) / sides
     return c[..., None, :] + circumradius[..., None, None] * unit(angles)
+
+
+def segments_enter_any_disc(
+    ax: ArrayLike,
+    ay: ArrayLike,
+    bx: ArrayLike,
+    by: ArrayLike,
+    centers: ArrayLike,
+    radii: ArrayLike,
+    tol: float = GEOM_TOL,
+) -> BoolArray:
+    """Whether each segment enters any of the open discs (coordinate-split fast path).
+
+    Same test as :func:`segment_enters_disc` (``dist(c_k, [a, b]) < r_k - tol`` for some k),
+    for ``L`` segments given as coordinate arrays against ``K`` discs at once.
+
+    Args:
+        ax, ay, bx, by: ``(L,)`` segment end-point coordinates [m].
+        centers: ``(K, 2)`` [m]; radii: ``(K,)`` [m].
+
+    Returns:
+        ``(L,)`` bool.
+    """
+    c = np.asarray(centers, dtype=np.float64)
+    ax = np.asarray(ax, dtype=np.float64)[:, None]
+    ay = np.asarray(ay, dtype=np.float64)[:, None]
+    abx = np.asarray(bx, dtype=np.float64)[:, None] - ax
+    aby = np.asarray(by, dtype=np.float64)[:, None] - ay
+    apx = c[:, 0] - ax
+    apy = c[:, 1] - ay
+    den = abx * abx + aby * aby
+    den[den == 0.0] = 1.0
+    t = (apx * abx + apy * aby) / den
+    np.clip(t, 0.0, 1.0, out=t)
+    apx -= t * abx
+    apy -= t * aby
+    rr = np.maximum(np.asarray(radii, dtype=np.float64) - tol, 0.0)
+    return (apx * apx + apy * apy < rr * rr).any(axis=1)

@@ -55,7 +55,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -73,7 +72,7 @@ from raven_gym.planning.geometry import (
     regular_polygon,
     segment_enters_disc,
     segment_enters_polygon,
-    tangent_angles,
+    segments_enter_any_disc,
     wrap_angle,
 )
 
@@ -196,9 +195,10 @@ class Path:
     waypoints: np.ndarray
     segments: tuple[Segment, ...]
     radii: np.ndarray
-    edges: np.ndarray
     start: np.ndarray
     goal: np.ndarray
+    # The graph's edges, an (E, 2, 2) array or a callable producing it (read via .edges).
+    _edges: Any = field(default=None, repr=False)
     # Packed per-segment arrays for vectorised sampling/projection (n = len(segments)).
     _is_arc: np.ndarray = field(init=False, repr=False)  # (n,) bool
     _s0: np.ndarray = field(init=False, repr=False)  # (n,) arc length at segment start [m]
@@ -209,33 +209,48 @@ class Path:
 
     def __post_init__(self) -> None:
         n = len(self.segments)
-        is_arc = np.zeros(n, dtype=bool)
-        p0 = np.zeros((n, 2))
-        direction = np.zeros((n, 2))
-        geo = np.zeros((n, 4))
-        lengths = np.zeros(n)
-        for k, seg in enumerate(self.segments):
+        # One row per segment: line (x0, y0, dx, dy, L, 0, 0, 0) with unit direction (dx, dy);
+        # arc (cx, cy, 0, 0, L, r, θ0, sign) with |sweep| = L / r.
+        rows = []
+        for seg in self.segments:
             if isinstance(seg, ArcSegment):
-                is_arc[k] = True
-                p0[k] = seg.center
-                geo[k] = (seg.radius, seg.theta0, 1.0 if seg.sweep >= 0.0 else -1.0,
-                          abs(seg.sweep))
-                lengths[k] = seg.length
+                rows.append((seg.center[0], seg.center[1], 0.0, 0.0, seg.length, seg.radius,
+                             seg.theta0, 1.0 if seg.sweep >= 0.0 else -1.0, abs(seg.sweep)))
             else:
-                p0[k] = seg.start
                 L = seg.length
-                lengths[k] = L
-                direction[k] = ((seg.end[0] - seg.start[0]) / L, (seg.end[1] - seg.start[1]) / L)
-        s0 = np.concatenate(([0.0], np.cumsum(lengths)[:-1])) if n else np.zeros(0)
+                rows.append((seg.start[0], seg.start[1], (seg.end[0] - seg.start[0]) / L,
+                             (seg.end[1] - seg.start[1]) / L, L, 0.0, 0.0, 0.0, 0.0))
+        table = np.array(rows, dtype=np.float64).reshape(n, 9)
+        is_arc = table[:, 5] > 0.0
+        p0 = table[:, 0:2]
+        direction = table[:, 2:4]
+        lengths = table[:, 4]
+        geo = table[:, 5:9]
+        s0 = np.zeros(n)
+        if n > 1:
+            np.cumsum(lengths[:-1], out=s0[1:])
         for name, value in (
             ("_is_arc", is_arc), ("_s0", s0), ("_p0", p0), ("_dir", direction), ("_geo", geo),
             ("_len", lengths),
         ):
             object.__setattr__(self, name, _readonly(value))
-        for name in ("waypoints", "radii", "edges", "start", "goal"):
+        for name in ("waypoints", "radii", "start", "goal"):
             value = getattr(self, name)
             if isinstance(value, np.ndarray) and value.flags.writeable:
                 value.setflags(write=False)
+
+    @property
+    def edges(self) -> np.ndarray:
+        """``(E, 2, 2)`` straight edges of the (last) visibility graph searched [m]."""
+        raw = self._edges
+        if raw is None:
+            raw = np.zeros((0, 2, 2))
+        elif callable(raw):
+            raw = raw()
+        if raw is not self._edges:
+            raw.setflags(write=False)
+            object.__setattr__(self, "_edges", raw)
+        return raw
 
     @property
     def ok(self) -> bool:
@@ -336,7 +351,7 @@ class _Solution:
     found: bool
     segments: list[Segment]
     heading_change: float
-    edges: np.ndarray  # (E, 2, 2)
+    edges: Any  # (E, 2, 2) array or a _LazyEdges
 
 
 def _end_turns(start: np.ndarray, goal: np.ndarray) -> tuple[float, float]:
@@ -400,6 +415,13 @@ class VisibilityGraphPlanner:
         # orientation), so offsets are n_k·c + apothem; computed once here.
         unit_poly = regular_polygon(np.zeros(2), 1.0, self.sides)
         self._normals, _ = polygon_halfplanes(unit_poly)
+        self._layouts: dict[int, _CircleLayout] = {}
+
+    def _layout(self, K: int) -> _CircleLayout:
+        lay = self._layouts.get(K)
+        if lay is None:
+            lay = self._layouts[K] = _CircleLayout(K)
+        return lay
 
     @classmethod
     def from_config(cls, config: PlannerConfig) -> VisibilityGraphPlanner:
@@ -435,15 +457,7 @@ class VisibilityGraphPlanner:
         Raises:
             ValueError: wrong shapes, non-finite values or negative radii.
         """
-        s = require_array("start", start, (3,))
-        g = require_array("goal", goal, (3,))
-        if np.size(centers) == 0:
-            centers = np.zeros((0, 2))
-        c = require_array("centers", centers, (None, 2))
-        r = require_array("radii", radii, (c.shape[0],))
-        if np.any(r < 0.0):
-            raise ValueError(f"radii must be >= 0, got {r.tolist()!r}")
-
+        s, g, c, r = _parse_inputs(start, goal, centers, radii)
         used, inside_s, inside_g = self._shrink(s, g, c, r)
         active = used > 0.0
         sol = self._search(s, g, c, used, active)
@@ -492,6 +506,8 @@ class VisibilityGraphPlanner:
     ) -> _Solution:
         solve = self._solve_circles if self.shape == "circle" else self._solve_polygons
         if not self.prune:
+            if active.all():
+                return solve(s, g, c, r)
             return solve(s, g, c[active], r[active])
         # DAVG active set: obstacles the straight corridor enters, grown until the path is
         # clear of every obstacle left out.
@@ -539,160 +555,112 @@ class VisibilityGraphPlanner:
     ) -> _Solution:
         """Tangent visibility graph of discs + Bellman–Ford over direction-augmented states.
 
-        Layout. Group ``(i, σ)`` = disc i traversed in direction σ (index 0 CCW, 1 CW). Each
-        group has ``A = 1 + 2K`` arrival slots and ``A`` departure slots: slot 0 is the start
-        tangent (arrival) / goal tangent (departure); slot ``1 + 2j + σ'`` is the bitangent
-        from group ``(j, σ')`` (arrival) / to group ``(j, σ')`` (departure); slots with j = i
-        are unused (infinite cost). Every arrival has exactly one incoming line and every
-        departure exactly one outgoing line, so one Bellman–Ford round is a batched min-plus
-        product over the arcs of each group followed by a gather along the lines:
+        The start and the goal are treated as two extra circles of radius 0 (indices K and
+        K + 1), so every straight edge — start tangents, goal tangents, bitangents and the
+        direct start-goal line — is a bitangent between two of the ``M = K + 2`` circles, and
+        the turns in place at the start and the goal are "arcs" of radius 0 (pure turning).
+
+        Layout. Group ``(i, σ)`` = circle i traversed in direction σ (index 0 CCW, 1 CW). Each
+        group has ``A = 1 + 2M`` arrival and departure slots: slot ``1 + 2j + σ'`` is the
+        bitangent from (arrival) / to (departure) group ``(j, σ')``; slot 0 is virtual: the
+        start pose (arrival at the start, at the angle whose tangent heading is ψ_start) and
+        the goal pose (departure at the goal, heading ψ_goal). Every arrival has exactly one
+        incoming line and every departure one outgoing line, so one Bellman–Ford round is a
+        batched min-plus product over each group's arcs followed by a gather along the lines:
 
             dep[i,σ,d] = min_a arr[i,σ,a] + arc[i,σ,a,d]
-            arr[j,σ',1+2i+σ] = dep[i,σ,1+2j+σ'] + |bitangent (i,σ) -> (j,σ')|
+            arr[j,σ',1+2i+σ] = dep[i,σ,1+2j+σ'] + |line (i,σ) -> (j,σ')|
 
-        Arc cost ``(r_i + w)·sweep`` (length plus turning), start line
-        ``length + w·|start turn|``, goal line ``length + w·|goal turn|``; lines meet the circles
-        tangentially, so they add no turning.
+        with ``arc = (r_i + w)·sweep`` (length plus turning; lines join tangentially and add
+        no turning). Iterated to the fixed point this is exact (all costs are non-negative).
         """
         K = c.shape[0]
+        M = K + 2
         w = self.turn_weight
-        S, G = s[:2], g[:2]
-        direct_ok = K == 0 or not segment_enters_disc(S, G, c, r).any()
-        if K == 0:
-            return self._direct_solution(s, g, direct_ok, np.array([[S, G]]))
-        lay = _circle_layout(K)
+        lay = self._layout(K)
         A = lay.A
-        n2 = 2 * K
         inf = np.inf
+        if float(np.hypot(g[0] - s[0], g[1] - s[1])) < GEOM_TOL:
+            # start == goal: only the turn in place (a path of length zero).
+            return self._direct_solution(s, g, True, _LazyEdges(None))
+        C = lay.centers
+        C[:K] = c
+        C[K] = s[:2]
+        C[K + 1] = g[:2]
+        R = lay.radii
+        R[:K] = r
 
-        # Tangent angles from start and goal (both at once): (2, K, 2). Arrival from the start
-        # in direction σ is at β_S + σα (index order of tangent_angles); departure to the goal
-        # in direction σ leaves from β_G - σα (reversed order).
-        th_sg, len_sg, _ = tangent_angles(np.stack((S, G))[:, None], c, r)
-        # Bitangents (i -> j, σi, σj) -> departure layout (i, σi, j, σj).
-        th1, th2, len_b, ok_b = bitangents(c[:, None], r[:, None], c, r)
-        arr_th = np.empty((K, 2, A))
-        dep_th = np.empty((K, 2, A))
-        arr_th[:, :, 0] = th_sg[0]
-        dep_th[:, :, 0] = th_sg[1, :, ::-1]
-        dep_th[:, :, 1:].reshape(K, 2, K, 2)[...] = th1.transpose(0, 2, 1, 3)
-        # The arrival end of bitangent (i,σi)->(j,σj) sits in group (j,σj), slot (i,σi).
-        arr_th[:, :, 1:].reshape(K, 2, K, 2)[...] = th2.transpose(1, 3, 0, 2)
+        # Every directed line between two circles (i, j, σi, σj): angles, length, existence.
+        th1, th2, length, exists = bitangents(lay.ci, lay.ri, lay.cj, lay.rj)
+        cos1, sin1 = np.cos(th1), np.sin(th1)
+        cos2, sin2 = np.cos(th2), np.sin(th2)
+        p1x = lay.cix + lay.ri4 * cos1
+        p1y = lay.ciy + lay.ri4 * sin1
+        p2x = lay.cjx + lay.rj4 * cos2
+        p2y = lay.cjy + lay.rj4 * sin2
+        # A line is usable iff it exists, is not a self-loop and enters no open disc (tangency
+        # allowed; the zero-radius start/goal circles block nothing).
+        blocked = segments_enter_any_disc(p1x.ravel(), p1y.ravel(), p2x.ravel(), p2y.ravel(), c, r)
+        usable = exists & lay.not_self & ~blocked.reshape(M, M, 2, 2)
+        line_len = np.where(usable, length, inf)
 
-        # Tangent points of every slot, (K, 2, A) each coordinate.
-        cx = c[:, 0, None, None]
-        cy = c[:, 1, None, None]
-        rr = r[:, None, None]
-        arr_x = cx + rr * np.cos(arr_th)
-        arr_y = cy + rr * np.sin(arr_th)
-        dep_x = cx + rr * np.cos(dep_th)
-        dep_y = cy + rr * np.sin(dep_th)
+        # Slot angles: departures in layout (i, σi, j, σj), arrivals in (j, σj, i, σi).
+        dep_th = lay.dep_th
+        arr_th = lay.arr_th
+        dep_th[:, :, 1:].reshape(M, 2, M, 2)[...] = th1.transpose(0, 2, 1, 3)
+        arr_th[:, :, 1:].reshape(M, 2, M, 2)[...] = th2.transpose(1, 3, 0, 2)
+        # Virtual poses: at angle θ on a circle, the heading in direction σ is θ + σπ/2.
+        arr_th[K, :, 0] = s[2] - lay.half_pi_sigma
+        dep_th[K + 1, :, 0] = g[2] - lay.half_pi_sigma
 
-        # Straight edges in departure layout (goal lines in slot 0, bitangents elsewhere) plus
-        # the start lines; test all of them against all discs at once.
-        n_dep = 2 * K * A
-        ax = np.empty(n_dep + n2 + 1)
-        ay = np.empty_like(ax)
-        bx = np.empty_like(ax)
-        by = np.empty_like(ax)
-        ax[:n_dep] = dep_x.ravel()
-        ay[:n_dep] = dep_y.ravel()
-        bx3 = bx[:n_dep].reshape(K, 2, A)
-        by3 = by[:n_dep].reshape(K, 2, A)
-        bx3[:, :, 0] = G[0]
-        by3[:, :, 0] = G[1]
-        bx3[:, :, 1:].reshape(K, 2, K, 2)[...] = arr_x[:, :, 1:].reshape(K, 2, K, 2).transpose(
-            2, 3, 0, 1
-        )
-        by3[:, :, 1:].reshape(K, 2, K, 2)[...] = arr_y[:, :, 1:].reshape(K, 2, K, 2).transpose(
-            2, 3, 0, 1
-        )
-        ax[n_dep:-1] = S[0]
-        ay[n_dep:-1] = S[1]
-        bx[n_dep:-1] = arr_x[:, :, 0].ravel()
-        by[n_dep:-1] = arr_y[:, :, 0].ravel()
-        ax[-1], ay[-1], bx[-1], by[-1] = S[0], S[1], G[0], G[1]
-        a_pts = np.empty((ax.shape[0], 1, 2))
-        b_pts = np.empty_like(a_pts)
-        a_pts[:, 0, 0], a_pts[:, 0, 1], b_pts[:, 0, 0], b_pts[:, 0, 1] = ax, ay, bx, by
-        clear = ~segment_enters_disc(a_pts, b_pts, c, r).any(axis=1)
-        # Which edges exist at all: bitangents with i != j and non-nested discs; tangents from
-        # start/goal always exist (both lie outside every disc after shrinking).
-        exists = np.empty(ax.shape[0], dtype=bool)
-        ex3 = exists[:n_dep].reshape(K, 2, A)
-        ex3[:, :, 0] = True
-        ex3[:, :, 1:].reshape(K, 2, K, 2)[...] = ok_b.transpose(0, 2, 1, 3) & lay.not_self
-        exists[n_dep:] = True
-        exists[-1] = direct_ok
-        valid = exists & clear
-        edges = a_pts[valid, 0, :][:, None, :].repeat(2, axis=1)
-        edges[:, 1, :] = b_pts[valid, 0, :]
-
-        # Costs of the lines leaving each departure slot and of the start lines.
-        line_out = np.empty((K, 2, A))
-        head_g = dep_th[:, :, 0] + lay.half_pi_sigma  # heading along a tangent: θ + σπ/2
-        line_out[:, :, 0] = len_sg[1][:, None] + w * np.abs(_wrap(g[2] - head_g))
-        line_out[:, :, 1:].reshape(K, 2, K, 2)[...] = len_b.transpose(0, 2, 1, 3)
-        line_out[~valid[:n_dep].reshape(K, 2, A)] = inf
-        head_s = arr_th[:, :, 0] + lay.half_pi_sigma
-        turn_s = np.abs(_wrap(head_s - s[2]))
-        start_cost = len_sg[0][:, None] + w * turn_s
-        start_cost[~valid[n_dep:-1].reshape(K, 2)] = inf
-
-        # Arcs (K, 2, A, A): unsigned sweep from each arrival to each departure in the group's
-        # direction; valid iff it ends before the first blocked interval of another disc.
+        # Arcs (M, 2, A, A): unsigned sweep from each arrival to each departure in the group's
+        # direction; valid iff it ends before the first interval blocked by another disc.
         sweep = np.mod(lay.sigma4 * (dep_th[:, :, None, :] - arr_th[:, :, :, None]), TWO_PI)
         sweep[sweep > TWO_PI - ANGLE_TOL] = 0.0
-        phi, alpha, inside = circle_blocked_intervals(c, r)
-        entry = np.mod(
-            lay.sigma4 * (phi[:, None, None, :] - arr_th[:, :, :, None]) - alpha[:, None, None, :],
-            TWO_PI,
-        )
-        entry[np.broadcast_to((alpha <= 0.0)[:, None, None, :], entry.shape)] = inf
-        first_block = entry.min(axis=3)
-        first_block[inside.any(axis=1)] = -inf
-        arc_cost = (r[:, None, None, None] + w) * sweep
-        arc_cost[sweep > first_block[..., None] + ANGLE_TOL] = inf
+        arc_cost = (lay.radii4 + w) * sweep
+        if K > 1:
+            phi, alpha, inside = circle_blocked_intervals(c, r)
+            entry = np.mod(
+                lay.sigma4[:K] * (phi[:, None, None, :] - arr_th[:K, :, :, None])
+                - alpha[:, None, None, :],
+                TWO_PI,
+            )
+            entry += np.where(alpha > 0.0, 0.0, inf)[:, None, None, :]
+            first_block = entry.min(axis=3)
+            first_block[inside.any(axis=1)] = -inf
+            arc_cost[:K][sweep[:K] > first_block[..., None] + ANGLE_TOL] = inf
 
-        # Bellman–Ford to the fixed point: values only decrease; at most one round per state.
-        arr = np.full((K, 2, A), inf)
-        arr[:, :, 0] = start_cost
-        new = arr.copy()
-        new_bits = new[:, :, 1:].reshape(K, 2, K, 2)
-        cand = np.empty((K, 2, A, A))
-        dep = np.empty((K, 2, A))
-        out = np.empty((K, 2, A))
-        out_bits = out[:, :, 1:].reshape(K, 2, K, 2).transpose(2, 3, 0, 1)
+        # Bellman–Ford to the fixed point (values only decrease; at most one round per state).
+        line_out = lay.line_out
+        line_out[:, :, 1:].reshape(M, 2, M, 2)[...] = line_len.transpose(0, 2, 1, 3)
+        arr = lay.arr_init.copy()
+        new = lay.arr_init.copy()
+        cand = np.empty((M, 2, A, A))
+        dep = np.empty((M, 2, A))
+        out = np.empty((M, 2, A))
+        out_bits = out[:, :, 1:].reshape(M, 2, M, 2).transpose(2, 3, 0, 1)
         prev = arr.tobytes()
-        for _ in range(2 * K * A + 1):
+        for _ in range(2 * M * A + 1):
             np.add(arr[:, :, :, None], arc_cost, out=cand)
             np.minimum.reduce(cand, axis=2, out=dep)
             np.add(dep, line_out, out=out)
-            new_bits[...] = out_bits
+            new[:, :, 1:].reshape(M, 2, M, 2)[...] = out_bits
             cur = new.tobytes()
             if cur == prev:
                 break
             prev = cur
             arr, new = new, arr
-            new_bits = new[:, :, 1:].reshape(K, 2, K, 2)
-        goal_total = out[:, :, 0]
-        best = int(goal_total.argmin())
-        best_cost = float(goal_total.flat[best])
-        direct_cost = np.inf
-        if direct_ok:
-            t0, t1 = _end_turns(s, g)
-            direct_cost = float(np.hypot(G[0] - S[0], G[1] - S[1])) + w * (t0 + t1)
-        if direct_ok and direct_cost <= best_cost:
-            return self._direct_solution(s, g, True, edges)
-        if not best_cost < inf:
+        edges = _LazyEdges((p1x, p1y, p2x, p2y, usable, K))
+        goal_cost = dep[K + 1, :, 0]
+        si = int(goal_cost.argmin())
+        if not goal_cost[si] < inf:
             return self._direct_solution(s, g, False, edges)
 
-        # Backtrack: departure slot -> best arrival slot -> the departure feeding it ...
+        # Backtrack from the goal's virtual departure to the start's virtual arrival.
         pred = cand.argmin(axis=2)
-        i, si = divmod(best, 2)
-        d_slot = 0
-        chain: list[tuple[int, int, int, int]] = []  # (disc, σ index, arrival, departure)
-        for _ in range(2 * K * A + 1):
+        i, d_slot = K + 1, 0
+        chain: list[tuple[int, int, int, int]] = []  # (circle, σ index, arrival, departure)
+        for _ in range(2 * M * A + 1):
             a_slot = int(pred[i, si, d_slot])
             chain.append((i, si, a_slot, d_slot))
             if a_slot == 0:
@@ -703,23 +671,28 @@ class VisibilityGraphPlanner:
         chain.reverse()
 
         segments: list[Segment] = []
-        heading = float(turn_s[chain[0][0], chain[0][1]])
-        px, py = float(S[0]), float(S[1])
+        heading = 0.0
+        prev_pt: tuple[float, float] | None = None
         for i, si, a_slot, d_slot in chain:
-            qx, qy = float(arr_x[i, si, a_slot]), float(arr_y[i, si, a_slot])
-            if abs(qx - px) + abs(qy - py) > _MIN_SEGMENT:
-                segments.append(LineSegment((px, py), (qx, qy)))
             sw = float(sweep[i, si, a_slot, d_slot])
-            if r[i] * sw > _MIN_SEGMENT:
+            ri = float(R[i])
+            # A turn in place (zero radius: start or goal) counts its smaller angle; with
+            # w = 0 both directions tie and the search may have kept the long one.
+            heading += sw if ri > 0.0 else min(sw, TWO_PI - sw)
+            if a_slot:
+                j, sj = divmod(a_slot - 1, 2)
+                q = (float(p2x[j, i, sj, si]), float(p2y[j, i, sj, si]))
+                gap = abs(q[0] - prev_pt[0]) + abs(q[1] - prev_pt[1]) if prev_pt else 0.0
+                if gap > _MIN_SEGMENT:
+                    segments.append(LineSegment(prev_pt, q))
+            if ri > 0.0 and ri * sw > _MIN_SEGMENT:
                 segments.append(
-                    ArcSegment((float(c[i, 0]), float(c[i, 1])), float(r[i]),
+                    ArcSegment((float(C[i, 0]), float(C[i, 1])), ri,
                                float(arr_th[i, si, a_slot]), sw if si == 0 else -sw)
                 )
-            heading += sw
-            px, py = float(dep_x[i, si, d_slot]), float(dep_y[i, si, d_slot])
-        if abs(float(G[0]) - px) + abs(float(G[1]) - py) > _MIN_SEGMENT:
-            segments.append(LineSegment((px, py), (float(G[0]), float(G[1]))))
-        heading += float(np.abs(_wrap(g[2] - head_g[i, si])))
+            if d_slot:
+                j, sj = divmod(d_slot - 1, 2)
+                prev_pt = (float(p1x[i, j, si, sj]), float(p1y[i, j, si, sj]))
         return _Solution(True, segments, heading, edges)
 
     def _direct_solution(
@@ -841,20 +814,23 @@ class VisibilityGraphPlanner:
     def _make_path(
         self, status: str, s: np.ndarray, g: np.ndarray, used: np.ndarray, sol: _Solution
     ) -> Path:
-        length = float(sum(seg.length for seg in sol.segments))
-        pts = [s[:2]]
+        length = 0.0
+        pts = [(float(s[0]), float(s[1]))]
         for seg in sol.segments:
+            length += seg.length
             if isinstance(seg, ArcSegment):
-                pts.append(np.asarray(seg.start))
-            pts.append(np.asarray(seg.end))
+                pts.append(seg.start)
+            pts.append(seg.end)
         if not sol.segments:
-            pts.append(g[:2])
-        waypoints = np.array(pts, dtype=np.float64)
-        if waypoints.shape[0] > 2:
-            # Drop consecutive duplicates (a line ending where an arc starts).
-            keep = np.r_[True, np.any(np.abs(np.diff(waypoints, axis=0)) > _MIN_SEGMENT, axis=1)]
-            keep[-1] = True
-            waypoints = waypoints[keep]
+            pts.append((float(g[0]), float(g[1])))
+        # Drop consecutive duplicates (a line ending where an arc starts).
+        kept = [pts[0]]
+        for q in pts[1:]:
+            if abs(q[0] - kept[-1][0]) + abs(q[1] - kept[-1][1]) > _MIN_SEGMENT:
+                kept.append(q)
+        if len(kept) == 1:
+            kept.append(pts[-1])
+        waypoints = np.array(kept, dtype=np.float64)
         return Path(
             status=status,
             length=length,
@@ -863,10 +839,44 @@ class VisibilityGraphPlanner:
             waypoints=waypoints,
             segments=tuple(sol.segments),
             radii=used.copy(),
-            edges=sol.edges,
+            _edges=sol.edges,
             start=s.copy(),
             goal=g.copy(),
         )
+
+
+def _parse_inputs(
+    start: Any, goal: Any, centers: Any, radii: Any
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Boundary validation of ``plan``'s arguments (fresh float64 arrays).
+
+    Fast path for well-formed input; anything unusual goes through the ``_validation``
+    helpers, which raise ``ValueError`` naming the argument.
+    """
+    try:
+        s = np.array(start, dtype=np.float64)
+        g = np.array(goal, dtype=np.float64)
+        c = np.array(centers, dtype=np.float64)
+        r = np.array(radii, dtype=np.float64)
+        if c.size == 0:
+            c = c.reshape(0, 2)
+        fast = (
+            s.shape == (3,) and g.shape == (3,) and c.ndim == 2 and c.shape[1] == 2
+            and r.shape == (c.shape[0],)
+            and np.isfinite(s @ s + g @ g + np.sum(c * c) + r @ r)
+        )
+    except (TypeError, ValueError):
+        fast = False
+    if not fast:
+        s = require_array("start", start, (3,))
+        g = require_array("goal", goal, (3,))
+        if np.size(centers) == 0:
+            centers = np.zeros((0, 2))
+        c = require_array("centers", centers, (None, 2))
+        r = require_array("radii", radii, (c.shape[0],))
+    if (r < 0.0).any():
+        raise ValueError(f"radii must be >= 0, got {r.tolist()!r}")
+    return s, g, c, r
 
 
 def _wrap(angle: np.ndarray) -> np.ndarray:
@@ -874,22 +884,54 @@ def _wrap(angle: np.ndarray) -> np.ndarray:
     return np.mod(angle + np.pi, TWO_PI) - np.pi
 
 
-@dataclass(frozen=True)
 class _CircleLayout:
-    """Index tables of the circle-mode state layout for a given K (cached)."""
+    """Buffers and index tables of the circle-mode state layout for one K (M = K + 2 circles,
+    the last two being the zero-radius start and goal). Reused between calls of one planner,
+    so a planner instance must not be shared between threads."""
 
-    A: int  # slots per group, 1 + 2K
-    not_self: np.ndarray  # (K, 1, K, 1) bool, bitangent slot j != i
-    half_pi_sigma: np.ndarray  # (1, 2) σπ/2
-    sigma4: np.ndarray  # (1, 2, 1, 1) σ
+    def __init__(self, K: int) -> None:
+        M = K + 2
+        self.A = 1 + 2 * M
+        self.centers = np.zeros((M, 2))
+        self.radii = np.zeros(M)
+        self.ci = self.centers[:, None, :]
+        self.cj = self.centers
+        self.ri = self.radii[:, None]
+        self.rj = self.radii
+        self.cix = self.centers[:, None, None, None, 0]
+        self.ciy = self.centers[:, None, None, None, 1]
+        self.cjx = self.centers[None, :, None, None, 0]
+        self.cjy = self.centers[None, :, None, None, 1]
+        self.ri4 = self.radii[:, None, None, None]
+        self.rj4 = self.radii[None, :, None, None]
+        self.radii4 = self.radii[:, None, None, None]
+        self.not_self = ~np.eye(M, dtype=bool)[:, :, None, None]
+        self.half_pi_sigma = _SIGNS * _HALF_PI
+        self.sigma4 = _SIGNS[None, :, None, None]
+        self.arr_th = np.zeros((M, 2, self.A))
+        self.dep_th = np.zeros((M, 2, self.A))
+        self.line_out = np.zeros((M, 2, self.A))
+        self.arr_init = np.full((M, 2, self.A), np.inf)
+        self.arr_init[K, :, 0] = 0.0  # the start pose, either turning direction
 
 
-@lru_cache(maxsize=64)
-def _circle_layout(K: int) -> _CircleLayout:
-    not_self = ~np.eye(K, dtype=bool)[:, None, :, None]
-    return _CircleLayout(
-        A=1 + 2 * K,
-        not_self=not_self,
-        half_pi_sigma=(_SIGNS * _HALF_PI)[None, :],
-        sigma4=_SIGNS[None, :, None, None],
-    )
+class _LazyEdges:
+    """Straight graph edges, materialised only when :attr:`Path.edges` is read."""
+
+    def __init__(self, raw: tuple | np.ndarray | None) -> None:
+        self.raw = raw
+
+    def __call__(self) -> np.ndarray:
+        if self.raw is None:
+            return np.zeros((0, 2, 2))
+        if isinstance(self.raw, np.ndarray):
+            return self.raw
+        p1x, p1y, p2x, p2y, usable, K = self.raw
+        # One copy per undirected line: i < j, and one label of each zero-radius end.
+        m = usable & np.triu(np.ones(usable.shape[:2], dtype=bool), 1)[:, :, None, None]
+        m[K:, :, 1, :] = False
+        m[:, K:, :, 1] = False
+        out = np.empty((int(m.sum()), 2, 2))
+        out[:, 0, 0], out[:, 0, 1] = p1x[m], p1y[m]
+        out[:, 1, 0], out[:, 1, 1] = p2x[m], p2y[m]
+        return out
