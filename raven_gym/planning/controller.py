@@ -4,13 +4,23 @@ Every control tick (DESIGN §1)::
 
     path      = planner.plan(state, goal, centers, radii)           # DAVG, radii R_j per obstacle
     reference = build_reference(path, state, goal, ref_cfg, N, dt)   # starts at the projection
-    result    = mpc.solve(state, reference, centers, path.radii, u_prev)
+    result    = mpc.solve(state, reference, centers, mpc_radii, u_prev)  # see collision_radii
     u_prev    = result.command
 
-The MPC's collision radii are ``path.radii``, the radii the planner actually used (an obstacle
-shrunk because the robot or the goal lies inside it keeps that smaller radius in the MPC, so
-the two layers never disagree about what is free). Nothing here raises for a runtime failure:
-planner and MPC report through ``info["plan_status"]`` and ``info["mpc_status"]``.
+Collision radii of the MPC (``collision_radii``, reported as ``info["mpc_radii"]``):
+
+* ``"requested"`` (default): the radii passed in, except for an obstacle whose circle contains
+  the goal, which keeps the planner's shrunk radius (else the goal would be unreachable).
+* ``"planner"``: ``path.radii``, the radii the planner used after shrinking (DESIGN §3's
+  wording).
+
+Why the default differs from the planner's radii: when the robot slips slightly inside a circle
+(locomotion lag, delay, noise), the planner shrinks that obstacle to just exclude the robot;
+an MPC constrained by the shrunk radius has no reason to move back out, and as this repeats
+every tick the penetration ratchets up (measured: up to 0.11 m in random scenes with the
+kinematic T1 model, against <= 0.04 m with the requested radii, whose violated half-planes
+push the robot back out through the slack penalty). Nothing here raises for a runtime
+failure: planner and MPC report through ``info["plan_status"]`` and ``info["mpc_status"]``.
 
 The paper's MPC baseline is this controller with every radius fixed at 1.0 m:
 :meth:`DavgCfMpcController.baseline` builds it, and its :meth:`~DavgCfMpcController.command`
@@ -23,13 +33,16 @@ from typing import Any
 
 import numpy as np
 
-from raven_gym._validation import require_array, require_int, require_positive
+from raven_gym._validation import require_array, require_choice, require_int, require_positive
 from raven_gym.config import MpcConfig, ReferenceConfig
 from raven_gym.planning.mpc import CfMpc, MpcResult
 from raven_gym.planning.reference import Reference, build_reference
 from raven_gym.planning.visibility_graph import Path, VisibilityGraphPlanner
 
-__all__ = ["DavgCfMpcController"]
+__all__ = ["COLLISION_RADII", "DavgCfMpcController"]
+
+#: Choices of ``DavgCfMpcController(collision_radii=...)``.
+COLLISION_RADII = ("requested", "planner")
 
 
 class DavgCfMpcController:
@@ -44,6 +57,8 @@ class DavgCfMpcController:
         ctrl_dt: control tick [s].
         fixed_radius: if set, the radius [m] of every obstacle when :meth:`command` gets
             ``radii=None`` (the MPC baseline uses 1.0 m).
+        collision_radii: which radii the MPC's half-planes use, ``"requested"`` (default) or
+            ``"planner"`` (see the module docstring).
 
     Raises:
         ValueError: on an inconsistent ``mpc`` or a bad argument.
@@ -57,6 +72,7 @@ class DavgCfMpcController:
         num_obstacles: int = 3,
         ctrl_dt: float = 0.02,
         fixed_radius: float | None = None,
+        collision_radii: str = "requested",
     ) -> None:
         self.num_obstacles = require_int("num_obstacles", num_obstacles, minimum=0)
         self.ctrl_dt = require_positive("ctrl_dt", ctrl_dt)
@@ -80,6 +96,7 @@ class DavgCfMpcController:
             )
         self.fixed_radius = None if fixed_radius is None else require_positive(
             "fixed_radius", fixed_radius)
+        self.collision_radii = require_choice("collision_radii", collision_radii, COLLISION_RADII)
         self._u_prev = np.zeros(3)
 
     @classmethod
@@ -121,7 +138,8 @@ class DavgCfMpcController:
             ``info`` with ``plan_status`` (str), ``mpc_status`` (str), ``path``
             (:class:`~raven_gym.planning.visibility_graph.Path`), ``reference``
             (:class:`~raven_gym.planning.reference.Reference`) and ``mpc``
-            (:class:`~raven_gym.planning.mpc.MpcResult`). No timings (determinism).
+            (:class:`~raven_gym.planning.mpc.MpcResult`), ``mpc_radii`` (K,) the collision
+            radii the MPC used. No timings (determinism).
 
         Raises:
             ValueError: wrong shape or non-finite input, or ``radii=None`` without
@@ -146,7 +164,12 @@ class DavgCfMpcController:
         reference: Reference = build_reference(
             path, state, goal, self.reference_config, self.mpc.horizon, self.mpc.dt
         )
-        result: MpcResult = self.mpc.solve(state, reference, centers, path.radii, self._u_prev)
+        if self.collision_radii == "planner" or n_k == 0:
+            mpc_radii = np.array(path.radii, dtype=np.float64)
+        else:
+            goal_inside = np.hypot(centers[:, 0] - goal[0], centers[:, 1] - goal[1]) < radii
+            mpc_radii = np.where(goal_inside, path.radii, radii)
+        result: MpcResult = self.mpc.solve(state, reference, centers, mpc_radii, self._u_prev)
         command = result.command.copy()
         self._u_prev = command.copy()
         info = {
@@ -155,5 +178,6 @@ class DavgCfMpcController:
             "path": path,
             "reference": reference,
             "mpc": result,
+            "mpc_radii": mpc_radii,
         }
         return command, info

@@ -335,8 +335,7 @@ class CfMpc:
         self._rate_lim = np.vstack([self._du_first, np.tile(self._du_step, (n_h - 1, 1))])
         k = np.arange(n_h)
         # Cumulative turn the heading can make by step k (k = 0..N-1), for psi_bar.
-        self._turn_lo = config.u_min[2] * dt * k
-        self._turn_hi = config.u_max[2] * dt * k
+        self._t_steps = dt * k  # (N,) times of the steps whose rotation is linearised
 
         # Cost weights (OSQP's 1/2 z'Pz convention: P = 2 * weight).
         stage = np.array([config.q_pos, config.q_pos, config.q_psi])
@@ -554,7 +553,8 @@ class CfMpc:
         # A previous command outside the box would make box and first-move bound infeasible.
         u_prev = np.minimum(np.maximum(u_prev, self._u_min), self._u_max)
 
-        psi_bar = np.minimum(np.maximum(rel[:-1, 2], self._turn_lo), self._turn_hi)
+        lo_turn, hi_turn = self._turn_envelope(float(u_prev[2]))
+        psi_bar = np.minimum(np.maximum(rel[:-1, 2], lo_turn), hi_turn)
         psi_bar += psi0
         cos, sin = np.cos(psi_bar), np.sin(psi_bar)
 
@@ -691,6 +691,26 @@ class CfMpc:
         return np.array(sol.x, dtype=np.float64), "solved", "found", iters
 
     # ------------------------------------------------------------------------------ plans
+
+    def _turn_envelope(self, w0: float) -> tuple[np.ndarray, np.ndarray]:
+        """(N,) least and greatest heading change [rad] reachable by ``t_k = k dt``.
+
+        The yaw rate starts at the previous command ``w0`` and moves at most ``a = du_max[2]``
+        per second towards ``w_min`` or ``w_max`` (ramp, then cruise), so the nominal heading
+        respects both the rate bound and the yaw-acceleration bound of the QP.
+        """
+        a = self.config.du_max[2]
+        w_lo, w_hi = self.config.u_min[2], self.config.u_max[2]
+        t = self._t_steps
+        t_up = max((w_hi - w0) / a, 0.0)
+        t_dn = max((w0 - w_lo) / a, 0.0)
+        ramp_up = t * (w0 + 0.5 * a * t)
+        ramp_dn = t * (w0 - 0.5 * a * t)
+        cruise_up = t_up * (w0 + 0.5 * a * t_up) + w_hi * (t - t_up)
+        cruise_dn = t_dn * (w0 - 0.5 * a * t_dn) + w_lo * (t - t_dn)
+        hi = np.where(t <= t_up, ramp_up, cruise_up)
+        lo = np.where(t <= t_dn, ramp_dn, cruise_dn)
+        return lo, hi
 
     def _project(self, inputs: np.ndarray, u_prev: np.ndarray) -> np.ndarray:
         """Make ``inputs`` (N, 3) satisfy the input box and the rate bounds exactly.
