@@ -84,29 +84,30 @@ def make_method(name: str, args: EvalArgs) -> FixedRadiusMpc:
 
 
 def plot_trajectories(traces: dict[str, list[dict]], png: str) -> None:
-    """Top-down plot: keep-out, physical and (last) inflation circles, the true trajectories."""
+    """Top-down plot, one panel per (recorded episode, column): keep-out circles (r_pen),
+    physical obstacle radii, the first plan, the true trajectory, start and goal poses."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     columns = list(traces)
-    fig, axes = plt.subplots(1, len(columns), figsize=(5.2 * len(columns), 4.6), squeeze=False)
-    for ax, col in zip(axes[0], columns):
-        first = traces[col][0]
-        for c in first["centers"]:
-            ax.add_patch(plt.Circle(c, first["r_pen"], color="tab:red", alpha=0.12))
-            ax.add_patch(plt.Circle(c, first["r_pen"], color="tab:red", fill=False, lw=1.2))
-            ax.add_patch(plt.Circle(c, first["r_phys"], color="pink", alpha=0.8))
-            ax.plot(*c, "r.", ms=6)
-        for i, tr in enumerate(traces[col]):
-            xy = np.asarray(tr["xy"])
-            ok = (
-                "success"
-                if tr["metrics"].success
-                else ("fall" if tr["metrics"].fell else "timeout")
-            )
-            ax.plot(xy[:, 0], xy[:, 1], lw=1.8, label=f"ep {tr['episode']} ({ok})")
+    n_rows = max(len(v) for v in traces.values())
+    fig, axes = plt.subplots(
+        n_rows, len(columns), figsize=(5.0 * len(columns), 3.9 * n_rows), squeeze=False
+    )
+    for j, col in enumerate(columns):
+        for i in range(n_rows):
+            ax = axes[i][j]
+            if i >= len(traces[col]):
+                ax.axis("off")
+                continue
+            tr = traces[col][i]
+            for c in tr["centers"]:
+                ax.add_patch(plt.Circle(c, tr["r_pen"], color="tab:red", alpha=0.10))
+                ax.add_patch(plt.Circle(c, tr["r_pen"], color="tab:red", fill=False, lw=1.0))
+                ax.add_patch(plt.Circle(c, tr["r_phys"], color="pink", alpha=0.9))
+                ax.plot(*c, "r.", ms=5)
             if tr.get("path") is not None:
                 ax.plot(
                     tr["path"][:, 0],
@@ -114,10 +115,14 @@ def plot_trajectories(traces: dict[str, list[dict]], png: str) -> None:
                     "--",
                     color="tab:orange",
                     lw=1.0,
-                    label="initial plan" if i == 0 else None,
+                    label="first plan",
                 )
+            xy = np.asarray(tr["xy"])
+            m = tr["metrics"]
+            outcome = "success" if m.success else ("fall" if m.fell else "timeout")
+            ax.plot(xy[:, 0], xy[:, 1], color="tab:blue", lw=1.8, label="robot (true)")
             for pose, color in ((tr["start"], "tab:blue"), (tr["goal"], "tab:green")):
-                ax.plot(pose[0], pose[1], "o", color=color, ms=7)
+                ax.plot(pose[0], pose[1], "o", color=color, ms=6)
                 ax.arrow(
                     pose[0],
                     pose[1],
@@ -128,18 +133,19 @@ def plot_trajectories(traces: dict[str, list[dict]], png: str) -> None:
                     head_width=0.12,
                     length_includes_head=True,
                 )
-            if len(traces[col]) > 1 and i > 0:
-                # Different episodes have different obstacles: only the first is drawn.
-                pass
-        ax.set_aspect("equal")
-        ax.set_title(col, fontsize=10)
-        ax.grid(alpha=0.3)
-        ax.set_xlabel("x [m]")
-        ax.set_ylabel("y [m]")
-        ax.legend(fontsize=7, loc="best")
+            ax.set_aspect("equal")
+            ax.set_title(
+                f"{col}, seed {tr['episode']}: {outcome}, L = {m.path_length:.2f} m, "
+                f"max pen. {m.max_penetration:.3f} m",
+                fontsize=8,
+            )
+            ax.grid(alpha=0.3)
+            ax.set_xlabel("x [m]")
+            ax.set_ylabel("y [m]")
+            ax.legend(fontsize=7, loc="best")
     fig.tight_layout()
     Path(png).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(png, dpi=120)
+    fig.savefig(png, dpi=110)
     plt.close(fig)
 
 

@@ -145,8 +145,9 @@ def test_direct_reward_terms_hand_computed() -> None:
     prev_cmd = np.zeros(3)
     p_prev = env.unwrapped.pose
     for a in ([1.0, 0.0, 0.0], [0.5, -1.0, 0.4], [-0.2, 0.3, -1.0]):
-        _, reward, *_, info = env.step(np.array(a, dtype=np.float32))
-        a = np.array(a)
+        a = np.array(a, dtype=np.float32)
+        _, reward, *_, info = env.step(a)
+        a = a.astype(np.float64)  # the env sees the float32 value
         cmd = np.where(a >= 0, a * [1.0, 0.5, 1.0], -a * [-0.5, -0.5, -1.0])
         np.testing.assert_allclose(info["command"], cmd, atol=1e-7)
         p = info["pose"]
