@@ -257,3 +257,24 @@ def test_regular_polygon_circumscribes_the_disc(sides: int) -> None:
     assert np.allclose(h - np.einsum("kns,ks->kn", n, c), r[:, None])
     with pytest.raises(ValueError, match="sides"):
         gm.regular_polygon(c, r, 2)
+
+
+def test_fast_variants_match_the_general_tests() -> None:
+    rng = _rng(8)
+    a, b = rng.uniform(-3, 3, (2, 500, 2))
+    c = rng.uniform(-2, 2, (4, 2))
+    r = rng.uniform(0.3, 1.2, 4)
+    want = gm.segment_enters_disc(a[:, None], b[:, None], c, r).any(axis=1)
+    got = gm.segments_enter_any_disc(a[:, 0], a[:, 1], b[:, 0], b[:, 1], c, r)
+    np.testing.assert_array_equal(got, want)
+    verts = gm.regular_polygon(c, r, 6)
+    n, h = gm.polygon_halfplanes(verts)
+    want = gm.segment_enters_polygon(a[:, None], b[:, None], n, h)
+    # Include exact polygon edges and vertex-to-vertex diagonals.
+    v = verts.reshape(-1, 2)
+    a2 = np.concatenate((a, v, v))
+    b2 = np.concatenate((b, np.roll(verts, -1, axis=1).reshape(-1, 2), np.roll(v, 7, axis=0)))
+    want = gm.segment_enters_polygon(a2[:, None], b2[:, None], n, h)
+    got = gm.segments_enter_polygons_shared_normals(a2, b2, n[0], h)
+    np.testing.assert_array_equal(got, want)
+    assert 0.1 < want.mean() < 0.9

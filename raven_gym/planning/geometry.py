@@ -56,6 +56,7 @@ __all__ = [
     "segment_enters_disc",
     "segment_enters_polygon",
     "segments_enter_any_disc",
+    "segments_enter_polygons_shared_normals",
     "tangent_angles",
     "tangent_points",
     "unit",
@@ -523,3 +524,32 @@ def segments_enter_any_disc(
     apy -= t * aby
     rr = np.maximum(np.asarray(radii, dtype=np.float64) - tol, 0.0)
     return (apx * apx + apy * apy < rr * rr).any(axis=1)
+
+
+def segments_enter_polygons_shared_normals(
+    a: ArrayLike, b: ArrayLike, normals: ArrayLike, offsets: ArrayLike, tol: float = GEOM_TOL
+) -> BoolArray:
+    """:func:`segment_enters_polygon` for ``P`` segments against ``K`` convex polygons that
+    share their edge normals (regular polygons of one orientation), all pairs at once.
+
+    With ``N`` the ``(n, 2)`` shared unit normals, ``n_k·x(t) - h_k`` is affine in ``t``:
+    ``f0 + t·df`` with ``f0 = (a N^T) - h`` ``(P, K, n)`` and ``df = (b - a) N^T`` ``(P, 1, n)``,
+    so two small matrix products replace the per-polygon dot products.
+
+    Args:
+        a, b: ``(P, 2)`` [m]; normals ``(n, 2)``; offsets ``(K, n)`` [m].
+
+    Returns:
+        ``(P, K)`` bool.
+    """
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    nt = np.asarray(normals, dtype=np.float64).T
+    f0 = (a @ nt)[:, None, :] - (np.asarray(offsets, dtype=np.float64) - tol)[None]
+    df = ((b - a) @ nt)[:, None, :]
+    flat = df == 0.0
+    t = -f0 / np.where(flat, 1.0, df)
+    t_hi = np.where(df > 0.0, t, np.inf).min(axis=2)
+    t_lo = np.where(df < 0.0, t, -np.inf).max(axis=2)
+    never = (flat & (f0 >= 0.0)).any(axis=2)
+    return (np.maximum(t_lo, 0.0) < np.minimum(t_hi, 1.0)) & ~never

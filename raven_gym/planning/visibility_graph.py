@@ -73,6 +73,7 @@ from raven_gym.planning.geometry import (
     segment_enters_disc,
     segment_enters_polygon,
     segments_enter_any_disc,
+    segments_enter_polygons_shared_normals,
     wrap_angle,
 )
 
@@ -725,11 +726,9 @@ class VisibilityGraphPlanner:
         N = nodes.shape[0]
         offsets = c @ self._normals.T + r[:, None]  # (K, n)
         iu, ju = np.triu_indices(N, k=1)
-        blocked = np.any(
-            segment_enters_polygon(nodes[iu][:, None], nodes[ju][:, None], self._normals,
-                                   offsets),
-            axis=1,
-        )
+        blocked = segments_enter_polygons_shared_normals(
+            nodes[iu], nodes[ju], self._normals, offsets
+        ).any(axis=1)
         iu, ju = iu[~blocked], ju[~blocked]
         edges = np.stack((nodes[iu], nodes[ju]), axis=1)
         # Directed edges, none into the start nor out of the goal.
