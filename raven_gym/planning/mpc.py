@@ -702,14 +702,11 @@ class CfMpc:
         a = self.config.du_max[2]
         w_lo, w_hi = self.config.u_min[2], self.config.u_max[2]
         t = self._t_steps
-        t_up = max((w_hi - w0) / a, 0.0)
-        t_dn = max((w0 - w_lo) / a, 0.0)
-        ramp_up = t * (w0 + 0.5 * a * t)
-        ramp_dn = t * (w0 - 0.5 * a * t)
-        cruise_up = t_up * (w0 + 0.5 * a * t_up) + w_hi * (t - t_up)
-        cruise_dn = t_dn * (w0 - 0.5 * a * t_dn) + w_lo * (t - t_dn)
-        hi = np.where(t <= t_up, ramp_up, cruise_up)
-        lo = np.where(t <= t_dn, ramp_dn, cruise_dn)
+        # Ramp for tm = min(t, t_ramp), then cruise at the bound for the rest of t.
+        tm = np.minimum(t, max((w_hi - w0) / a, 0.0))
+        hi = tm * (w0 + 0.5 * a * tm) + w_hi * (t - tm)
+        tm = np.minimum(t, max((w0 - w_lo) / a, 0.0))
+        lo = tm * (w0 - 0.5 * a * tm) + w_lo * (t - tm)
         return lo, hi
 
     def _project(self, inputs: np.ndarray, u_prev: np.ndarray) -> np.ndarray:
