@@ -142,6 +142,8 @@ class NavigationEnv(gym.Env):
 
         # Episode state (set in reset).
         self.scenario: Scenario | None = None
+        self._centers_list: list[tuple[float, float]] = []
+        self._dists: list[float] = []  # true distance to each obstacle centre [m]
         self._pose = np.zeros(3)
         self._estimate_pose = np.zeros(3)
         self._estimate_centers = np.zeros((k, 2))
@@ -217,6 +219,9 @@ class NavigationEnv(gym.Env):
         self.locomotion.reset(sc.start, np.random.default_rng(int(s_loco)))
         self.estimator.reset(np.random.default_rng(int(s_est)))
         self._pose = self.locomotion.base_pose()
+        self._centers_list = [tuple(c) for c in sc.centers.tolist()]
+        x, y = float(self._pose[0]), float(self._pose[1])
+        self._dists = [math.hypot(cx - x, cy - y) for cx, cy in self._centers_list]
         self._measure()
         self._tracker.reset(self._pose, sc.centers)
         self._prev_command = np.zeros(3)
@@ -245,6 +250,7 @@ class NavigationEnv(gym.Env):
 
         prev_pose = self._pose
         centers = self.scenario.centers
+        r_pen = self.task.r_pen
         self._acc.clear()
         self._prev_command = self._command
         terminated = False
@@ -255,10 +261,11 @@ class NavigationEnv(gym.Env):
             self.locomotion.step()
             self._ticks += 1
             pose = self.locomotion.base_pose()
-            step_len = math.hypot(pose[0] - self._pose[0], pose[1] - self._pose[1])
+            x, y = float(pose[0]), float(pose[1])
+            step_len = math.hypot(x - self._pose[0], y - self._pose[1])
             self._pose = pose
-            dist = np.linalg.norm(centers - pose[:2], axis=1)
-            self._acc.add(step_len, dist, self.task.r_pen)
+            self._dists = [math.hypot(cx - x, cy - y) for cx, cy in self._centers_list]
+            self._acc.add(step_len, self._dists, r_pen)
             self._tracker.update(pose, centers, self._ticks * self.ctrl_dt)
             self._measure()
             self._fell = bool(self.locomotion.fallen)
@@ -288,35 +295,23 @@ class NavigationEnv(gym.Env):
         )
 
     def _observation(self) -> Any:
-        d = self.obs_dim
         goal = self.scenario.goal
         prev_action = self._prev_action()
+        actor = nav_features(
+            self._estimate_pose, goal, self._estimate_centers, self._command, prev_action
+        )
         if not self.privileged_obs:
-            out = np.empty(d, dtype=np.float32)
-            return nav_features(
-                out, self._estimate_pose, goal, self._estimate_centers, self._command, prev_action
-            )
-        critic = np.empty(2 * d, dtype=np.float32)
-        nav_features(
-            critic[:d],
-            self._estimate_pose,
-            goal,
-            self._estimate_centers,
-            self._command,
-            prev_action,
-        )
-        nav_features(
-            critic[d:], self._pose, goal, self.scenario.centers, self._command, prev_action
-        )
-        return {"actor": critic[:d].copy(), "critic": critic}
+            return np.array(actor, dtype=np.float32)
+        clean = nav_features(self._pose, goal, self.scenario.centers, self._command, prev_action)
+        critic = np.array(actor + clean, dtype=np.float32)
+        return {"actor": critic[: self.obs_dim].copy(), "critic": critic}
 
     def _info(self) -> dict[str, Any]:
         p = self._pose
-        centers = self.scenario.centers
-        if centers.shape[0]:
-            dist = np.linalg.norm(centers - p[:2], axis=1)
-            penetration = float(max(0.0, np.max(self.task.r_pen - dist)))
-            clearance = float(np.min(dist) - self.task.r_pen)
+        if self._dists:
+            d_min = min(self._dists)
+            penetration = max(0.0, self.task.r_pen - d_min)
+            clearance = d_min - self.task.r_pen
         else:
             penetration, clearance = 0.0, math.inf
         info: dict[str, Any] = {

@@ -37,46 +37,39 @@ def nav_obs_dim(num_obstacles: int, meta: bool) -> int:
 
 
 def nav_features(
-    out: np.ndarray,
     pose: np.ndarray,
     goal: np.ndarray,
     centers: np.ndarray,
     prev_command: np.ndarray,
     prev_action: np.ndarray | None = None,
-) -> np.ndarray:
-    """Fill ``out`` (float32, length ``nav_obs_dim``) with the observation vector; return it.
+) -> list[float]:
+    """The observation vector (length ``nav_obs_dim``) as a list of floats.
 
     Args:
-        out: destination array of shape (15 + 4K,) or (15 + 5K,).
         pose: (3,) robot pose (x [m], y [m], psi [rad]).
         goal: (3,) goal pose.
         centers: (K, 2) obstacle centres [m].
         prev_command: (3,) previous velocity command (vx, vy, wz).
         prev_action: (K,) previous meta action, RavenMeta only.
     """
-    x, y, psi = float(pose[0]), float(pose[1]), float(pose[2])
+    # Plain floats: with K ~ 3 this is several times faster than numpy's per-call overhead.
+    x, y, psi = pose.tolist()
     c, s = math.cos(psi), math.sin(psi)
-    gx, gy, gpsi = float(goal[0]), float(goal[1]), float(goal[2])
+    gx, gy, gpsi = goal.tolist()
     dx, dy = gx - x, gy - y
     dpsi = gpsi - psi
-    k = centers.shape[0]
-    out[0:12] = (
+    v = [
         x, y, s, c,
         gx, gy, math.sin(gpsi), math.cos(gpsi),
         c * dx + s * dy, -s * dx + c * dy, math.sin(dpsi), math.cos(dpsi),
-    )  # fmt: skip
-    i = 12
-    if k:
-        out[i : i + 2 * k] = centers.reshape(-1)
-        i += 2 * k
-        rel = centers - (x, y)
-        body = np.empty((k, 2))
-        body[:, 0] = c * rel[:, 0] + s * rel[:, 1]
-        body[:, 1] = -s * rel[:, 0] + c * rel[:, 1]
-        out[i : i + 2 * k] = body.reshape(-1)
-        i += 2 * k
-    out[i : i + 3] = prev_command
-    i += 3
+    ]  # fmt: skip
+    flat = centers.ravel().tolist()
+    v += flat
+    for i in range(0, len(flat), 2):
+        ox, oy = flat[i] - x, flat[i + 1] - y
+        v.append(c * ox + s * oy)
+        v.append(-s * ox + c * oy)
+    v += prev_command.tolist()
     if prev_action is not None:
-        out[i : i + k] = prev_action
-    return out
+        v += prev_action.tolist()
+    return v

@@ -41,14 +41,14 @@ class StepAccumulator:
         self.collision = 0.0
         self.penetration = 0.0
 
-    def add(self, step_length: float, distances: np.ndarray, r_pen: float) -> None:
-        """Add one tick: ``distances`` (K,) from the robot to each obstacle centre."""
+    def add(self, step_length: float, distances: list[float], r_pen: float) -> None:
+        """Add one tick: ``distances`` (K floats) from the robot to each obstacle centre."""
         self.ticks += 1
         self.path += step_length
-        if distances.size:
-            inside = r_pen - distances
-            self.collision += float(np.count_nonzero(inside > 0.0))
-            self.penetration += float(np.sum(np.maximum(inside, 0.0)))
+        for d in distances:
+            if d < r_pen:
+                self.collision += 1.0
+                self.penetration += r_pen - d
 
 
 def raven_reward(
@@ -98,20 +98,23 @@ def direct_nav_reward(
         + s_fall 1{fall}
     ``p_{t-1}`` is the position at the start of the environment step.
     """
-    to_goal = goal[:2] - pose[:2]
-    d = math.hypot(float(to_goal[0]), float(to_goal[1]))
-    d_prev = math.hypot(float(goal[0] - prev_pose[0]), float(goal[1] - prev_pose[1]))
-    yaw_err = abs((float(pose[2]) - float(goal[2]) + math.pi) % (2.0 * math.pi) - math.pi)
-    step = pose[:2] - prev_pose[:2]
-    forward = float(step @ to_goal) / d if d > 1e-9 else 0.0
-    du = command - prev_command
+    x, y, psi = pose.tolist()
+    px, py = float(prev_pose[0]), float(prev_pose[1])
+    gx, gy, gpsi = goal.tolist()
+    tx, ty = gx - x, gy - y
+    d = math.hypot(tx, ty)
+    d_prev = math.hypot(gx - px, gy - py)
+    yaw_err = abs((psi - gpsi + math.pi) % (2.0 * math.pi) - math.pi)
+    forward = ((x - px) * tx + (y - py) * ty) / d if d > 1e-9 else 0.0
+    du = (command - prev_command).tolist()
+    smooth = du[0] * du[0] + du[1] * du[1] + du[2] * du[2]
     terms = {
         "reward_position": w.position * d,
         "reward_yaw": w.yaw * yaw_err,
         "reward_collision": w.collision * acc.collision,
         "reward_penetration": w.penetration * acc.penetration,
         "reward_progress": w.progress * (d_prev - d),
-        "reward_smoothness": w.smoothness * float(du @ du),
+        "reward_smoothness": w.smoothness * smooth,
         "reward_forward": w.forward * forward,
         "reward_time": w.time * acc.ticks,
         "reward_success": w.success if success else 0.0,
