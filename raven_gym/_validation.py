@@ -91,7 +91,7 @@ def require_array(
 
 
 def require_range(name: str, value: Any, *, non_negative: bool = True) -> tuple[float, float]:
-    """A scalar ``v`` (meaning the fixed range ``(v, v)``) or a ``(low, high)`` pair, low <= high."""
+    """A scalar ``v`` (the fixed range ``(v, v)``) or a ``(low, high)`` pair with low <= high."""
     if np.ndim(value) == 0:
         v = require_finite_scalar(name, value)
         low = high = v
