@@ -53,8 +53,12 @@ relaxed problem, hence optimal for the full one: the answer (cost) never changes
 
 from __future__ import annotations
 
+import heapq
+import math
+from bisect import bisect_right
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cached_property, partial
 from typing import Any
 
 import numpy as np
@@ -91,6 +95,9 @@ PATH_STATUSES = ("ok", "start_inside", "goal_inside", "start_goal_inside", "no_p
 _SIGNS = np.array([1.0, -1.0])  # direction index 0 = CCW (+1), 1 = CW (-1)
 _HALF_PI = 0.5 * np.pi
 _MIN_SEGMENT = 1e-12  # [m] segments shorter than this are dropped from a path
+#: Circle mode uses the Python-float search up to this K (measured crossover, see
+#: benchmarks/bench_planning.py); above it the vectorised Bellman–Ford.
+_FAST_MAX_K = 12
 
 
 # ---------------------------------------------------------------------------------------------
@@ -108,12 +115,12 @@ class LineSegment:
     @property
     def length(self) -> float:
         """Length [m]."""
-        return float(np.hypot(self.end[0] - self.start[0], self.end[1] - self.start[1]))
+        return math.hypot(self.end[0] - self.start[0], self.end[1] - self.start[1])
 
     @property
     def heading(self) -> float:
         """Direction of travel [rad]."""
-        return float(np.arctan2(self.end[1] - self.start[1], self.end[0] - self.start[0]))
+        return math.atan2(self.end[1] - self.start[1], self.end[0] - self.start[0])
 
 
 @dataclass(frozen=True)
@@ -147,15 +154,15 @@ class ArcSegment:
     @property
     def start(self) -> tuple[float, float]:
         return (
-            self.center[0] + self.radius * float(np.cos(self.theta0)),
-            self.center[1] + self.radius * float(np.sin(self.theta0)),
+            self.center[0] + self.radius * math.cos(self.theta0),
+            self.center[1] + self.radius * math.sin(self.theta0),
         )
 
     @property
     def end(self) -> tuple[float, float]:
         return (
-            self.center[0] + self.radius * float(np.cos(self.theta1)),
-            self.center[1] + self.radius * float(np.sin(self.theta1)),
+            self.center[0] + self.radius * math.cos(self.theta1),
+            self.center[1] + self.radius * math.sin(self.theta1),
         )
 
 
@@ -165,6 +172,18 @@ Segment = LineSegment | ArcSegment
 def _readonly(a: np.ndarray) -> np.ndarray:
     a.setflags(write=False)
     return a
+
+
+# Per-segment row of the pure-Python table (see Path._rows): a line is
+# (False, x0, y0, dx, dy, L, 0, 0, 0, 0, heading) with unit direction (dx, dy); an arc is
+# (True, cx, cy, 0, 0, L, r, θ0, sign, |sweep|, 0).
+_Row = tuple[bool, float, float, float, float, float, float, float, float, float, float]
+
+#: Up to this many samples (and segments, for ``project``) ``Path`` works on Python floats;
+#: above it the vectorised numpy code is cheaper (numpy's per-call overhead, ~1 µs per
+#: operation, is paid once per call instead of once per element).
+_PY_SAMPLE_MAX = 48
+_PY_PROJECT_MAX_SEGMENTS = 24
 
 
 @dataclass(frozen=True, eq=False)
@@ -187,6 +206,11 @@ class Path:
         edges: ``(E, 2, 2)`` the straight edges of the (last) visibility graph searched, for
             visualisation [m].
         start, goal: ``(3,)`` the poses ``(x, y, ψ)`` the path was planned for.
+
+    ``sample`` and ``project`` run every control tick (``reference.py``); for the handful of
+    segments of a typical path they work on Python floats (tables built lazily, once per
+    path), switching to vectorised numpy for many samples or segments. Both give the same
+    numbers up to rounding.
     """
 
     status: str
@@ -200,45 +224,54 @@ class Path:
     goal: np.ndarray
     # The graph's edges, an (E, 2, 2) array or a callable producing it (read via .edges).
     _edges: Any = field(default=None, repr=False)
-    # Packed per-segment arrays for vectorised sampling/projection (n = len(segments)).
-    _is_arc: np.ndarray = field(init=False, repr=False)  # (n,) bool
-    _s0: np.ndarray = field(init=False, repr=False)  # (n,) arc length at segment start [m]
-    _p0: np.ndarray = field(init=False, repr=False)  # (n, 2) line start / arc centre [m]
-    _dir: np.ndarray = field(init=False, repr=False)  # (n, 2) line unit direction
-    _geo: np.ndarray = field(init=False, repr=False)  # (n, 4) arc radius, θ0, sign, |sweep|
-    _len: np.ndarray = field(init=False, repr=False)  # (n,) segment lengths [m]
 
     def __post_init__(self) -> None:
-        n = len(self.segments)
-        # One row per segment: line (x0, y0, dx, dy, L, 0, 0, 0) with unit direction (dx, dy);
-        # arc (cx, cy, 0, 0, L, r, θ0, sign) with |sweep| = L / r.
-        rows = []
-        for seg in self.segments:
-            if isinstance(seg, ArcSegment):
-                rows.append((seg.center[0], seg.center[1], 0.0, 0.0, seg.length, seg.radius,
-                             seg.theta0, 1.0 if seg.sweep >= 0.0 else -1.0, abs(seg.sweep)))
-            else:
-                L = seg.length
-                rows.append((seg.start[0], seg.start[1], (seg.end[0] - seg.start[0]) / L,
-                             (seg.end[1] - seg.start[1]) / L, L, 0.0, 0.0, 0.0, 0.0))
-        table = np.array(rows, dtype=np.float64).reshape(n, 9)
-        is_arc = table[:, 5] > 0.0
-        p0 = table[:, 0:2]
-        direction = table[:, 2:4]
-        lengths = table[:, 4]
-        geo = table[:, 5:9]
-        s0 = np.zeros(n)
-        if n > 1:
-            np.cumsum(lengths[:-1], out=s0[1:])
-        for name, value in (
-            ("_is_arc", is_arc), ("_s0", s0), ("_p0", p0), ("_dir", direction), ("_geo", geo),
-            ("_len", lengths),
-        ):
-            object.__setattr__(self, name, _readonly(value))
         for name in ("waypoints", "radii", "start", "goal"):
             value = getattr(self, name)
             if isinstance(value, np.ndarray) and value.flags.writeable:
                 value.setflags(write=False)
+
+    # -- lazily built segment tables (cached_property writes the instance __dict__ directly,
+    # -- which a frozen dataclass allows)
+
+    @cached_property
+    def _rows(self) -> tuple[tuple[_Row, ...], tuple[float, ...]]:
+        """Per-segment rows (see ``_Row``) and the arc length at each segment start [m]."""
+        rows: list[_Row] = []
+        s0: list[float] = []
+        acc = 0.0
+        for seg in self.segments:
+            s0.append(acc)
+            if isinstance(seg, ArcSegment):
+                L = seg.length
+                rows.append((True, seg.center[0], seg.center[1], 0.0, 0.0, L, seg.radius,
+                             seg.theta0, 1.0 if seg.sweep >= 0.0 else -1.0, abs(seg.sweep), 0.0))
+            else:
+                (x0, y0), (x1, y1) = seg.start, seg.end
+                L = seg.length
+                inv = 1.0 / L if L > 0.0 else 0.0
+                dx, dy = (x1 - x0) * inv, (y1 - y0) * inv
+                rows.append((False, x0, y0, dx, dy, L, 0.0, 0.0, 0.0, 0.0, math.atan2(dy, dx)))
+            acc += L
+        return tuple(rows), tuple(s0)
+
+    @cached_property
+    def _arrays(self) -> dict[str, np.ndarray]:
+        """The rows as numpy arrays for the vectorised code paths (``n`` segments):
+        ``is_arc`` (n,), ``s0`` (n,) [m], ``p0`` (n, 2) line start / arc centre [m], ``dir``
+        (n, 2) line unit direction, ``geo`` (n, 4) arc radius, θ0, sign, |sweep|, ``len``
+        (n,) [m]."""
+        rows, _ = self._rows
+        n = len(rows)
+        table = np.array([row[:10] for row in rows], dtype=np.float64).reshape(n, 10)
+        lengths = table[:, 5]
+        s0 = np.zeros(n)
+        if n > 1:
+            np.cumsum(lengths[:-1], out=s0[1:])
+        return {
+            "is_arc": table[:, 0] > 0.0, "s0": s0, "p0": table[:, 1:3], "dir": table[:, 3:5],
+            "geo": table[:, 6:10], "len": lengths,
+        }
 
     @property
     def edges(self) -> np.ndarray:
@@ -269,21 +302,59 @@ class Path:
             joint between segments the later segment's). A path without segments
             (``start == goal``) returns the start point and the goal heading.
         """
-        s_arr = np.clip(np.atleast_1d(np.asarray(s, dtype=np.float64)), 0.0, self.length)
-        n_seg = self._s0.shape[0]
-        if n_seg == 0:
-            pts = np.broadcast_to(self.start[:2], (s_arr.shape[0], 2)).copy()
-            return pts, np.full(s_arr.shape[0], float(self.goal[2]))
-        k = np.clip(np.searchsorted(self._s0, s_arr, side="right") - 1, 0, n_seg - 1)
-        local = s_arr - self._s0[k]
-        is_arc = self._is_arc[k]
-        p0 = self._p0[k]
+        s_arr = np.atleast_1d(np.asarray(s, dtype=np.float64))
+        rows, s0 = self._rows
+        if not rows:
+            n = s_arr.shape[0]
+            pts = np.broadcast_to(self.start[:2], (n, 2)).copy()
+            return pts, np.full(n, float(self.goal[2]))
+        if s_arr.ndim != 1 or s_arr.shape[0] > _PY_SAMPLE_MAX:
+            return self._sample_numpy(np.clip(s_arr, 0.0, self.length))
+        # Python floats: p = p0 + local·d on a line, c + r·u(θ0 + sign·local/r) on an arc.
+        # Segment index k = the last with s0[k] <= s (searchsorted 'right' - 1, clipped);
+        # sorted input (the reference's case) only ever walks forward.
+        length = self.length
+        last = len(rows) - 1
+        cos, sin, pi = math.cos, math.sin, math.pi
+        xy: list[float] = []
+        heads: list[float] = []
+        k = 0
+        for v in s_arr.tolist():
+            v = 0.0 if v < 0.0 else (length if v > length else v)
+            if v < s0[k]:
+                k = max(bisect_right(s0, v) - 1, 0)
+            while k < last and s0[k + 1] <= v:
+                k += 1
+            is_arc, x0, y0, dx, dy, _, r, th0, sign, _, h = rows[k]
+            local = v - s0[k]
+            if is_arc:
+                theta = th0 + sign * local / r
+                xy.append(x0 + r * cos(theta))
+                xy.append(y0 + r * sin(theta))
+                heads.append((theta + sign * _HALF_PI + pi) % TWO_PI - pi)
+            else:
+                xy.append(x0 + local * dx)
+                xy.append(y0 + local * dy)
+                heads.append(h)
+        return (np.array(xy, dtype=np.float64).reshape(-1, 2),
+                np.array(heads, dtype=np.float64))
+
+    def _sample_numpy(self, s_arr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Vectorised :meth:`sample` for clamped ``s_arr`` ``(n,)`` (at least one segment)."""
+        a = self._arrays
+        s0_arr = a["s0"]
+        n_seg = s0_arr.shape[0]
+        k = np.clip(np.searchsorted(s0_arr, s_arr, side="right") - 1, 0, n_seg - 1)
+        local = s_arr - s0_arr[k]
+        is_arc = a["is_arc"][k]
+        p0 = a["p0"][k]
         # Lines: p = a + local · d.
-        d = self._dir[k]
+        d = a["dir"][k]
         pts = p0 + local[:, None] * d
         heading = np.arctan2(d[:, 1], d[:, 0])
         if np.any(is_arc):
-            r, th0, sign = self._geo[k, 0], self._geo[k, 1], self._geo[k, 2]
+            geo = a["geo"]
+            r, th0, sign = geo[k, 0], geo[k, 1], geo[k, 2]
             theta = th0 + sign * local / np.where(r > 0.0, r, 1.0)
             arc_pts = p0 + r[:, None] * np.stack((np.cos(theta), np.sin(theta)), axis=-1)
             pts = np.where(is_arc[:, None], arc_pts, pts)
@@ -295,17 +366,49 @@ class Path:
 
         Ties are broken towards the smaller ``s``.
         """
-        q = np.asarray(p, dtype=np.float64).reshape(-1)[:2]
-        if self._s0.shape[0] == 0:
+        q = np.asarray(p, dtype=np.float64).reshape(-1)
+        rows, s0 = self._rows
+        if not rows:
             return 0.0
+        if len(rows) > _PY_PROJECT_MAX_SEGMENTS:
+            return self._project_numpy(q[:2])
+        qx, qy = float(q[0]), float(q[1])
+        best = math.inf
+        best_s = 0.0
+        for k, (is_arc, x0, y0, dx, dy, L, r, th0, sign, sweep, _) in enumerate(rows):
+            rx, ry = qx - x0, qy - y0
+            if is_arc:
+                # Angle of q about the centre in arc coordinates o = sign·(φ - θ0) mod 2π;
+                # inside [0, |sweep|] the closest point is radial, otherwise an end point.
+                o = (sign * (math.atan2(ry, rx) - th0)) % TWO_PI
+                if o <= sweep:
+                    dist = abs(math.hypot(rx, ry) - r)
+                    local = r * o
+                else:
+                    th1 = th0 + sign * sweep
+                    d_start = math.hypot(rx - r * math.cos(th0), ry - r * math.sin(th0))
+                    d_end = math.hypot(rx - r * math.cos(th1), ry - r * math.sin(th1))
+                    dist, local = (d_start, 0.0) if d_start <= d_end else (d_end, L)
+            else:
+                # t* = clip((q - a)·d, 0, L).
+                local = min(max(rx * dx + ry * dy, 0.0), L)
+                dist = math.hypot(rx - local * dx, ry - local * dy)
+            if dist < best:  # strict: the first (smallest s) of equal distances wins
+                best = dist
+                best_s = s0[k] + local
+        return min(best_s, self.length)
+
+    def _project_numpy(self, q: np.ndarray) -> float:
+        """Vectorised :meth:`project` for ``q`` ``(2,)`` (at least one segment)."""
+        a = self._arrays
+        p0, direction, lengths, is_arc = a["p0"], a["dir"], a["len"], a["is_arc"]
         # Lines: t* = clip((q - a)·d, 0, L).
-        rel = q - self._p0
-        t_line = np.clip(np.sum(rel * self._dir, axis=1), 0.0, self._len)
-        foot = self._p0 + t_line[:, None] * self._dir
+        rel = q - p0
+        t_line = np.clip(np.sum(rel * direction, axis=1), 0.0, lengths)
+        foot = p0 + t_line[:, None] * direction
         dist_line = np.hypot(q[0] - foot[:, 0], q[1] - foot[:, 1])
-        # Arcs: angle of q about the centre in arc coordinates o = sign·(φ - θ0) mod 2π; inside
-        # [0, |sweep|] the closest point is radial, otherwise one of the two end points.
-        r, th0, sign, sweep = self._geo.T
+        # Arcs: as in the Python loop of project().
+        r, th0, sign, sweep = a["geo"].T
         phi = np.arctan2(rel[:, 1], rel[:, 0])
         o = np.mod(sign * (phi - th0), TWO_PI)
         rho = np.hypot(rel[:, 0], rel[:, 1])
@@ -315,11 +418,11 @@ class Path:
         d_end = np.hypot(rel[:, 0] - r * np.cos(th1), rel[:, 1] - r * np.sin(th1))
         within = o <= sweep
         arc_dist = np.where(within, d_radial, np.minimum(d_start, d_end))
-        arc_local = np.where(within, r * o, np.where(d_start <= d_end, 0.0, self._len))
-        dist = np.where(self._is_arc, arc_dist, dist_line)
-        local = np.where(self._is_arc, arc_local, t_line)
+        arc_local = np.where(within, r * o, np.where(d_start <= d_end, 0.0, lengths))
+        dist = np.where(is_arc, arc_dist, dist_line)
+        local = np.where(is_arc, arc_local, t_line)
         k = int(np.argmin(dist))
-        return float(min(self._s0[k] + local[k], self.length))
+        return float(min(a["s0"][k] + local[k], self.length))
 
     def points(self, ds: float) -> np.ndarray:
         """Dense samples ``(n, 2)`` [m] along every segment with spacing at most ``ds`` [m].
@@ -330,15 +433,17 @@ class Path:
         if not np.isfinite(ds) or ds <= 0.0:
             raise ValueError(f"ds must be a finite number > 0, got {ds!r}")
         chunks = [self.start[None, :2]]
-        for k in range(self._s0.shape[0]):
-            n = max(1, int(np.ceil(self._len[k] / ds)))
-            local = self._len[k] * np.arange(1, n + 1) / n
-            if self._is_arc[k]:
-                r, th0, sign, _ = self._geo[k]
+        a = self._arrays
+        lengths, p0 = a["len"], a["p0"]
+        for k in range(lengths.shape[0]):
+            n = max(1, int(np.ceil(lengths[k] / ds)))
+            local = lengths[k] * np.arange(1, n + 1) / n
+            if a["is_arc"][k]:
+                r, th0, sign, _ = a["geo"][k]
                 theta = th0 + sign * local / r
-                chunks.append(self._p0[k] + r * np.stack((np.cos(theta), np.sin(theta)), -1))
+                chunks.append(p0[k] + r * np.stack((np.cos(theta), np.sin(theta)), -1))
             else:
-                chunks.append(self._p0[k] + local[:, None] * self._dir[k])
+                chunks.append(p0[k] + local[:, None] * a["dir"][k])
         return np.concatenate(chunks, axis=0)
 
 
@@ -417,6 +522,9 @@ class VisibilityGraphPlanner:
         unit_poly = regular_polygon(np.zeros(2), 1.0, self.sides)
         self._normals, _ = polygon_halfplanes(unit_poly)
         self._layouts: dict[int, _CircleLayout] = {}
+        # Circle mode with at most this many obstacles runs on Python floats (_FastCircles);
+        # tests set it to -1 to force the vectorised path they compare against.
+        self._fast_max_k = _FAST_MAX_K
 
     def _layout(self, K: int) -> _CircleLayout:
         lay = self._layouts.get(K)
@@ -459,20 +567,12 @@ class VisibilityGraphPlanner:
             ValueError: wrong shapes, non-finite values or negative radii.
         """
         s, g, c, r = _parse_inputs(start, goal, centers, radii)
+        if self.shape == "circle" and c.shape[0] <= self._fast_max_k:
+            return self._plan_fast(s, g, c, r)
         used, inside_s, inside_g = self._shrink(s, g, c, r)
         active = used > 0.0
         sol = self._search(s, g, c, used, active)
-        if not sol.found:
-            status = "no_path"
-        elif inside_s and inside_g:
-            status = "start_goal_inside"
-        elif inside_s:
-            status = "start_inside"
-        elif inside_g:
-            status = "goal_inside"
-        else:
-            status = "ok"
-        return self._make_path(status, s, g, used, sol)
+        return self._make_path(_status(sol.found, inside_s, inside_g), s, g, used, sol)
 
     # -- steps ------------------------------------------------------------------------------
 
@@ -548,6 +648,62 @@ class VisibilityGraphPlanner:
             aw = np.array([seg.sweep for seg in arcs])[:, None]
             hit |= np.any(arc_enters_disc(ac, ar, at, aw, c[None], r[None]), axis=0) & (r > 0.0)
         return hit
+
+    # -- circle mode, small K: Python floats ------------------------------------------------
+
+    def _plan_fast(self, s: np.ndarray, g: np.ndarray, c: np.ndarray, r: np.ndarray) -> Path:
+        """:meth:`plan` for circle mode on Python floats (see :class:`_FastCircles`).
+
+        Same steps as the general path — shrink, (pruned) search, path — with the same
+        formulas, so the result agrees with it up to rounding (tested on random scenes).
+        """
+        sx, sy, spsi = s.tolist()
+        gx, gy, gpsi = g.tolist()
+        cl = c.tolist()
+        margin = self.margin
+        # Shrink (as _shrink): both points at least `margin` outside; drop what gets too small.
+        used: list[float] = []
+        inside_s = inside_g = False
+        for (x, y), ri in zip(cl, r.tolist()):
+            ds = math.hypot(sx - x, sy - y)
+            dg = math.hypot(gx - x, gy - y)
+            inside_s = inside_s or ds < ri
+            inside_g = inside_g or dg < ri
+            u = min(ri, min(ds, dg) - margin)
+            used.append(0.0 if u < margin else u)
+        active = [k for k, u in enumerate(used) if u > 0.0]
+        w = self.turn_weight
+
+        def solve(sel: list[int]) -> tuple[bool, list[Segment], float]:
+            if math.hypot(gx - sx, gy - sy) < GEOM_TOL:
+                # start == goal: only the turn in place (a path of length zero).
+                return True, [], _min_turn(gpsi - spsi)
+            search = _FastCircles(sx, sy, spsi, gx, gy, gpsi, [cl[k][0] for k in sel],
+                                  [cl[k][1] for k in sel], [used[k] for k in sel], w)
+            return search.solve()
+
+        if not self.prune:
+            selected = active
+            found, segments, heading = solve(selected)
+        else:
+            # DAVG active set, as _search: grow until the path clears every obstacle left out.
+            chosen = set(_py_segment_hits(sx, sy, gx, gy, cl, used, active))
+            while True:
+                selected = [k for k in active if k in chosen]
+                found, segments, heading = solve(selected)
+                if not found:
+                    break
+                rest = [k for k in active if k not in chosen]
+                hit = _py_path_hits(segments, cl, used, rest) if rest else []
+                if not hit:
+                    break
+                chosen.update(hit)
+        if not found:
+            segments, heading = _py_direct(sx, sy, spsi, gx, gy, gpsi)
+        edges = partial(_general_circle_edges, self, s, g, c[selected], np.array(
+            [used[k] for k in selected], dtype=np.float64))
+        return self._build_path(_status(found, inside_s, inside_g), s, g,
+                                np.array(used, dtype=np.float64), segments, heading, edges)
 
     # -- circle mode ------------------------------------------------------------------------
 
@@ -813,14 +969,22 @@ class VisibilityGraphPlanner:
     def _make_path(
         self, status: str, s: np.ndarray, g: np.ndarray, used: np.ndarray, sol: _Solution
     ) -> Path:
+        return self._build_path(status, s, g, used.copy(), sol.segments, sol.heading_change,
+                                sol.edges)
+
+    def _build_path(
+        self, status: str, s: np.ndarray, g: np.ndarray, used: np.ndarray,
+        segments: list[Segment], heading_change: float, edges: Any,
+    ) -> Path:
+        """The :class:`Path` of ``segments``; takes ownership of the (fresh) arrays."""
         length = 0.0
         pts = [(float(s[0]), float(s[1]))]
-        for seg in sol.segments:
+        for seg in segments:
             length += seg.length
             if isinstance(seg, ArcSegment):
                 pts.append(seg.start)
             pts.append(seg.end)
-        if not sol.segments:
+        if not segments:
             pts.append((float(g[0]), float(g[1])))
         # Drop consecutive duplicates (a line ending where an arc starts).
         kept = [pts[0]]
@@ -829,19 +993,31 @@ class VisibilityGraphPlanner:
                 kept.append(q)
         if len(kept) == 1:
             kept.append(pts[-1])
-        waypoints = np.array(kept, dtype=np.float64)
         return Path(
             status=status,
             length=length,
-            cost=length + self.turn_weight * sol.heading_change,
-            heading_change=sol.heading_change,
-            waypoints=waypoints,
-            segments=tuple(sol.segments),
-            radii=used.copy(),
-            _edges=sol.edges,
-            start=s.copy(),
-            goal=g.copy(),
+            cost=length + self.turn_weight * heading_change,
+            heading_change=heading_change,
+            waypoints=np.array(kept, dtype=np.float64),
+            segments=tuple(segments),
+            radii=used,
+            _edges=edges,
+            start=s,
+            goal=g,
         )
+
+
+def _status(found: bool, inside_s: bool, inside_g: bool) -> str:
+    """:attr:`Path.status` from the search outcome and the shrink flags."""
+    if not found:
+        return "no_path"
+    if inside_s and inside_g:
+        return "start_goal_inside"
+    if inside_s:
+        return "start_inside"
+    if inside_g:
+        return "goal_inside"
+    return "ok"
 
 
 def _parse_inputs(
@@ -881,6 +1057,94 @@ def _parse_inputs(
 def _wrap(angle: np.ndarray) -> np.ndarray:
     """Wrap to [-π, π) (inline version of geometry.wrap_angle for arrays already float)."""
     return np.mod(angle + np.pi, TWO_PI) - np.pi
+
+
+def _py_wrap(a: float) -> float:
+    """Wrap to [-π, π) (:func:`~raven_gym.planning.geometry.wrap_angle` on one float)."""
+    return (a + math.pi) % TWO_PI - math.pi
+
+
+def _py_direct(
+    sx: float, sy: float, spsi: float, gx: float, gy: float, gpsi: float
+) -> tuple[list[Segment], float]:
+    """Segments and heading change of the straight start-goal line (``_direct_solution``)."""
+    dx, dy = gx - sx, gy - sy
+    d = math.hypot(dx, dy)
+    if d < GEOM_TOL:
+        turn = abs(_py_wrap(gpsi - spsi))
+    else:
+        h = math.atan2(dy, dx)
+        turn = abs(_py_wrap(h - spsi)) + abs(_py_wrap(gpsi - h))
+    segs: list[Segment] = [LineSegment((sx, sy), (gx, gy))] if d > _MIN_SEGMENT else []
+    return segs, turn
+
+
+def _py_segment_enters(
+    ax: float, ay: float, bx: float, by: float, cx: float, cy: float, r: float
+) -> bool:
+    """:func:`~raven_gym.planning.geometry.segment_enters_disc` on floats."""
+    abx, aby = bx - ax, by - ay
+    px, py = cx - ax, cy - ay
+    den = abx * abx + aby * aby
+    t = (px * abx + py * aby) / (den if den > 0.0 else 1.0)
+    t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
+    px -= t * abx
+    py -= t * aby
+    rr = r - GEOM_TOL if r > GEOM_TOL else 0.0
+    return px * px + py * py < rr * rr
+
+
+def _py_arc_enters(arc: ArcSegment, cx: float, cy: float, rj: float) -> bool:
+    """:func:`~raven_gym.planning.geometry.arc_enters_disc` on floats."""
+    (ax, ay), r, th0, sw = arc.center, arc.radius, arc.theta0, arc.sweep
+    dx, dy = cx - ax, cy - ay
+    d = math.hypot(dx, dy)
+    if d <= rj - r + GEOM_TOL and rj > GEOM_TOL:
+        return True
+    if not (abs(r - rj) + GEOM_TOL < d < r + rj - GEOM_TOL and r > 0.0):
+        return False
+    ca = (r * r + d * d - rj * rj) / (2.0 * r * d)
+    alpha = math.acos(-1.0 if ca < -1.0 else (1.0 if ca > 1.0 else ca)) - GEOM_TOL / r
+    if not alpha > 0.0:
+        return False
+    o = ((1.0 if sw >= 0.0 else -1.0) * (math.atan2(dy, dx) - th0)) % TWO_PI
+    return o - alpha < abs(sw) or o + alpha > TWO_PI
+
+
+def _py_segment_hits(
+    sx: float, sy: float, gx: float, gy: float, cl: list[list[float]], r: list[float],
+    candidates: list[int],
+) -> list[int]:
+    """The candidate obstacles (all with ``r > 0``) that the segment start-goal enters."""
+    return [k for k in candidates
+            if _py_segment_enters(sx, sy, gx, gy, cl[k][0], cl[k][1], r[k])]
+
+
+def _py_path_hits(
+    segments: list[Segment], cl: list[list[float]], r: list[float], candidates: list[int]
+) -> list[int]:
+    """The candidate obstacles (all with ``r > 0``) that some segment enters
+    (``_path_hits`` on floats)."""
+    out = []
+    for k in candidates:
+        x, y, rk = cl[k][0], cl[k][1], r[k]
+        for seg in segments:
+            if isinstance(seg, ArcSegment):
+                hit = _py_arc_enters(seg, x, y, rk)
+            else:
+                hit = _py_segment_enters(*seg.start, *seg.end, x, y, rk)
+            if hit:
+                out.append(k)
+                break
+    return out
+
+
+def _general_circle_edges(
+    planner: VisibilityGraphPlanner, s: np.ndarray, g: np.ndarray, c: np.ndarray, r: np.ndarray
+) -> np.ndarray:
+    """:attr:`Path.edges` of a fast-path plan, built on demand by the vectorised code."""
+    edges = planner._solve_circles(s, g, c, r).edges
+    return edges() if callable(edges) else edges
 
 
 class _CircleLayout:
@@ -934,3 +1198,318 @@ class _LazyEdges:
         out[:, 0, 0], out[:, 0, 1] = p1x[m], p1y[m]
         out[:, 1, 0], out[:, 1, 1] = p2x[m], p2y[m]
         return out
+
+
+# ---------------------------------------------------------------------------------------------
+# circle mode on Python floats (small K)
+# ---------------------------------------------------------------------------------------------
+
+# A directed straight edge of the circle graph, as the fast search stores it:
+# (θ_dep [rad] on the source disc (unused for the start), θ_arr [rad] on the target disc
+# (unused for the goal), length [m], x1, y1, x2, y2 [m], source disc, target disc); the start
+# and the goal are "disc" -1 for the blocking test (they block nothing).
+_Edge = tuple[float, float, float, float, float, float, float, int, int]
+
+
+def _min_turn(delta: float) -> float:
+    """``|wrap(delta)|`` [rad] as the search computes it: the smaller of the two in-place turns
+    ``(±delta) mod 2π``, with values within :data:`ANGLE_TOL` of 2π counting as 0."""
+    t = delta % TWO_PI
+    if t > TWO_PI - ANGLE_TOL or TWO_PI - t > TWO_PI - ANGLE_TOL:
+        return 0.0
+    return t if t <= TWO_PI - t else TWO_PI - t
+
+
+class _FastCircles:
+    """Exact circle-mode search on Python floats: A* with lazy edge validation.
+
+    Same graph and costs as :meth:`VisibilityGraphPlanner._solve_circles` (see its docstring),
+    without the redundant copies of the zero-radius start and goal circles: the start and the
+    goal are plain points with an in-place turn ``w·|wrap(Δψ)|`` (the better of the two
+    turning directions the general layout keeps), and paths never pass through the start or
+    the goal again (by the triangle inequality on angles such a loop never costs less).
+
+    States are *arrivals*: disc group ``q = 2i + σ`` (disc i, σ = 0 CCW / 1 CW) entered by the
+    one line from group ``src`` (``-1`` = the start), id ``q·(Q + 1) + src + 1`` with
+    ``Q = 2K``; goal arrivals come after them, id ``Q·(Q + 1) + src + 1``. A popped arrival
+    expands along its disc (sweep in its direction, valid up to the first interval blocked by
+    another disc) to every departure line of its group. Work is lazy throughout, which is why
+    this beats the vectorised Bellman–Ford for small K despite Python's per-operation cost:
+
+    * a line is tested against the discs only when its arrival state is popped (each arrival
+      state has exactly one incoming line, so a blocked line kills the state);
+    * the bitangents of a disc pair, the goal tangents and the blocked intervals of a disc are
+      computed the first time a state of that disc is expanded;
+    * the heuristic ``|p - goal|`` (admissible and consistent: every edge costs at least its
+      chord) stops the search as soon as the goal is popped; when the straight start-goal
+      line is free most states are never expanded.
+
+    Args:
+        sx, sy, spsi, gx, gy, gpsi: start and goal poses [m, m, rad].
+        cx, cy, cr: disc centres and radii [m] (all radii > 0).
+        w: turning weight [m/rad].
+    """
+
+    def __init__(
+        self, sx: float, sy: float, spsi: float, gx: float, gy: float, gpsi: float,
+        cx: list[float], cy: list[float], cr: list[float], w: float,
+    ) -> None:
+        self.sx, self.sy, self.spsi = sx, sy, spsi
+        self.gx, self.gy, self.gpsi = gx, gy, gpsi
+        self.cx, self.cy, self.cr = cx, cy, cr
+        self.w = w
+        K = len(cr)
+        self.K = K
+        self.Q = 2 * K
+        # Squared blocking radii max(r - tol, 0)², as segments_enter_any_disc.
+        self.rr = [(ri - GEOM_TOL) ** 2 if ri > GEOM_TOL else 0.0 for ri in cr]
+        self._pairs: dict[int, list[_Edge | None]] = {}
+        self._deps: dict[int, list[tuple[float, float, float, int, _Edge]]] = {}
+        self._blocks: dict[int, list[tuple[float, float]] | None] = {}
+
+    # -- geometry (all cached) ------------------------------------------------------------
+
+    def _blocked(self, e: _Edge) -> bool:
+        """Whether the segment of ``e`` enters an open disc other than its own end discs
+        (their tangency is exact up to rounding, far inside ``GEOM_TOL``)."""
+        ax, ay, bx, by = e[3], e[4], e[5], e[6]
+        skip1, skip2 = e[7], e[8]
+        abx, aby = bx - ax, by - ay
+        den = abx * abx + aby * aby
+        if den == 0.0:
+            den = 1.0
+        cx, cy, rr = self.cx, self.cy, self.rr
+        for k in range(self.K):
+            if k == skip1 or k == skip2:
+                continue
+            px, py = cx[k] - ax, cy[k] - ay
+            t = (px * abx + py * aby) / den
+            t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
+            px -= t * abx
+            py -= t * aby
+            if px * px + py * py < rr[k]:
+                return True
+        return False
+
+    def _pair(self, i: int, j: int) -> list[_Edge | None]:
+        """The four directed bitangents ``i -> j`` (i < j), index ``2σi + σj`` (see
+        :func:`~raven_gym.planning.geometry.bitangents`); ``None`` where one does not exist."""
+        key = i * self.K + j
+        out = self._pairs.get(key)
+        if out is not None:
+            return out
+        cxi, cyi, ri = self.cx[i], self.cy[i], self.cr[i]
+        cxj, cyj, rj = self.cx[j], self.cy[j], self.cr[j]
+        dx, dy = cxj - cxi, cyj - cyi
+        d = math.hypot(dx, dy)
+        phi = math.atan2(dy, dx)
+        out = []
+        for si in (1.0, -1.0):
+            for sj in (1.0, -1.0):
+                num = ri - si * sj * rj
+                if not abs(num) < d:
+                    out.append(None)
+                    continue
+                ratio = num / d
+                gamma = math.acos(-1.0 if ratio < -1.0 else (1.0 if ratio > 1.0 else ratio))
+                th1 = phi - si * gamma
+                th2 = th1 if si == sj else th1 + math.pi
+                out.append((th1, th2, d * math.sin(gamma),
+                            cxi + ri * math.cos(th1), cyi + ri * math.sin(th1),
+                            cxj + rj * math.cos(th2), cyj + rj * math.sin(th2), i, j))
+        self._pairs[key] = out
+        return out
+
+    def _departures(self, q: int) -> list[tuple[float, float, float, int, _Edge]]:
+        """Departure lines of group ``q``: ``(θ_dep, added cost, heuristic at the arrival,
+        arrival state id, edge)``; the added cost is the line length, plus the final turn
+        for the goal line."""
+        out = self._deps.get(q)
+        if out is not None:
+            return out
+        i, k = divmod(q, 2)
+        sig = 1.0 - 2.0 * k
+        cxi, cyi, ri = self.cx[i], self.cy[i], self.cr[i]
+        gx, gy = self.gx, self.gy
+        Q1 = self.Q + 1
+        out = []
+        # To the goal: leave at θ = β - σα (tangent_points), then turn in place at the goal.
+        dxg, dyg = gx - cxi, gy - cyi
+        dg = math.hypot(dxg, dyg)
+        beta = math.atan2(dyg, dxg)
+        alpha = math.acos(min(ri / dg, 1.0))
+        th = beta - sig * alpha
+        e: _Edge = (th, 0.0, math.sqrt(max(dg * dg - ri * ri, 0.0)),
+                    cxi + ri * math.cos(th), cyi + ri * math.sin(th), gx, gy, i, -1)
+        end_turn = self.w * _min_turn(self.gpsi - (th + sig * _HALF_PI))
+        out.append((th, e[2] + end_turn, 0.0, self.Q * Q1 + q + 1, e))
+        # To every other disc, both directions (the reverse of j -> i with flipped senses).
+        for j in range(self.K):
+            if j == i:
+                continue
+            for kj in (0, 1):
+                if i < j:
+                    e = self._pair(i, j)[2 * k + kj]
+                else:
+                    f = self._pair(j, i)[2 * (1 - kj) + (1 - k)]
+                    e = None if f is None else (f[1], f[0], f[2], f[5], f[6], f[3], f[4], i, j)
+                if e is None:
+                    continue
+                h = math.hypot(gx - e[5], gy - e[6])
+                out.append((e[0], e[2], h, (2 * j + kj) * Q1 + q + 1, e))
+        self._deps[q] = out
+        return out
+
+    def _intervals(self, i: int) -> list[tuple[float, float]] | None:
+        """``(φ_ij, α_ij)`` of the arcs of circle i inside other discs
+        (:func:`~raven_gym.planning.geometry.circle_blocked_intervals`); ``None`` if circle
+        i lies entirely inside another disc (then no arc of it is usable)."""
+        if i in self._blocks:
+            return self._blocks[i]
+        cxi, cyi, ri = self.cx[i], self.cy[i], self.cr[i]
+        out: list[tuple[float, float]] | None = []
+        for j in range(self.K):
+            if j == i:
+                continue
+            rj = self.cr[j]
+            dx, dy = self.cx[j] - cxi, self.cy[j] - cyi
+            d = math.hypot(dx, dy)
+            if d <= rj - ri + GEOM_TOL and rj > GEOM_TOL:
+                out = None
+                break
+            if abs(ri - rj) + GEOM_TOL < d < ri + rj - GEOM_TOL:
+                ca = (ri * ri + d * d - rj * rj) / (2.0 * ri * d)
+                alpha = math.acos(-1.0 if ca < -1.0 else (1.0 if ca > 1.0 else ca))
+                if alpha > 0.0:
+                    out.append((math.atan2(dy, dx), alpha))
+        self._blocks[i] = out
+        return out
+
+    # -- search ---------------------------------------------------------------------------
+
+    def solve(self) -> tuple[bool, list[Segment], float]:
+        """Run the search; ``(found, segments, heading change [rad])``, the segments and
+        heading change exactly as the general solver builds them (empty when not found)."""
+        sx, sy, gx, gy, w = self.sx, self.sy, self.gx, self.gy, self.w
+        K, Q = self.K, self.Q
+        Q1 = Q + 1
+        n_states = Q * Q1 + Q1
+        inf = math.inf
+        best = [inf] * n_states
+        pred = [-1] * n_states
+        edge: list[_Edge | None] = [None] * n_states
+        closed = [False] * n_states
+        heap: list[tuple[float, float, int]] = []
+        push = heapq.heappush
+        goal0 = Q * Q1  # goal-arrival ids start here
+
+        # From the start: the direct line and the two tangents to every disc.
+        dx, dy = gx - sx, gy - sy
+        phi = math.atan2(dy, dx)
+        e: _Edge = (0.0, 0.0, math.hypot(dx, dy), sx, sy, gx, gy, -1, -1)
+        g0 = w * _min_turn(phi - self.spsi) + e[2] + w * _min_turn(self.gpsi - phi)
+        best[goal0] = g0
+        edge[goal0] = e
+        push(heap, (g0, g0, goal0))
+        for j in range(K):
+            cxj, cyj, rj = self.cx[j], self.cy[j], self.cr[j]
+            ddx, ddy = sx - cxj, sy - cyj
+            d = math.hypot(ddx, ddy)
+            beta = math.atan2(ddy, ddx)
+            alpha = math.acos(min(rj / d, 1.0))
+            length = math.sqrt(max(d * d - rj * rj, 0.0))
+            for kj in (0, 1):
+                sig = 1.0 - 2.0 * kj
+                th = beta + sig * alpha  # arrival in direction σ (tangent_points)
+                x2, y2 = cxj + rj * math.cos(th), cyj + rj * math.sin(th)
+                g1 = w * _min_turn(th + sig * _HALF_PI - self.spsi) + length
+                sid = (2 * j + kj) * Q1
+                best[sid] = g1
+                edge[sid] = (0.0, th, length, sx, sy, x2, y2, -1, j)
+                push(heap, (g1 + math.hypot(gx - x2, gy - y2), g1, sid))
+
+        pop = heapq.heappop
+        while heap:
+            _, gc, sid = pop(heap)
+            if closed[sid] or gc > best[sid]:
+                continue
+            closed[sid] = True
+            if self._blocked(edge[sid]):
+                continue
+            if sid >= goal0:
+                return True, *self._backtrack(sid, pred, edge, goal0)
+            q = sid // Q1
+            i, k = divmod(q, 2)
+            blocks = self._intervals(i)
+            if blocks is None:
+                continue
+            sig = 1.0 - 2.0 * k
+            th_a = edge[sid][1]
+            # First angle (travelled from θ_a in direction σ) that enters another disc.
+            limit = inf
+            for phi_j, alpha_j in blocks:
+                entry = (sig * (phi_j - th_a) - alpha_j) % TWO_PI
+                if entry < limit:
+                    limit = entry
+            limit += ANGLE_TOL
+            rate = self.cr[i] + w  # arc cost per radian: length r + turning w
+            for th_d, add, h, tid, e in self._departures(q):
+                if closed[tid]:
+                    continue
+                sw = (sig * (th_d - th_a)) % TWO_PI
+                if sw > TWO_PI - ANGLE_TOL:
+                    sw = 0.0
+                elif sw > limit:
+                    continue
+                ng = gc + rate * sw + add
+                if ng < best[tid]:
+                    best[tid] = ng
+                    pred[tid] = sid
+                    edge[tid] = e
+                    push(heap, (ng + h, ng, tid))
+        return False, [], 0.0
+
+    def _backtrack(
+        self, sid: int, pred: list[int], edge: list[_Edge | None], goal0: int
+    ) -> tuple[list[Segment], float]:
+        """Segments and heading change of the path ending in goal arrival ``sid``."""
+        chain = [sid]
+        while pred[sid] >= 0:
+            sid = pred[sid]
+            chain.append(sid)
+        chain.reverse()
+        Q1 = self.Q + 1
+        first = edge[chain[0]]
+        if chain[0] >= goal0:  # the direct line
+            heading = _min_turn(math.atan2(first[6] - first[4], first[5] - first[3]) - self.spsi)
+        else:
+            sig0 = 1.0 - 2.0 * ((chain[0] // Q1) % 2)
+            heading = _min_turn(first[1] + sig0 * _HALF_PI - self.spsi)
+        segments: list[Segment] = []
+        prev = (self.sx, self.sy)
+        for n, sid in enumerate(chain):
+            e = edge[sid]
+            pt = (e[5], e[6])
+            if abs(pt[0] - prev[0]) + abs(pt[1] - prev[1]) > _MIN_SEGMENT:
+                segments.append(LineSegment(prev, pt))
+            if sid >= goal0:
+                break
+            i, k = divmod(sid // Q1, 2)
+            sig = 1.0 - 2.0 * k
+            nxt = edge[chain[n + 1]]
+            sw = (sig * (nxt[0] - e[1])) % TWO_PI
+            if sw > TWO_PI - ANGLE_TOL:
+                sw = 0.0
+            heading += sw
+            ri = self.cr[i]
+            if ri * sw > _MIN_SEGMENT:
+                segments.append(ArcSegment((self.cx[i], self.cy[i]), ri, e[1], sig * sw))
+            prev = (nxt[3], nxt[4])
+        last = edge[chain[-1]]
+        if chain[-1] == goal0:
+            h_end = math.atan2(last[6] - last[4], last[5] - last[3])
+        else:
+            sig_l = 1.0 - 2.0 * ((chain[-1] - goal0 - 1) % 2)
+            h_end = last[0] + sig_l * _HALF_PI
+        heading += _min_turn(self.gpsi - h_end)
+        return segments, heading
