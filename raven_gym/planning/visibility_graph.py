@@ -177,6 +177,9 @@ def _readonly(a: np.ndarray) -> np.ndarray:
 # Per-segment row of the pure-Python table (see Path._rows): a line is
 # (False, x0, y0, dx, dy, L, 0, 0, 0, 0, heading) with unit direction (dx, dy); an arc is
 # (True, cx, cy, 0, 0, L, r, θ0, sign, |sweep|, 0).
+#: Plan inputs as Python floats: start (3), goal (3), centres (K lists [x, y]), radii (K).
+_Floats = tuple[list[float], list[float], list[list[float]], list[float]]
+
 _Row = tuple[bool, float, float, float, float, float, float, float, float, float, float]
 
 #: Up to this many samples (and segments, for ``project``) ``Path`` works on Python floats;
@@ -566,9 +569,9 @@ class VisibilityGraphPlanner:
         Raises:
             ValueError: wrong shapes, non-finite values or negative radii.
         """
-        s, g, c, r = _parse_inputs(start, goal, centers, radii)
+        s, g, c, r, lists = _parse_inputs(start, goal, centers, radii)
         if self.shape == "circle" and c.shape[0] <= self._fast_max_k:
-            return self._plan_fast(s, g, c, r)
+            return self._plan_fast(s, g, lists)
         used, inside_s, inside_g = self._shrink(s, g, c, r)
         active = used > 0.0
         sol = self._search(s, g, c, used, active)
@@ -651,31 +654,36 @@ class VisibilityGraphPlanner:
 
     # -- circle mode, small K: Python floats ------------------------------------------------
 
-    def _plan_fast(self, s: np.ndarray, g: np.ndarray, c: np.ndarray, r: np.ndarray) -> Path:
+    def _plan_fast(self, s: np.ndarray, g: np.ndarray, lists: _Floats) -> Path:
         """:meth:`plan` for circle mode on Python floats (see :class:`_FastCircles`).
 
         Same steps as the general path — shrink, (pruned) search, path — with the same
         formulas, so the result agrees with it up to rounding (tested on random scenes).
+        ``s``, ``g`` (3,) are the fresh pose arrays, ``lists`` their values and the obstacles
+        as Python floats (from :func:`_parse_inputs`).
         """
-        sx, sy, spsi = s.tolist()
-        gx, gy, gpsi = g.tolist()
-        cl = c.tolist()
+        (sx, sy, spsi), (gx, gy, gpsi), cl, rl = lists
         margin = self.margin
         # Shrink (as _shrink): both points at least `margin` outside; drop what gets too small.
         used: list[float] = []
         inside_s = inside_g = False
-        for (x, y), ri in zip(cl, r.tolist()):
+        for (x, y), ri in zip(cl, rl):
             ds = math.hypot(sx - x, sy - y)
             dg = math.hypot(gx - x, gy - y)
-            inside_s = inside_s or ds < ri
-            inside_g = inside_g or dg < ri
-            u = min(ri, min(ds, dg) - margin)
+            if ds < ri:
+                inside_s = True
+            if dg < ri:
+                inside_g = True
+            u = (ds if ds < dg else dg) - margin
+            if ri < u:
+                u = ri
             used.append(0.0 if u < margin else u)
         active = [k for k, u in enumerate(used) if u > 0.0]
         w = self.turn_weight
+        same_point = math.hypot(gx - sx, gy - sy) < GEOM_TOL
 
         def solve(sel: list[int]) -> tuple[bool, list[Segment], float]:
-            if math.hypot(gx - sx, gy - sy) < GEOM_TOL:
+            if same_point:
                 # start == goal: only the turn in place (a path of length zero).
                 return True, [], _min_turn(gpsi - spsi)
             search = _FastCircles(sx, sy, spsi, gx, gy, gpsi, [cl[k][0] for k in sel],
@@ -700,8 +708,7 @@ class VisibilityGraphPlanner:
                 chosen.update(hit)
         if not found:
             segments, heading = _py_direct(sx, sy, spsi, gx, gy, gpsi)
-        edges = partial(_general_circle_edges, self, s, g, c[selected], np.array(
-            [used[k] for k in selected], dtype=np.float64))
+        edges = partial(_general_circle_edges, self, s, g, cl, used, selected)
         return self._build_path(_status(found, inside_s, inside_g), s, g,
                                 np.array(used, dtype=np.float64), segments, heading, edges)
 
@@ -1022,11 +1029,15 @@ def _status(found: bool, inside_s: bool, inside_g: bool) -> str:
 
 def _parse_inputs(
     start: Any, goal: Any, centers: Any, radii: Any
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Boundary validation of ``plan``'s arguments (fresh float64 arrays).
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, _Floats]:
+    """Boundary validation of ``plan``'s arguments.
 
-    Fast path for well-formed input; anything unusual goes through the ``_validation``
-    helpers, which raise ``ValueError`` naming the argument.
+    Returns fresh float64 arrays ``s`` (3,), ``g`` (3,), ``c`` (K, 2), ``r`` (K,) and the same
+    values as Python floats ``(s, g, c, r)`` lists (``c`` as K ``[x, y]`` lists) for the
+    Python-float fast path. Fast path for well-formed input (the finiteness and sign checks
+    run on the Python floats: a dozen numpy reductions would cost more than the planning);
+    anything unusual goes through the ``_validation`` helpers, which raise ``ValueError``
+    naming the argument.
     """
     try:
         s = np.array(start, dtype=np.float64)
@@ -1038,8 +1049,15 @@ def _parse_inputs(
         fast = (
             s.shape == (3,) and g.shape == (3,) and c.ndim == 2 and c.shape[1] == 2
             and r.shape == (c.shape[0],)
-            and np.isfinite(s @ s + g @ g + np.sum(c * c) + r @ r)
         )
+        if fast:
+            lists = (s.tolist(), g.tolist(), c.tolist(), r.tolist())
+            # inf and nan propagate through the sum (an overflow to inf only takes the slow
+            # path, which accepts the finite values).
+            total = sum(map(abs, lists[0])) + sum(map(abs, lists[1])) + sum(map(abs, lists[3]))
+            for xy in lists[2]:
+                total += abs(xy[0]) + abs(xy[1])
+            fast = math.isfinite(total)
     except (TypeError, ValueError):
         fast = False
     if not fast:
@@ -1049,9 +1067,10 @@ def _parse_inputs(
             centers = np.zeros((0, 2))
         c = require_array("centers", centers, (None, 2))
         r = require_array("radii", radii, (c.shape[0],))
-    if (r < 0.0).any():
-        raise ValueError(f"radii must be >= 0, got {r.tolist()!r}")
-    return s, g, c, r
+        lists = (s.tolist(), g.tolist(), c.tolist(), r.tolist())
+    if lists[3] and min(lists[3]) < 0.0:
+        raise ValueError(f"radii must be >= 0, got {lists[3]!r}")
+    return s, g, c, r, lists
 
 
 def _wrap(angle: np.ndarray) -> np.ndarray:
@@ -1140,9 +1159,13 @@ def _py_path_hits(
 
 
 def _general_circle_edges(
-    planner: VisibilityGraphPlanner, s: np.ndarray, g: np.ndarray, c: np.ndarray, r: np.ndarray
+    planner: VisibilityGraphPlanner, s: np.ndarray, g: np.ndarray, cl: list[list[float]],
+    used: list[float], selected: list[int],
 ) -> np.ndarray:
-    """:attr:`Path.edges` of a fast-path plan, built on demand by the vectorised code."""
+    """:attr:`Path.edges` of a fast-path plan (obstacles ``selected`` of ``cl`` with radii
+    ``used``), built on demand by the vectorised code."""
+    c = np.array([cl[k] for k in selected], dtype=np.float64).reshape(-1, 2)
+    r = np.array([used[k] for k in selected], dtype=np.float64)
     edges = planner._solve_circles(s, g, c, r).edges
     return edges() if callable(edges) else edges
 
@@ -1263,7 +1286,8 @@ class _FastCircles:
         self.Q = 2 * K
         # Squared blocking radii max(r - tol, 0)², as segments_enter_any_disc.
         self.rr = [(ri - GEOM_TOL) ** 2 if ri > GEOM_TOL else 0.0 for ri in cr]
-        self._pairs: dict[int, list[_Edge | None]] = {}
+        self._pairs: dict[int, tuple[float, float]] = {}  # (d, φ) of c_j - c_i, i < j
+        self._lines: dict[int, _Edge | None] = {}
         self._deps: dict[int, list[tuple[float, float, float, int, _Edge]]] = {}
         self._blocks: dict[int, list[tuple[float, float]] | None] = {}
 
@@ -1291,33 +1315,35 @@ class _FastCircles:
                 return True
         return False
 
-    def _pair(self, i: int, j: int) -> list[_Edge | None]:
-        """The four directed bitangents ``i -> j`` (i < j), index ``2σi + σj`` (see
-        :func:`~raven_gym.planning.geometry.bitangents`); ``None`` where one does not exist."""
-        key = i * self.K + j
-        out = self._pairs.get(key)
-        if out is not None:
-            return out
+    def _bitangent(self, i: int, ki: int, j: int, kj: int) -> _Edge | None:
+        """The directed bitangent from group ``(i, ki)`` to ``(j, kj)``, ``i < j`` (see
+        :func:`~raven_gym.planning.geometry.bitangents`): ``θ1 = φ - σi γ``,
+        ``γ = arccos((ri - σi σj rj) / d)``, ``θ2 = θ1`` (+π for an inner tangent), length
+        ``d sin γ``; ``None`` where it does not exist (``|ri - σi σj rj| >= d``). Cached."""
+        key = (((i * self.K) + j) * 2 + ki) * 2 + kj
+        cache = self._lines
+        if key in cache:
+            return cache[key]
+        pair = i * self.K + j
+        geo = self._pairs.get(pair)
         cxi, cyi, ri = self.cx[i], self.cy[i], self.cr[i]
         cxj, cyj, rj = self.cx[j], self.cy[j], self.cr[j]
-        dx, dy = cxj - cxi, cyj - cyi
-        d = math.hypot(dx, dy)
-        phi = math.atan2(dy, dx)
-        out = []
-        for si in (1.0, -1.0):
-            for sj in (1.0, -1.0):
-                num = ri - si * sj * rj
-                if not abs(num) < d:
-                    out.append(None)
-                    continue
-                ratio = num / d
-                gamma = math.acos(-1.0 if ratio < -1.0 else (1.0 if ratio > 1.0 else ratio))
-                th1 = phi - si * gamma
-                th2 = th1 if si == sj else th1 + math.pi
-                out.append((th1, th2, d * math.sin(gamma),
-                            cxi + ri * math.cos(th1), cyi + ri * math.sin(th1),
-                            cxj + rj * math.cos(th2), cyj + rj * math.sin(th2), i, j))
-        self._pairs[key] = out
+        if geo is None:
+            dx, dy = cxj - cxi, cyj - cyi
+            geo = self._pairs[pair] = (math.hypot(dx, dy), math.atan2(dy, dx))
+        d, phi = geo
+        same = ki == kj
+        num = ri - rj if same else ri + rj
+        out: _Edge | None = None
+        if abs(num) < d:
+            ratio = num / d
+            gamma = math.acos(-1.0 if ratio < -1.0 else (1.0 if ratio > 1.0 else ratio))
+            th1 = phi - gamma if ki == 0 else phi + gamma
+            th2 = th1 if same else th1 + math.pi
+            out = (th1, th2, d * math.sin(gamma),
+                   cxi + ri * math.cos(th1), cyi + ri * math.sin(th1),
+                   cxj + rj * math.cos(th2), cyj + rj * math.sin(th2), i, j)
+        cache[key] = out
         return out
 
     def _departures(self, q: int) -> list[tuple[float, float, float, int, _Edge]]:
@@ -1349,9 +1375,9 @@ class _FastCircles:
                 continue
             for kj in (0, 1):
                 if i < j:
-                    e = self._pair(i, j)[2 * k + kj]
+                    e = self._bitangent(i, k, j, kj)
                 else:
-                    f = self._pair(j, i)[2 * (1 - kj) + (1 - k)]
+                    f = self._bitangent(j, 1 - kj, i, 1 - k)
                     e = None if f is None else (f[1], f[0], f[2], f[5], f[6], f[3], f[4], i, j)
                 if e is None:
                     continue
@@ -1393,44 +1419,39 @@ class _FastCircles:
         sx, sy, gx, gy, w = self.sx, self.sy, self.gx, self.gy, self.w
         K, Q = self.K, self.Q
         Q1 = Q + 1
-        n_states = Q * Q1 + Q1
-        inf = math.inf
-        best = [inf] * n_states
-        pred = [-1] * n_states
-        edge: list[_Edge | None] = [None] * n_states
-        closed = [False] * n_states
-        heap: list[tuple[float, float, int]] = []
-        push = heapq.heappush
         goal0 = Q * Q1  # goal-arrival ids start here
+        seed0 = goal0 + Q1  # then one "seed" per disc (below)
+        inf = math.inf
+        best = [inf] * seed0
+        pred = [-1] * seed0
+        edge: list[_Edge | None] = [None] * seed0
+        closed = [False] * seed0
+        heap: list[tuple[float, float, int]] = []
+        push, pop = heapq.heappush, heapq.heappop
+        hypot, cx, cy, cr = math.hypot, self.cx, self.cy, self.cr
 
-        # From the start: the direct line and the two tangents to every disc.
+        # From the start: the direct line ...
         dx, dy = gx - sx, gy - sy
         phi = math.atan2(dy, dx)
-        e: _Edge = (0.0, 0.0, math.hypot(dx, dy), sx, sy, gx, gy, -1, -1)
+        e: _Edge = (0.0, 0.0, hypot(dx, dy), sx, sy, gx, gy, -1, -1)
         g0 = w * _min_turn(phi - self.spsi) + e[2] + w * _min_turn(self.gpsi - phi)
         best[goal0] = g0
         edge[goal0] = e
         push(heap, (g0, g0, goal0))
+        # ... and, per disc, a seed standing for its two start tangents, with the lower bound
+        # dist(start, disc) + dist(disc, goal) <= f of either tangent's arrival state (so the
+        # A* order is kept): the tangents of discs far from the start-goal line are never
+        # computed when a cheaper path reaches the goal first.
         for j in range(K):
-            cxj, cyj, rj = self.cx[j], self.cy[j], self.cr[j]
-            ddx, ddy = sx - cxj, sy - cyj
-            d = math.hypot(ddx, ddy)
-            beta = math.atan2(ddy, ddx)
-            alpha = math.acos(min(rj / d, 1.0))
-            length = math.sqrt(max(d * d - rj * rj, 0.0))
-            for kj in (0, 1):
-                sig = 1.0 - 2.0 * kj
-                th = beta + sig * alpha  # arrival in direction σ (tangent_points)
-                x2, y2 = cxj + rj * math.cos(th), cyj + rj * math.sin(th)
-                g1 = w * _min_turn(th + sig * _HALF_PI - self.spsi) + length
-                sid = (2 * j + kj) * Q1
-                best[sid] = g1
-                edge[sid] = (0.0, th, length, sx, sy, x2, y2, -1, j)
-                push(heap, (g1 + math.hypot(gx - x2, gy - y2), g1, sid))
+            lb = (hypot(sx - cx[j], sy - cy[j]) + hypot(gx - cx[j], gy - cy[j])
+                  - 2.0 * cr[j])
+            push(heap, (lb, 0.0, seed0 + j))
 
-        pop = heapq.heappop
         while heap:
             _, gc, sid = pop(heap)
+            if sid >= seed0:
+                self._start_tangents(sid - seed0, best, edge, heap)
+                continue
             if closed[sid] or gc > best[sid]:
                 continue
             closed[sid] = True
@@ -1468,6 +1489,32 @@ class _FastCircles:
                     edge[tid] = e
                     push(heap, (ng + h, ng, tid))
         return False, [], 0.0
+
+    def _start_tangents(
+        self, j: int, best: list[float], edge: list[_Edge | None],
+        heap: list[tuple[float, float, int]],
+    ) -> None:
+        """Push the arrivals on disc ``j`` along its two tangents from the start: arrival
+        angle ``θ = β + σα`` for direction σ (:func:`~raven_gym.planning.geometry.
+        tangent_points`), cost = initial turn + tangent length."""
+        sx, sy, gx, gy, w = self.sx, self.sy, self.gx, self.gy, self.w
+        cxj, cyj, rj = self.cx[j], self.cy[j], self.cr[j]
+        ddx, ddy = sx - cxj, sy - cyj
+        d = math.hypot(ddx, ddy)
+        beta = math.atan2(ddy, ddx)
+        alpha = math.acos(min(rj / d, 1.0))
+        length = math.sqrt(max(d * d - rj * rj, 0.0))
+        Q1 = self.Q + 1
+        for kj in (0, 1):
+            sig = 1.0 - 2.0 * kj
+            th = beta + sig * alpha
+            x2, y2 = cxj + rj * math.cos(th), cyj + rj * math.sin(th)
+            g1 = w * _min_turn(th + sig * _HALF_PI - self.spsi) + length
+            sid = (2 * j + kj) * Q1
+            if g1 < best[sid]:
+                best[sid] = g1
+                edge[sid] = (0.0, th, length, sx, sy, x2, y2, -1, j)
+                heapq.heappush(heap, (g1 + math.hypot(gx - x2, gy - y2), g1, sid))
 
     def _backtrack(
         self, sid: int, pred: list[int], edge: list[_Edge | None], goal0: int
