@@ -534,3 +534,118 @@ def test_bad_planner_arguments(kwargs: dict, name: str) -> None:
 def test_bad_plan_arguments(args: tuple, name: str) -> None:
     with pytest.raises(ValueError, match=name):
         VisibilityGraphPlanner().plan(*args)
+
+
+# ---------------------------------------------------------------------------------------------
+# fast paths vs the general (vectorised) implementation
+# ---------------------------------------------------------------------------------------------
+
+
+def _equivalence_scene(rng: np.random.Generator, k: int, mode: int):
+    """Scenes for the fast-vs-general comparison. ``mode``: 0 random discs (any overlap),
+    1 a chain of overlapping discs, 2 start inside disc 0, 3 goal inside the last disc,
+    4 start and goal inside (possibly the same) discs."""
+    c = rng.uniform([0.0, -3.0], [7.0, 3.0], (k, 2))
+    r = rng.uniform(0.3, 1.6, k)
+    if mode == 1:
+        for j in range(1, k):
+            ang = rng.uniform(-np.pi, np.pi)
+            c[j] = c[j - 1] + rng.uniform(0.3, 1.0) * (r[j] + r[j - 1]) * np.array(
+                [np.cos(ang), np.sin(ang)])
+    s = np.r_[rng.uniform([-1.0, -3.0], [8.0, 3.0]), rng.uniform(-np.pi, np.pi)]
+    g = np.r_[rng.uniform([-1.0, -3.0], [8.0, 3.0]), rng.uniform(-np.pi, np.pi)]
+    if k and mode in (2, 4):
+        s[:2] = c[0] + rng.uniform(-0.6, 0.6, 2) * r[0]
+    if k and mode in (3, 4):
+        g[:2] = c[-1] + rng.uniform(-0.6, 0.6, 2) * r[-1]
+    return s, g, c, r
+
+
+def _assert_same_path(a: Path, b: Path, tol: float = 1e-9) -> None:
+    assert a.status == b.status
+    assert a.cost == pytest.approx(b.cost, abs=tol)
+    assert a.length == pytest.approx(b.length, abs=tol)
+    assert a.heading_change == pytest.approx(b.heading_change, abs=tol)
+    np.testing.assert_allclose(a.radii, b.radii, rtol=0.0, atol=1e-12)
+    # Same route: same waypoints and the same sequence of lines and arcs.
+    assert a.waypoints.shape == b.waypoints.shape
+    np.testing.assert_allclose(a.waypoints, b.waypoints, rtol=0.0, atol=tol)
+    assert [type(x) for x in a.segments] == [type(x) for x in b.segments]
+    for x, y in zip(a.segments, b.segments):
+        if isinstance(x, ArcSegment):
+            np.testing.assert_allclose((x.radius, x.sweep), (y.radius, y.sweep), atol=tol)
+    np.testing.assert_array_equal(a.start, b.start)
+    np.testing.assert_array_equal(a.goal, b.goal)
+
+
+@pytest.mark.parametrize("prune", [False, True])
+@pytest.mark.parametrize("turn_weight", [0.0, 0.3])
+def test_circle_fast_path_matches_general(turn_weight: float, prune: bool) -> None:
+    """The Python-float circle search (K <= threshold) gives the vectorised solver's answer:
+    100 scenes per setting, K in {0, 1, 2, 3, 5, 8}, overlapping discs, start/goal inside,
+    start == goal."""
+    rng = np.random.default_rng(int(1000 * turn_weight) + prune)
+    fast = VisibilityGraphPlanner(turn_weight=turn_weight, prune=prune)
+    general = VisibilityGraphPlanner(turn_weight=turn_weight, prune=prune)
+    general._fast_max_k = -1
+    assert fast._fast_max_k >= 8
+    statuses = set()
+    for trial in range(100):
+        k = (0, 1, 2, 3, 3, 5, 8)[trial % 7]
+        s, g, c, r = _equivalence_scene(rng, k, trial % 5)
+        if trial == 50:
+            g = s + np.array([0.0, 0.0, 1.0])  # start == goal
+        a = fast.plan(s, g, c, r)
+        b = general.plan(s, g, c, r)
+        _assert_same_path(a, b)
+        statuses.add(a.status)
+        if trial % 10 == 0:  # the lazily built graph edges too
+            np.testing.assert_allclose(a.edges, b.edges, rtol=0.0, atol=1e-12)
+    assert {"ok", "start_inside", "goal_inside", "start_goal_inside"} <= statuses
+
+
+def test_circle_fast_path_matches_general_on_benchmark_like_scenes() -> None:
+    """Disjoint unit discs far apart and the enclosed-start case (no_path)."""
+    rng = np.random.default_rng(5)
+    fast, general = VisibilityGraphPlanner(), VisibilityGraphPlanner()
+    general._fast_max_k = -1
+    for _ in range(40):
+        k = int(rng.integers(1, 7))
+        c = rng.uniform(0.0, 8.0, (k, 2))
+        s = np.r_[rng.uniform(-1.0, 9.0, 2), rng.uniform(-np.pi, np.pi)]
+        g = np.r_[rng.uniform(-1.0, 9.0, 2), rng.uniform(-np.pi, np.pi)]
+        _assert_same_path(fast.plan(s, g, c, np.ones(k)), general.plan(s, g, c, np.ones(k)))
+    ang = np.linspace(0, 2 * np.pi, 9)[:-1]
+    ring = 2.0 * np.stack((np.cos(ang), np.sin(ang)), 1)
+    args = ((0, 0, 0), (5, 1, 0), ring, np.full(8, 0.9))
+    a, b = fast.plan(*args), general.plan(*args)
+    assert a.status == "no_path"
+    _assert_same_path(a, b)
+
+
+def test_path_sample_and_project_python_match_numpy() -> None:
+    """The Python-float sample/project give the vectorised results (used for many samples
+    or segments)."""
+    rng = np.random.default_rng(11)
+    planner = VisibilityGraphPlanner()
+    checked = 0
+    while checked < 25:
+        s, g, c, r = _random_scene(rng, int(rng.integers(1, 6)), overlap=checked % 2 == 1)
+        p = planner.plan(s, g, c, r)
+        if not p.segments:
+            continue
+        checked += 1
+        ss = np.concatenate(([-1.0, 0.0, p.length, p.length + 1.0],
+                             rng.uniform(0.0, p.length, 30), np.linspace(0, p.length, 14)))
+        pts, head = p.sample(ss)
+        pts_np, head_np = p._sample_numpy(np.clip(ss, 0.0, p.length))
+        np.testing.assert_allclose(pts, pts_np, rtol=0.0, atol=1e-12)
+        np.testing.assert_allclose(np.cos(head - head_np), 1.0, rtol=0.0, atol=1e-12)
+        big, big_h = p.sample(np.linspace(0.0, p.length, 200))  # numpy branch
+        small = np.concatenate([p.sample(part)[0] for part in
+                                np.split(np.linspace(0.0, p.length, 200), 8)])
+        np.testing.assert_allclose(big, small, rtol=0.0, atol=1e-12)
+        for q in rng.uniform([-1.0, -3.0], [8.0, 3.0], (20, 2)):
+            assert p.project(q) == pytest.approx(p._project_numpy(q), abs=1e-12)
+        pt, _ = p.sample([p.length / 3])
+        assert p.project(pt[0]) == pytest.approx(p.length / 3, abs=1e-9)
