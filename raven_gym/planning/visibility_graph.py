@@ -28,9 +28,15 @@ absolute wrapped angle). The search runs over states augmented with the incoming
 * polygons — the state is (vertex, incoming edge); the turn at a vertex is the angle between
   the incoming and outgoing edge.
 
-The search is a vectorised Bellman–Ford iteration run to its fixed point (exact, like Dijkstra,
-because all costs are non-negative), which is far cheaper in numpy than a heap-based Dijkstra
-for graphs of this size.
+Circle mode searches on Python floats (:class:`_FastCircles`): A* with the heuristic
+``|p - goal|`` and lazy work — an edge is tested against the obstacles only when the state it
+leads to is popped, tangents and bitangents are computed the first time they are needed. At
+these sizes numpy's per-call overhead (~1 µs per operation) dominates, so this is several
+times faster than the vectorised solver at every K measured (3 to 60). The vectorised solver
+— a Bellman–Ford iteration over the whole graph run to its fixed point (exact, like Dijkstra,
+because all costs are non-negative) — is kept: it builds :attr:`Path.edges` on demand and is
+the reference the fast search is tested against. Polygon mode uses a vectorised Bellman–Ford
+over edge states.
 
 **Robustness** (never an exception inside ``plan`` for these; see :class:`Path` ``status``):
 
@@ -95,9 +101,11 @@ PATH_STATUSES = ("ok", "start_inside", "goal_inside", "start_goal_inside", "no_p
 _SIGNS = np.array([1.0, -1.0])  # direction index 0 = CCW (+1), 1 = CW (-1)
 _HALF_PI = 0.5 * np.pi
 _MIN_SEGMENT = 1e-12  # [m] segments shorter than this are dropped from a path
-#: Circle mode uses the Python-float search up to this K (measured crossover, see
-#: benchmarks/bench_planning.py); above it the vectorised Bellman–Ford.
-_FAST_MAX_K = 12
+#: Circle mode uses the Python-float search up to this K, above it the vectorised solver. The
+#: Python search was faster at every K measured (3-60, random and dense/no-path scenes, 2.5-40x)
+#: and needs O(K²) memory against the vectorised solver's O(K³), so the limit only bounds
+#: its O(K³) worst-case time for absurd K.
+_FAST_MAX_K = 1000
 
 
 # ---------------------------------------------------------------------------------------------
