@@ -93,10 +93,16 @@ _ADAPTIVE_RHO_INTERVAL = 25
 # Convergence check every 5 iterations (OSQP's default is 25): a warm-started tick typically
 # converges in 10-20 iterations, and a check costs far less than the iterations it saves.
 _CHECK_TERMINATION = 5
-# Ruiz equilibration passes. OSQP re-runs them on every matrix update (unscale, update,
-# rescale): 10 passes (its default) cost ~80 us a tick here, 3 cost ~40 us and converge as well
-# on this structured problem.
-_SCALING = 3
+# Native path: OSQP's own Ruiz scaling is off (it would re-run on every matrix update, ~20 us a
+# tick, and re-scaling each tick also skews the warm start, which OSQP keeps in scaled
+# coordinates). The QP is instead equilibrated once in the constructor, on magnitude bounds of
+# the per-tick entries (|cos|, |sin|, |n| <= 1), with this many passes (3 converge as well as 15
+# on the closed-loop ticks and a little better on unrelated random QPs):
+_EQUILIBRATION_PASSES = 3
+_MIN_SCALING = 1.0e-4  # OSQP's bounds on a single scaling factor
+_MAX_SCALING = 1.0e4
+# Ruiz passes of the qpsolvers "osqp" route (OSQP set up from scratch every tick).
+_QPSOLVERS_SCALING = 3
 _OSQP_SOLVED = osqp.SolverStatus.OSQP_SOLVED
 _OSQP_SOLVED_INACCURATE = osqp.SolverStatus.OSQP_SOLVED_INACCURATE
 # Below this distance [m] the direction from an obstacle centre to a reference point is
@@ -104,6 +110,8 @@ _OSQP_SOLVED_INACCURATE = osqp.SolverStatus.OSQP_SOLVED_INACCURATE
 _NORMAL_EPS = 1.0e-9
 _TWO_PI = 2.0 * math.pi
 _OSQP_INF = 1.0e30  # OSQP_INFTY: bounds at or beyond it are treated as absent
+_OK_STATUSES = ("solved", "solved_inaccurate")
+_NO_CENTERS = np.zeros((0, 2))
 
 
 @dataclass(frozen=True)
@@ -196,19 +204,21 @@ class QpProblem:
 
 
 class _Tick(NamedTuple):
-    """Per-tick QP data in OSQP form plus what decoding the solution needs."""
+    """Per-tick QP data (OSQP side equilibrated, see :class:`_Scaling`) plus what decoding needs.
+
+    ``q, l, u, Ax`` are the MPC's own buffers, overwritten by the next fill; whoever keeps them
+    copies them (:meth:`CfMpc._assemble` does).
+    """
 
     x0: np.ndarray  # (3,) measured state, heading as given
     u_prev: np.ndarray  # (3,) previous command clipped into the input box
-    cos: np.ndarray  # (N,) cos(psi_bar_k)
-    sin: np.ndarray  # (N,) sin(psi_bar_k)
-    nx: np.ndarray  # (N, K) x component of n_kj
-    ny: np.ndarray  # (N, K) y component of n_kj
+    rot: np.ndarray  # (N,) complex exp(-i psi_bar_k) = cos(psi_bar_k) - i sin(psi_bar_k)
+    normals: np.ndarray  # (N, K) complex n_kj = n_x + i n_y
     offsets: np.ndarray  # (N, K) R_j + n_kj . (o_j - p_0): n_kj . (p_k - p_0) + delta_j >= it
-    q: np.ndarray  # (n,)
-    l: np.ndarray  # (m,)
-    u: np.ndarray  # (m,)
-    Ax: np.ndarray  # (nnz(A),) values of A in its CSC order
+    q: np.ndarray  # (n,) c D q
+    l: np.ndarray  # (m,) E l (exactly -1e30 where unbounded)
+    u: np.ndarray  # (m,) E u (exactly +1e30 where unbounded)
+    Ax: np.ndarray  # (nnz(A),) values of E A D in its CSC order
 
 
 def _csc(rows: np.ndarray, cols: np.ndarray, vals: np.ndarray, shape: tuple[int, int]
@@ -268,18 +278,19 @@ class _Layout:
         j3 = np.arange(3 * n_h)
         add(j3, j3, 1.0)  # +x_{k+1}
         add(j3[3:], j3[:-3], -1.0)  # -x_k for k >= 1 (x_0 is data)
-        # -dt R(psi_bar_k) on (v_x, v_y); placeholders 1.0 so no slot is mistaken for a zero.
-        b00 = add(3 * k, ucol, 1.0)
-        b01 = add(3 * k, ucol + 1, 1.0)
-        b10 = add(3 * k + 1, ucol, 1.0)
-        b11 = add(3 * k + 1, ucol + 1, 1.0)
+        # -dt R(psi_bar_k) on (v_x, v_y): placeholders dt (the largest magnitude, which the
+        # equilibration is computed from), so no slot is mistaken for a zero.
+        b00 = add(3 * k, ucol, dt)
+        b01 = add(3 * k, ucol + 1, dt)
+        b10 = add(3 * k + 1, ucol, dt)
+        b11 = add(3 * k + 1, ucol + 1, dt)
         add(3 * k + 2, ucol + 2, -dt)
         add(3 * n_h + j3, 3 * n_h + j3, 1.0)  # input box
         add(6 * n_h + j3, 3 * n_h + j3, 1.0)  # rate: +u_k
         add(6 * n_h + j3[3:], 3 * n_h + j3[:-3], -1.0)  # rate: -u_{k-1}
         kk, jj = np.meshgrid(k, np.arange(n_k), indexing="ij")  # (N, K)
         crow = (9 * n_h + kk * n_k + jj).ravel()
-        nx = add(crow, 3 * kk.ravel(), 1.0)  # n_kj,x on p_x of x_{k+1}
+        nx = add(crow, 3 * kk.ravel(), 1.0)  # n_kj,x on p_x of x_{k+1} (placeholder |n| = 1)
         ny = add(crow, 3 * kk.ravel() + 1, 1.0)  # n_kj,y on p_y
         add(crow, 6 * n_h + jj.ravel(), 1.0)  # +delta_j
         add(9 * n_h + n_h * n_k + np.arange(n_k), 6 * n_h + np.arange(n_k), 1.0)  # delta >= 0
@@ -288,13 +299,46 @@ class _Layout:
         cols = np.concatenate([b[1] for b in blocks])
         vals = np.concatenate([b[2] for b in blocks])
         self.A_pattern, pos = _csc(rows, cols, vals, (self.m, self.n))
-        self.A_base = self.A_pattern.data.copy()
-        # CSC positions of every value that changes per tick, in the order
-        # (b00, b01, b10, b11) x N, then (n_x, n_y) x N K: one fancy assignment per tick.
-        self.pos_var = np.concatenate([
-            pos[b00 : b00 + n_h], pos[b01 : b01 + n_h], pos[b10 : b10 + n_h],
-            pos[b11 : b11 + n_h], pos[nx : nx + n_h * n_k], pos[ny : ny + n_h * n_k],
-        ])
+        #: Magnitude bound of every entry of A (the per-tick ones at their largest).
+        self.A_nominal = self.A_pattern.data.copy()
+        #: Column index of every stored entry of A (CSC order); rows are A_pattern.indices.
+        self.A_cols = np.repeat(np.arange(self.n), np.diff(self.A_pattern.indptr))
+        #: (N, 4) CSC positions of the rotation entries (b00, b01, b10, b11) of step k.
+        self.pos_rot = np.stack([pos[b : b + n_h] for b in (b00, b01, b10, b11)], axis=1)
+        #: (N, 2K) CSC positions of (n_x, n_y) of obstacle j at step k, interleaved as the
+        #: float64 view of the complex (N, K) normals.
+        self.pos_n = np.stack([pos[nx : nx + n_h * n_k].reshape(n_h, n_k),
+                               pos[ny : ny + n_h * n_k].reshape(n_h, n_k)],
+                              axis=2).reshape(n_h, 2 * n_k)
+
+
+def _equilibrate(p_full: sp.spmatrix, a_nominal: sp.spmatrix, q_nominal: np.ndarray, passes: int
+                 ) -> tuple[np.ndarray, np.ndarray, float]:
+    """Ruiz equilibration ``(D, E, c)`` of the KKT matrix ``[[P, A'], [A, 0]]`` (OSQP's recipe).
+
+    Each pass divides every column (variable) by the square root of its largest magnitude in
+    ``P`` and ``A`` and every row of ``A`` by the root of its largest magnitude, then the cost by
+    the mean column norm of ``P``. Computed once, on magnitude bounds of the entries of ``A``,
+    so the scaled problem is well conditioned on every tick.
+    """
+    p = np.abs(p_full.toarray())
+    a = np.abs(a_nominal.toarray())
+    n, m = p.shape[0], a.shape[0]
+    d, e, c = np.ones(n), np.ones(m), 1.0
+    for _ in range(passes):
+        ps = c * (d[:, None] * p * d[None, :])
+        as_ = e[:, None] * a * d[None, :]
+        col = np.maximum(ps.max(axis=0, initial=0.0), as_.max(axis=0, initial=0.0))
+        row = as_.max(axis=1, initial=0.0)
+        col[col < _MIN_SCALING] = 1.0
+        row[row < _MIN_SCALING] = 1.0
+        d *= np.clip(1.0 / np.sqrt(col), _MIN_SCALING, _MAX_SCALING)
+        e *= np.clip(1.0 / np.sqrt(row), _MIN_SCALING, _MAX_SCALING)
+        ps = c * (d[:, None] * p * d[None, :])
+        mean_col = float(ps.max(axis=0, initial=0.0).mean()) if n else 1.0
+        q_inf = float(np.abs(c * d * q_nominal).max(initial=0.0))
+        c *= min(max(1.0 / max(mean_col, q_inf, _MIN_SCALING), _MIN_SCALING), _MAX_SCALING)
+    return d, e, c
 
 
 class CfMpc:
@@ -325,48 +369,92 @@ class CfMpc:
         self.dt = config.dt
         self._native, self._qp_solver = _parse_solver(config.solver)
 
-        n_h, dt = self.horizon, self.dt
-        lay = self._layout = _Layout(n_h, self.num_obstacles, dt)
+        n_h, n_k, dt = self.horizon, self.num_obstacles, self.dt
+        lay = self._layout = _Layout(n_h, n_k, dt)
+        self._ref_shape = (n_h + 1, 3)
+        self._centers_shape = (n_k, 2)
         self._u_min = np.asarray(config.u_min, dtype=np.float64)
         self._u_max = np.asarray(config.u_max, dtype=np.float64)
         du = np.asarray(config.du_max, dtype=np.float64)
         self._du_first = du * self.ctrl_dt  # (3,) first-move rate bound
         self._du_step = du * dt  # (3,) rate bound between MPC steps
         self._rate_lim = np.vstack([self._du_first, np.tile(self._du_step, (n_h - 1, 1))])
-        k = np.arange(n_h)
-        # Cumulative turn the heading can make by step k (k = 0..N-1), for psi_bar.
-        self._t_steps = dt * k  # (N,) times of the steps whose rotation is linearised
+        self._neg_rate_lim = -self._rate_lim
+        # Yaw envelope of the nominal heading (see _turn_envelope), rows (upper, lower).
+        t = dt * np.arange(n_h)  # (N,) times of the steps whose rotation is linearised
+        w_lo, w_hi, acc = config.u_min[2], config.u_max[2], config.du_max[2]
+        self._t2 = np.vstack([t, t])
+        self._wt2 = np.vstack([w_hi * t, w_lo * t])
+        self._half_acc2 = np.array([[0.5 * acc], [-0.5 * acc]])
+        self._w_lo, self._w_hi, self._inv_acc = float(w_lo), float(w_hi), 1.0 / acc
+        self._env_coef = np.zeros((2, 2))
+        self._env_ramp = self._env_coef[:, :1]  # views into the scratch
+        self._env_offset = self._env_coef[:, 1:]
 
         # Cost weights (OSQP's 1/2 z'Pz convention: P = 2 * weight).
         stage = np.array([config.q_pos, config.q_pos, config.q_psi])
         w_x = np.tile(stage, (n_h, 1))
         w_x[-1] *= config.q_terminal
-        self._wx2_neg = -2.0 * w_x  # (N, 3)
         r_u = np.asarray(config.r_u, dtype=np.float64)
         r_du = np.asarray(config.r_du, dtype=np.float64)
-        self._ru2_neg = -2.0 * r_u  # (3,)
-        self._rdu2 = 2.0 * r_du  # (3,)
         self._P_upper, self._P_full = self._build_hessian(w_x, r_u, r_du)
 
-        # Constant parts of q, l, u (the per-tick fill overwrites the rest).
-        self._q_base = np.zeros(lay.n)
-        self._q_base[lay.d] = config.slack_linear
-        self._l_base = np.zeros(lay.m)
-        self._u_base = np.zeros(lay.m)
-        self._l_base[lay.box] = np.tile(self._u_min, n_h)
-        self._u_base[lay.box] = np.tile(self._u_max, n_h)
-        self._l_base[lay.rate] = np.tile(-self._du_step, n_h)
-        self._u_base[lay.rate] = np.tile(self._du_step, n_h)
-        # OSQP's own "infinity", so its clamp in update() changes nothing.
-        self._u_base[lay.coll] = _OSQP_INF
-        self._u_base[lay.slack] = _OSQP_INF
+        # Constant parts of q, l, u (unscaled; the per-tick fill overwrites the rest).
+        q_base = np.zeros(lay.n)
+        q_base[lay.d] = config.slack_linear
+        l_base = np.zeros(lay.m)
+        u_base = np.zeros(lay.m)
+        l_base[lay.box] = np.tile(self._u_min, n_h)
+        u_base[lay.box] = np.tile(self._u_max, n_h)
+        l_base[lay.rate] = np.tile(-self._du_step, n_h)
+        u_base[lay.rate] = np.tile(self._du_step, n_h)
+        u_base[lay.coll] = _OSQP_INF
+        u_base[lay.slack] = _OSQP_INF
 
-        # Multipliers of the per-tick A values in lay.pos_var order: -dt R(psi_bar) entries
-        # (b00 = -dt cos, b01 = +dt sin, b10 = -dt sin, b11 = -dt cos), then the normals.
-        self._var_scale = np.concatenate([
-            np.full(n_h, -dt), np.full(n_h, dt), np.full(n_h, -dt), np.full(n_h, -dt),
-            np.ones(2 * n_h * self.num_obstacles),
-        ])
+        # Equilibration z = D z', rows E, cost c (module docstring), computed once.
+        a_nom = lay.A_pattern.copy()
+        a_nom.data = np.abs(lay.A_nominal)
+        d_col, e_row, c_cost = _equilibrate(self._P_full, a_nom, q_base, _EQUILIBRATION_PASSES)
+        self._D, self._E = d_col, e_row
+        self._q_scale = c_cost * d_col  # q' = q_scale * q
+        self._a_scale = e_row[lay.A_pattern.indices] * d_col[lay.A_cols]  # A'x = a_scale * Ax
+        self._P_osqp = self._P_upper.copy()
+        p_cols = np.repeat(np.arange(lay.n), np.diff(self._P_upper.indptr))
+        self._P_osqp.data = c_cost * self._P_upper.data * d_col[self._P_upper.indices] * d_col[
+            p_cols]
+
+        # Scaled per-tick buffers with their constant parts in place; the fill writes the
+        # varying parts through the views below (no per-tick copies).
+        self._q = self._q_scale * q_base
+        self._l = _scale_bound(l_base, e_row)
+        self._u = _scale_bound(u_base, e_row)
+        # Setup data (constant, so a reset solver is bit for bit a new one).
+        self._q0 = self._q.copy()
+        self._u0 = self._u.copy()
+        self._l0 = self._l.copy()
+        self._l0[lay.coll] = -_OSQP_INF
+        self._ax = self._a_scale * lay.A_nominal
+        self._q_x = self._q[lay.x].reshape(n_h, 3)
+        self._q_u = self._q[lay.uu].reshape(n_h, 3)
+        r0 = lay.rate.start
+        self._l_r0 = self._l[r0 : r0 + 3]
+        self._u_r0 = self._u[r0 : r0 + 3]
+        self._l_coll = self._l[lay.coll].reshape(n_h, n_k)
+        # Per-tick multipliers with the scaling folded in.
+        d_x = d_col[lay.x].reshape(n_h, 3)
+        d_u = d_col[lay.uu].reshape(n_h, 3)
+        self._qx_mult = c_cost * d_x * (-2.0 * w_x)  # times (x_ref,k - x_0)
+        self._qu_mult = c_cost * d_u * (-2.0 * r_u / dt)  # times the clipped reference step
+        self._qu0_mult = c_cost * d_u[0] * (2.0 * r_du)  # times u_prev (rate term of u_0)
+        self._e_r0 = e_row[r0 : r0 + 3].copy()
+        self._du_first_s = self._e_r0 * self._du_first
+        self._e_coll = e_row[lay.coll].reshape(n_h, n_k).copy()
+        # rot.view(float) holds (cos, -sin) per step; b = (-dt cos, dt sin, -dt sin, -dt cos).
+        self._rot_take = 2 * np.arange(n_h)[:, None] + np.array([0, 1, 1, 0])
+        self._rot_mult = np.array([-dt, -dt, dt, -dt]) * self._a_scale[lay.pos_rot]
+        self._n_mult = self._a_scale[lay.pos_n]
+        self._step_min = self._u_min * dt  # input box on a reference step (displacement)
+        self._step_max = self._u_max * dt
         self._osqp: osqp.OSQP | None = None
         self.reset()
 
@@ -383,8 +471,9 @@ class CfMpc:
         The native OSQP solver is set up afresh, so its adapted ``rho`` is forgotten too and a
         reset object behaves bit for bit like a new one.
         """
-        self._last_z: np.ndarray | None = None  # last solved z (warm start)
-        self._last_y: np.ndarray | None = None  # its duals (native OSQP only)
+        self._last_z: np.ndarray | None = None  # last solved z (warm start of qpsolvers)
+        self._last_xs: np.ndarray | None = None  # its OSQP-side (scaled) primal, native only
+        self._last_y: np.ndarray | None = None  # its OSQP-side duals, native only
         self._last_plan: np.ndarray | None = None  # (N, 3) inputs of the last solved QP
         self._plan_age = 0  # control ticks since _last_plan was computed
         if self._native:
@@ -408,7 +497,7 @@ class CfMpc:
             u_prev: (3,) previous command (body frame).
 
         Returns:
-            The :class:`QpProblem` (textbook and OSQP forms, fresh arrays).
+            The :class:`QpProblem` (textbook and OSQP forms, unscaled, fresh arrays).
         """
         tick = self._fill(*self._validate(state, reference, centers, radii, u_prev))
         return self._assemble(tick)
@@ -447,15 +536,16 @@ class CfMpc:
             inputs, status = self._fallback(tick)
             states = self._rollout(tick, inputs)
             slack = self._violation(tick, states)
-        for arr in (inputs, states, slack):
-            arr.flags.writeable = False
+        inputs.flags.writeable = False
+        states.flags.writeable = False
+        slack.flags.writeable = False
         return MpcResult(
             command=inputs[0].copy(),
             states=states,
             inputs=inputs,
             slack=slack,
             status=status,
-            ok=status in ("solved", "solved_inaccurate"),
+            ok=status in _OK_STATUSES,
             iterations=int(iters),
             solver_status=raw,
         )
@@ -487,11 +577,10 @@ class CfMpc:
     def _setup_osqp(self) -> None:
         lay, cfg = self._layout, self.config
         solver = osqp.OSQP()
-        l0 = self._l_base.copy()
-        u0 = self._u_base.copy()
-        l0[lay.coll] = -_OSQP_INF
+        a0 = lay.A_pattern.copy()
+        a0.data = self._a_scale * lay.A_nominal
         solver.setup(
-            P=self._P_upper, q=self._q_base.copy(), A=self._layout.A_pattern.copy(), l=l0, u=u0,
+            P=self._P_osqp, q=self._q0, A=a0, l=self._l0, u=self._u0,
             verbose=False,
             eps_abs=cfg.eps_abs,
             eps_rel=cfg.eps_rel,
@@ -501,7 +590,7 @@ class CfMpc:
             adaptive_rho=True,
             adaptive_rho_interval=_ADAPTIVE_RHO_INTERVAL,
             check_termination=_CHECK_TERMINATION,
-            scaling=_SCALING,
+            scaling=0,  # the data are equilibrated once, here (module docstring)
         )
         self._osqp = solver
         ext = getattr(solver, "_solver", None)
@@ -515,19 +604,37 @@ class CfMpc:
         centers: np.ndarray,
         radii: np.ndarray,
         u_prev: np.ndarray,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        n_h, n_k = self.horizon, self.num_obstacles
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
+        """Checked float64 arrays ``(x0, ref, centers, radii, u_prev)`` and ``min(radii)``.
+
+        Fast path: the five shapes and one finiteness test on all values together; anything
+        unusual goes through the per-argument checks, which raise naming the argument.
+        """
+        n_k = self.num_obstacles
         ref_states = reference.states if isinstance(reference, Reference) else reference
         if n_k == 0 and np.size(centers) == 0:
-            centers = np.zeros((0, 2))
-        x0 = _checked("state", state, (3,))
-        ref = _checked("reference", ref_states, (n_h + 1, 3))
-        c = _checked("centers", centers, (n_k, 2))
-        r = _checked("radii", radii, (n_k,))
-        if n_k and r.min() < 0.0:
+            centers = _NO_CENTERS
+        try:
+            x0 = np.asarray(state, dtype=np.float64)
+            ref = np.ascontiguousarray(ref_states, dtype=np.float64)
+            c = np.ascontiguousarray(centers, dtype=np.float64)
+            r = np.asarray(radii, dtype=np.float64)
+            up = np.asarray(u_prev, dtype=np.float64)
+            ok = (x0.shape == (3,) and ref.shape == self._ref_shape
+                  and c.shape == self._centers_shape and r.shape == (n_k,) and up.shape == (3,)
+                  and math.isfinite(np.concatenate((x0, ref.ravel(), c.ravel(), r, up)).sum()))
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:  # raises with the standard message (a huge-but-finite sum lands here too)
+            x0 = _checked("state", state, (3,))
+            ref = np.ascontiguousarray(_checked("reference", ref_states, self._ref_shape))
+            c = np.ascontiguousarray(_checked("centers", centers, self._centers_shape))
+            r = _checked("radii", radii, (n_k,))
+            up = _checked("u_prev", u_prev, (3,))
+        r_min = float(r.min()) if n_k else 0.0
+        if r_min < 0.0:
             raise ValueError(f"radii must be >= 0, got {r.tolist()}")
-        up = _checked("u_prev", u_prev, (3,))
-        return x0, ref, c, r, up
+        return x0, ref, c, r, up, r_min
 
     def _fill(
         self,
@@ -536,92 +643,92 @@ class CfMpc:
         centers: np.ndarray,
         radii: np.ndarray,
         u_prev: np.ndarray,
+        r_min: float,
     ) -> _Tick:
         """All per-tick QP data, vectorised over the horizon (no Python loop).
 
         The QP is posed in coordinates relative to the measured state, ``x~_k = x_k - x_0``:
         the dynamics right-hand side is then identically zero and the data are independent of
         where the robot is in the world, which keeps OSQP's relative tolerances meaningful.
+        Planar vectors are complex numbers (``x + i y``), so a rotation or a batch of unit
+        normals is one numpy call; the results are written, already scaled, into the fixed
+        buffers.
         """
-        lay, dt = self._layout, self.dt
+        n_k = self.num_obstacles
         psi0 = float(x0[2])
-        rel = ref - x0  # (N+1, 3) reference relative to the measured state
         # Same branch of the angle as the state, whatever the caller's reference used.
-        turns = round(float(rel[0, 2]) / -_TWO_PI)
+        rel = ref - x0  # (N+1, 3) reference relative to the measured state
+        turns = round((psi0 - float(ref[0, 2])) / _TWO_PI)
         if turns:
             rel[:, 2] += _TWO_PI * turns
         # A previous command outside the box would make box and first-move bound infeasible.
         u_prev = np.minimum(np.maximum(u_prev, self._u_min), self._u_max)
 
         lo_turn, hi_turn = self._turn_envelope(float(u_prev[2]))
-        psi_bar = np.minimum(np.maximum(rel[:-1, 2], lo_turn), hi_turn)
+        psi_bar = np.maximum(rel[:-1, 2], lo_turn)
+        np.minimum(psi_bar, hi_turn, out=psi_bar)
         psi_bar += psi0
-        cos, sin = np.cos(psi_bar), np.sin(psi_bar)
+        rot = np.exp(psi_bar * -1j)  # (N,) cos - i sin
 
         # Collision half-planes at steps 1..N, normals from o_j to the reference point;
         # relative to the robot they read n . p~ + delta >= R + n . (o - p_0).
-        co = centers - x0[:2]  # (K, 2)
-        rx = rel[1:, 0:1] - co[:, 0]  # (N, K)
-        ry = rel[1:, 1:2] - co[:, 1]
-        dist = np.hypot(rx, ry)
-        if self.num_obstacles and dist.min() < _NORMAL_EPS:
-            rx, ry, dist = _repair_normals(rx, ry, dist, co)
-        nx = rx / dist
-        ny = ry / dist
-        offsets = nx * co[:, 0]
-        offsets += ny * co[:, 1]
-        offsets += radii
+        cc = centers.view(np.complex128)[:, 0]  # (K,) centres
+        diff = ref[1:, :2].view(np.complex128) - cc  # (N, K) centre -> reference point
+        dist = np.abs(diff)
+        co = cc - complex(x0[0], x0[1])  # (K,) centres relative to the robot
+        if n_k and dist.min() < _NORMAL_EPS:
+            diff, dist = _repair_normals(diff, dist, co)
+        normals = diff / dist
+        offsets = np.add((normals * co.conjugate()).real, radii)
 
-        ax = lay.A_base.copy()
-        ax[lay.pos_var] = np.concatenate((cos, sin, sin, cos, nx.ravel(), ny.ravel()))
-        ax[lay.pos_var] *= self._var_scale
+        ax = self._ax
+        ax[self._layout.pos_rot] = rot.view(np.float64)[self._rot_take] * self._rot_mult
+        ax[self._layout.pos_n] = normals.view(np.float64) * self._n_mult
 
-        lo = self._l_base.copy()
-        hi = self._u_base.copy()
-        r0 = lay.rate.start
-        lo[r0 : r0 + 3] = u_prev - self._du_first
-        hi[r0 : r0 + 3] = u_prev + self._du_first
-        if self.num_obstacles and radii.min() <= 0.0:
+        t = u_prev * self._e_r0
+        np.subtract(t, self._du_first_s, out=self._l_r0)
+        np.add(t, self._du_first_s, out=self._u_r0)
+        if n_k and r_min <= 0.0:
             # R_j = 0: the planner dropped obstacle j, so its half-planes are switched off.
             offsets[:, radii <= 0.0] = -_OSQP_INF
-        lo[lay.coll] = offsets.ravel()
+            np.multiply(offsets, self._e_coll, out=self._l_coll)
+            self._l_coll[:, radii <= 0.0] = -_OSQP_INF
+        else:
+            np.multiply(offsets, self._e_coll, out=self._l_coll)
 
-        # Feed-forward input that moves the model exactly along the reference.
-        step = rel[1:] - rel[:-1]  # (N, 3) reference displacement per MPC step
-        u_ff = np.empty((self.horizon, 3))
-        u_ff[:, 0] = cos * step[:, 0] + sin * step[:, 1]
-        u_ff[:, 1] = cos * step[:, 1] - sin * step[:, 0]
-        u_ff[:, 2] = step[:, 2]
-        u_ff *= 1.0 / dt
-        u_ff = np.minimum(np.maximum(u_ff, self._u_min), self._u_max)
-
-        q = self._q_base.copy()
-        q[lay.x] = (self._wx2_neg * rel[1:]).ravel()
-        qu = self._ru2_neg * u_ff
-        qu[0] -= self._rdu2 * u_prev
-        q[lay.uu] = qu.ravel()
-        return _Tick(x0, u_prev, cos, sin, nx, ny, offsets, q, lo, hi, ax)
+        # Feed-forward input that moves the model exactly along the reference: the reference
+        # step rotated into the body frame, clipped to the input box (as a displacement).
+        step = ref[1:] - ref[:-1]  # (N, 3)
+        step[:, :2].view(np.complex128)[:, 0] *= rot
+        np.maximum(step, self._step_min, out=step)
+        np.minimum(step, self._step_max, out=step)
+        np.multiply(step, self._qu_mult, out=self._q_u)
+        self._q_u[0] -= self._qu0_mult * u_prev
+        np.multiply(rel[1:], self._qx_mult, out=self._q_x)
+        return _Tick(x0, u_prev, rot, normals, offsets, self._q, self._l, self._u, ax)
 
     def _assemble(self, tick: _Tick) -> QpProblem:
-        """Matrices of both forms from one tick's data (fresh copies)."""
+        """Matrices of both forms from one tick's data, unscaled (fresh copies)."""
         lay = self._layout
+        q = tick.q / self._q_scale
+        lo = np.where(tick.l <= -_OSQP_INF, -_OSQP_INF, tick.l / self._E)
+        hi = np.where(tick.u >= _OSQP_INF, _OSQP_INF, tick.u / self._E)
         a_osqp = lay.A_pattern.copy()
-        a_osqp.data = tick.Ax.copy()
+        a_osqp.data = tick.Ax / self._a_scale
         a_csr = a_osqp.tocsr()
         a_rate = a_csr[lay.rate]
         a_coll = a_csr[lay.coll]
         g = sp.vstack([a_rate, -a_rate, -a_coll], format="csc")
-        h = np.concatenate([tick.u[lay.rate], -tick.l[lay.rate], -tick.l[lay.coll]])
+        h = np.concatenate([hi[lay.rate], -lo[lay.rate], -lo[lay.coll]])
         lb = np.full(lay.n, -np.inf)
         ub = np.full(lay.n, np.inf)
-        lb[lay.uu] = tick.l[lay.box]
-        ub[lay.uu] = tick.u[lay.box]
+        lb[lay.uu] = lo[lay.box]
+        ub[lay.uu] = hi[lay.box]
         lb[lay.d] = 0.0
-        form = OsqpForm(P=self._P_upper.copy(), q=tick.q.copy(), A=a_osqp, l=tick.l.copy(),
-                        u=tick.u.copy())
+        form = OsqpForm(P=self._P_upper.copy(), q=q.copy(), A=a_osqp, l=lo, u=hi)
         return QpProblem(
-            P=self._P_full.copy(), q=tick.q.copy(), G=g, h=h,
-            A=sp.csc_matrix(a_csr[lay.dyn]), b=tick.l[lay.dyn].copy(), lb=lb, ub=ub,
+            P=self._P_full.copy(), q=q, G=g, h=h,
+            A=sp.csc_matrix(a_csr[lay.dyn]), b=lo[lay.dyn].copy(), lb=lb, ub=ub,
             osqp=form, states_index=lay.x, inputs_index=lay.uu, slack_index=lay.d,
         )
 
@@ -631,8 +738,9 @@ class CfMpc:
         ext = self._osqp_ext
         if ext is not None:
             # The extension object behind osqp.OSQP: the same update/solve calls without the
-            # wrapper's per-call bound clamping and info-namespace copy (~40 us a tick, 10% of
-            # the budget). Bounds are already within OSQP_INFTY and the structure is fixed.
+            # wrapper's per-call bound clamping and info-namespace copy. Bounds are already
+            # within OSQP_INFTY and the structure is fixed. q, l, u go first: updating A
+            # refactorises the KKT matrix.
             ext.update_data_vec(q=tick.q, l=tick.l, u=tick.u)
             ext.update_data_mat(P_x=None, P_i=None, A_x=tick.Ax, A_i=None)
             ext.solve()
@@ -654,17 +762,19 @@ class CfMpc:
             status = ""
         z = None
         if status:
-            x = np.array(sol.x, dtype=np.float64)
-            if math.isfinite(x.sum()):
-                z = x
+            xs = np.asarray(sol.x, dtype=np.float64)  # a fresh array from the extension
+            if math.isfinite(xs.sum()):
+                z = xs * self._D
         if z is None:
             # The failed iterate is a poor warm start; restart from the last good solution.
-            if self._last_z is not None and self._last_y is not None:
-                self._osqp.warm_start(x=self._last_z, y=self._last_y)
+            assert self._osqp is not None
+            if self._last_xs is not None and self._last_y is not None:
+                self._osqp.warm_start(x=self._last_xs, y=self._last_y)
             else:
                 self._osqp.warm_start(x=np.zeros(self._layout.n), y=np.zeros(self._layout.m))
         else:
-            self._last_y = np.array(sol.y, dtype=np.float64)
+            self._last_xs = xs
+            self._last_y = np.asarray(sol.y, dtype=np.float64)
         return z, status, raw, iters
 
     def _solve_qpsolvers(self, tick: _Tick) -> tuple[np.ndarray | None, str, str, int]:
@@ -676,7 +786,8 @@ class CfMpc:
             cfg = self.config
             kwargs = dict(eps_abs=cfg.eps_abs, eps_rel=cfg.eps_rel, max_iter=cfg.max_iter,
                           polishing=cfg.polishing, adaptive_rho_interval=_ADAPTIVE_RHO_INTERVAL,
-                          check_termination=_CHECK_TERMINATION, scaling=_SCALING)
+                          check_termination=_CHECK_TERMINATION,
+                          scaling=_QPSOLVERS_SCALING)
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # failures are reported through the status
@@ -697,17 +808,20 @@ class CfMpc:
 
         The yaw rate starts at the previous command ``w0`` and moves at most ``a = du_max[2]``
         per second towards ``w_min`` or ``w_max`` (ramp, then cruise), so the nominal heading
-        respects both the rate bound and the yaw-acceleration bound of the QP.
+        respects both the rate bound and the yaw-acceleration bound of the QP. Both bounds in
+        one (2, N) computation: ``w_b t + t_m (w0 - w_b +- a t_m / 2)``, ``t_m = min(t, t_ramp)``.
         """
-        a = self.config.du_max[2]
-        w_lo, w_hi = self.config.u_min[2], self.config.u_max[2]
-        t = self._t_steps
-        # Ramp for tm = min(t, t_ramp), then cruise at the bound for the rest of t.
-        tm = np.minimum(t, max((w_hi - w0) / a, 0.0))
-        hi = tm * (w0 + 0.5 * a * tm) + w_hi * (t - tm)
-        tm = np.minimum(t, max((w0 - w_lo) / a, 0.0))
-        lo = tm * (w0 - 0.5 * a * tm) + w_lo * (t - tm)
-        return lo, hi
+        coef = self._env_coef  # (2, 2) scratch: ramp time and w0 - w_b of each bound
+        coef[0, 0] = max((self._w_hi - w0) * self._inv_acc, 0.0)
+        coef[1, 0] = max((w0 - self._w_lo) * self._inv_acc, 0.0)
+        coef[0, 1] = w0 - self._w_hi
+        coef[1, 1] = w0 - self._w_lo
+        tm = np.minimum(self._t2, self._env_ramp)  # ramp for tm, then cruise at the bound
+        env = tm * self._half_acc2
+        env += self._env_offset
+        env *= tm
+        env += self._wt2
+        return env[1], env[0]
 
     def _project(self, inputs: np.ndarray, u_prev: np.ndarray) -> np.ndarray:
         """Make ``inputs`` (N, 3) satisfy the input box and the rate bounds exactly.
@@ -718,20 +832,20 @@ class CfMpc:
         On a converged solution this moves the inputs by at most the solver's tolerance.
         """
         steps = np.empty_like(inputs)
-        steps[0] = inputs[0] - u_prev
+        np.subtract(inputs[0], u_prev, out=steps[0])
         np.subtract(inputs[1:], inputs[:-1], out=steps[1:])
-        steps = np.minimum(np.maximum(steps, -self._rate_lim), self._rate_lim)
-        out = np.cumsum(steps, axis=0)
-        out += u_prev
-        return np.minimum(np.maximum(out, self._u_min), self._u_max)
+        np.maximum(steps, self._neg_rate_lim, out=steps)
+        np.minimum(steps, self._rate_lim, out=steps)
+        np.cumsum(steps, axis=0, out=steps)
+        steps += u_prev
+        np.maximum(steps, self._u_min, out=steps)
+        return np.minimum(steps, self._u_max, out=steps)
 
     def _rollout(self, tick: _Tick, inputs: np.ndarray) -> np.ndarray:
         """(N+1, 3) states of the QP's model driven by ``inputs`` (N, 3) from ``tick.x0``."""
-        vx, vy = inputs[:, 0], inputs[:, 1]
-        steps = np.empty_like(inputs)
-        steps[:, 0] = tick.cos * vx - tick.sin * vy
-        steps[:, 1] = tick.sin * vx + tick.cos * vy
-        steps[:, 2] = inputs[:, 2]
+        steps = np.array(inputs, dtype=np.float64)
+        # world = exp(i psi_bar) * body, and tick.rot = exp(-i psi_bar)
+        steps[:, :2].view(np.complex128)[:, 0] *= tick.rot.conjugate()
         states = np.empty((self.horizon + 1, 3))
         states[0] = 0.0
         np.cumsum(steps, axis=0, out=states[1:])
@@ -743,7 +857,8 @@ class CfMpc:
         """(K,) largest violation ``max_k (R_j - n_kj . (p_k - o_j))^+`` of ``states``."""
         if self.num_obstacles == 0:
             return np.zeros(0)
-        lhs = tick.nx * (states[1:, 0:1] - tick.x0[0]) + tick.ny * (states[1:, 1:2] - tick.x0[1])
+        nx, ny = tick.normals.real, tick.normals.imag
+        lhs = nx * (states[1:, 0:1] - tick.x0[0]) + ny * (states[1:, 1:2] - tick.x0[1])
         return np.maximum((tick.offsets - lhs).max(axis=0), 0.0)
 
     def _fallback(self, tick: _Tick) -> tuple[np.ndarray, str]:
@@ -778,19 +893,25 @@ def _checked(name: str, value: object, shape: tuple[int, ...]) -> np.ndarray:
     return arr
 
 
-def _repair_normals(rx: np.ndarray, ry: np.ndarray, dist: np.ndarray, co: np.ndarray
-                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _repair_normals(diff: np.ndarray, dist: np.ndarray, co: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray]:
     """Replace undefined directions (reference point on a centre) by centre -> robot, or +x.
 
-    ``co`` (K, 2) holds the centres relative to the robot, so centre -> robot is ``-co``.
+    ``diff`` (N, K) complex: centre -> reference point; ``co`` (K,) complex: the centres
+    relative to the robot, so centre -> robot is ``-co``.
     """
     bad = dist < _NORMAL_EPS
-    tx, ty = -co[:, 0], -co[:, 1]  # (K,)
-    flat = np.hypot(tx, ty) < _NORMAL_EPS
-    tx, ty = np.where(flat, 1.0, tx), np.where(flat, 0.0, ty)
-    rx = np.where(bad, tx, rx)
-    ry = np.where(bad, ty, ry)
-    return rx, ry, np.sqrt(rx * rx + ry * ry)
+    toward = np.where(np.abs(co) < _NORMAL_EPS, 1.0 + 0.0j, -co)  # (K,)
+    diff = np.where(bad, toward, diff)
+    return diff, np.abs(diff)
+
+
+def _scale_bound(bound: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """``scale * bound`` with OSQP's infinities (``|b| >= 1e30``) kept exactly at +-1e30."""
+    out = bound * scale
+    out[bound >= _OSQP_INF] = _OSQP_INF
+    out[bound <= -_OSQP_INF] = -_OSQP_INF
+    return out
 
 
 def _parse_solver(name: str) -> tuple[bool, str]:
