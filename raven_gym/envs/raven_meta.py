@@ -116,13 +116,8 @@ class RavenMetaEnv(NavigationEnv):
             ctrl_dt=self.ctrl_dt,
         )
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(k,), dtype=np.float32)
-        self._action = np.zeros(k)
-        self._radii = radii_from_action(self._action, self.r_min, self.r_max)
-        self._prev_radii = self._radii.copy()
-        self._plan_status = "none"
-        self._mpc_status = "none"
-        self._slack = np.zeros(k)
         self.last_control: dict[str, Any] = {}
+        self._reset_method()
 
     # The previous meta action (and its radii) at reset is a = 0, the middle of the range.
     def _reset_method(self) -> None:
