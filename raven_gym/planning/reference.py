@@ -26,6 +26,7 @@ the two are almost exactly opposite inside the blend zone that choice can flip b
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -41,6 +42,7 @@ if TYPE_CHECKING:  # the planner module is only needed for the type
 __all__ = ["Reference", "build_reference"]
 
 _TWO_PI = 2.0 * np.pi
+_STEPS: dict[int, np.ndarray] = {}  # horizon -> arange(horizon + 1)
 
 
 @dataclass(frozen=True)
@@ -91,36 +93,63 @@ def build_reference(
     Raises:
         ValueError: on a wrong shape, a non-finite value, ``horizon < 1`` or ``dt <= 0``.
     """
-    state = require_array("state", state, (3,))
-    goal = require_array("goal", goal, (3,))
-    horizon = require_int("horizon", horizon, minimum=1)
-    dt = require_positive("dt", dt)
+    st = np.asarray(state, dtype=np.float64)
+    gl = np.asarray(goal, dtype=np.float64)
+    if st.shape != (3,) or gl.shape != (3,) or not all(map(math.isfinite, st.tolist()
+                                                          + gl.tolist())):
+        st = require_array("state", state, (3,))  # raises naming the argument
+        gl = require_array("goal", goal, (3,))
+    if type(horizon) is not int or horizon < 1:
+        horizon = require_int("horizon", horizon, minimum=1)
+    if type(dt) is not float or not 0.0 < dt < math.inf:
+        dt = require_positive("dt", dt)
+    psi_goal = float(gl[2])
 
     length = float(path.length)
-    s0 = min(max(float(path.project(state[:2])), 0.0), length)
+    s0 = min(max(float(path.project(st[:2])), 0.0), length)
     remaining = length - s0
     speed = min(config.v_max, config.k_goal * remaining)
 
-    s = np.minimum(s0 + speed * dt * np.arange(horizon + 1), length)
+    s = _steps(horizon) * (speed * dt)
+    s += s0
+    np.minimum(s, length, out=s)
     points, tangent = path.sample(s)
-    points = np.asarray(points, dtype=np.float64)
     tangent = np.asarray(tangent, dtype=np.float64)
 
-    blend = _blend_weight(length - s, config.heading_blend_distance)
-    # Written as psi_g - (1 - w) * error so that w == 1 gives psi_g exactly (no round-off).
-    psi = goal[2] - (1.0 - blend) * wrap_angle(goal[2] - tangent)
+    blend_distance = config.heading_blend_distance
+    if blend_distance > 0.0 and float(s[-1]) <= length - blend_distance:
+        # No sample in the blend zone (w = 0): psi = psi_g - wrap(psi_g - theta) is theta up to
+        # a multiple of 2 pi, which the unwrap below removes anyway.
+        psi = tangent
+    else:
+        blend = _blend_weight(length - s, blend_distance)
+        # Written as psi_g - (1 - w) * error so that w == 1 gives psi_g exactly (no round-off).
+        psi = psi_goal - (1.0 - blend) * wrap_angle(psi_goal - tangent)
     states = np.empty((horizon + 1, 3))
     states[:, :2] = points
     # Unwrap: consecutive samples differ by far less than pi, so wrapping the steps and summing
     # them gives the continuous sequence; then the branch nearest the robot heading.
     first = float(psi[0])
-    first += _TWO_PI * round((float(state[2]) - first) / _TWO_PI)
-    states[0, 2] = first
-    np.cumsum(wrap_angle(psi[1:] - psi[:-1]), out=states[1:, 2])
-    states[1:, 2] += first
+    first += _TWO_PI * round((float(st[2]) - first) / _TWO_PI)
+    heading = states[:, 2]
+    np.subtract(psi[1:], psi[:-1], out=heading[1:])
+    heading[1:] += math.pi
+    np.mod(heading[1:], _TWO_PI, out=heading[1:])
+    heading[1:] -= math.pi
+    np.cumsum(heading[1:], out=heading[1:])
+    heading[0] = 0.0
+    heading += first
     states.flags.writeable = False
     s.flags.writeable = False
     return Reference(states=states, speed=float(speed), s0=s0, s=s)
+
+
+def _steps(horizon: int) -> np.ndarray:
+    """``arange(horizon + 1)`` as float64, a fresh copy of a cached array."""
+    base = _STEPS.get(horizon)
+    if base is None:
+        base = _STEPS[horizon] = np.arange(horizon + 1, dtype=np.float64)
+    return base.copy()
 
 
 def _blend_weight(distance_to_end: np.ndarray, blend_distance: float) -> np.ndarray:
