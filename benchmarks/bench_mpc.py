@@ -10,8 +10,9 @@ freshly reset solver and times every call; the median over all calls is reported
 
 Rows (same process, same ticks, same tolerances):
 
-* ours: native OSQP (set up once; per tick ``update`` + warm-started ``solve``), the whole
-  ``CfMpc.solve`` including validation, data fill and result projection;
+* ours: native OSQP (set up once on the pre-equilibrated QP; per tick ``update`` + warm-started
+  ``solve``), the whole ``CfMpc.solve`` including validation, data fill and result projection;
+  the row also reports the median OSQP iteration count;
 * baseline ``qpsolvers osqp``: ``CfMpc.build_qp`` + ``qpsolvers.solve_qp(..., solver="osqp")``
   every tick (OSQP set up from scratch each call, previous solution as ``initvals``);
 * baseline ``qpsolvers daqp``: the same QP, dense, through ``qpsolvers.solve_qp(solver="daqp")``.
@@ -66,16 +67,19 @@ def record_ticks(t_max: float = 12.0) -> list[Tick]:
     return ticks
 
 
-def time_native(ticks: list[Tick], passes: int) -> list[float]:
+def time_native(ticks: list[Tick], passes: int) -> tuple[list[float], list[int]]:
+    """Seconds of every ``CfMpc.solve`` and the OSQP iterations of the first pass."""
     mpc = CfMpc(MpcConfig(), num_obstacles=3, ctrl_dt=CTRL_DT)
-    times = []
-    for _ in range(passes):
+    times, iters = [], []
+    for p in range(passes):
         mpc.reset()
         for tick in ticks:
             t0 = time.perf_counter()
-            mpc.solve(*tick)
+            res = mpc.solve(*tick)
             times.append(time.perf_counter() - t0)
-    return times
+            if p == 0:
+                iters.append(res.iterations)
+    return times, iters
 
 
 def time_qpsolvers(ticks: list[Tick], passes: int, solver: str) -> list[float]:
@@ -84,8 +88,8 @@ def time_qpsolvers(ticks: list[Tick], passes: int, solver: str) -> list[float]:
     kwargs: dict = {}
     if solver == "osqp":  # the same settings as the native path
         kwargs = dict(eps_abs=cfg.eps_abs, eps_rel=cfg.eps_rel, max_iter=cfg.max_iter,
-                      polishing=cfg.polishing, adaptive_rho_interval=25, check_termination=5,
-                      scaling=3)
+                      polishing=cfg.polishing, adaptive_rho_interval=15, check_termination=5,
+                      scaling=3)  # OSQP's own scaling here: it is set up afresh every tick
     dense = solver not in qpsolvers.sparse_solvers
     times = []
     for _ in range(passes):
@@ -108,8 +112,10 @@ def time_qpsolvers(ticks: list[Tick], passes: int, solver: str) -> list[float]:
 def run(passes: int = 3) -> list[dict]:
     """Benchmark rows: ``name``, ``median_us``, ``baseline``, ``baseline_median_us``, ``ratio``."""
     ticks = record_ticks()
-    ours = statistics.median(time_native(ticks, passes)) * 1e6
-    name = f"cf-MPC solve, native OSQP (N=20, K=3, {len(ticks)} closed-loop ticks)"
+    times, iters = time_native(ticks, passes)
+    ours = statistics.median(times) * 1e6
+    name = (f"cf-MPC solve, native OSQP (N=20, K=3, {len(ticks)} closed-loop ticks, "
+            f"{statistics.median(iters):g} iterations median)")
     rows = []
     for solver in ("osqp", "daqp"):
         if solver not in qpsolvers.available_solvers:

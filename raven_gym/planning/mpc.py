@@ -36,16 +36,22 @@ no steady-state lag. One slack per obstacle with a large exact penalty keeps the
 at the optimum ``delta_j`` is the largest violation of obstacle ``j``'s half-planes.
 
 Two backends share one data fill (:meth:`CfMpc._fill`, numpy only, no Python loop over the
-horizon):
+horizon; planar vectors as complex numbers so that a rotation or all N K normals are one call):
 
 * ``solver="osqp"``: OSQP's own API. ``setup`` runs once in the constructor on a fixed sparsity
   pattern that holds every entry that can ever be nonzero (so an entry that happens to be 0.0
-  keeps its slot); each tick updates ``q, l, u`` and the values of ``A`` (``P`` is constant) and
-  warm-starts from the previous solution. Settings are explicit: ``eps_abs``/``eps_rel``/
-  ``max_iter`` and ``polishing`` (default off) from the config; ``adaptive_rho_interval = 25`` (a
-  fixed iteration count, never OSQP's time-based choice, so results are bit-for-bit
-  reproducible); ``check_termination = 5``; ``scaling = 3`` Ruiz passes (OSQP re-equilibrates on
-  every matrix update, so the pass count is a per-tick cost).
+  keeps its slot); each tick updates ``q, l, u`` and the values of ``A`` (``P`` is constant;
+  an ``A`` update costs one KKT refactorisation) and warm-starts from the previous solution.
+  OSQP's own Ruiz scaling is off: the QP is equilibrated once, in the constructor, as
+  ``z = D z'``, rows scaled by ``E`` and the cost by ``c`` (OSQP's recipe, 3 passes, computed
+  on the magnitude bounds of the per-tick entries: ``dt`` for the rotation, 1 for the unit
+  normals), and the fill writes the scaled values straight into fixed buffers. That saves the
+  per-tick re-equilibration and keeps the warm start, which OSQP holds in scaled coordinates,
+  consistent from tick to tick; on closed-loop ticks OSQP converges in 15 iterations median
+  instead of 25, and ~5x closer to daqp at the same tolerances. ``eps_abs``/``eps_rel`` therefore
+  apply to the equilibrated problem. Other settings are explicit: ``max_iter`` and ``polishing``
+  (default off) from the config; ``adaptive_rho_interval = 15`` (a fixed iteration count, never
+  OSQP's time-based choice, so results are bit-for-bit reproducible); ``check_termination = 5``.
 * any ``qpsolvers`` solver (``"daqp"``, ``"qpsolvers:osqp"``, ...): :meth:`CfMpc.build_qp` in
   textbook form ``min 1/2 z'Pz + q'z  s.t.  Gz <= h, Az = b, lb <= z <= ub``, re-solved each
   tick with the previous solution as ``initvals``.
@@ -88,8 +94,11 @@ MPC_STATUSES = ("solved", "solved_inaccurate", "fallback_shifted", "fallback_bra
 _NATIVE = "osqp"
 _QPSOLVERS_PREFIX = "qpsolvers:"
 # Fixed rho-adaptation interval (iterations). OSQP can also pick it from the measured setup
-# time (interval 0), which would make results depend on the machine's load.
-_ADAPTIVE_RHO_INTERVAL = 25
+# time (interval 0), which would make results depend on the machine's load. 15 on the
+# equilibrated QP: closed-loop ticks converge in 15 iterations median (25 gave a second mode at
+# 25-30, ticks that converge right after the first rho update), and no max_iter on 60
+# unrelated random QPs in a row (25 gave 2).
+_ADAPTIVE_RHO_INTERVAL = 15
 # Convergence check every 5 iterations (OSQP's default is 25): a warm-started tick typically
 # converges in 10-20 iterations, and a check costs far less than the iterations it saves.
 _CHECK_TERMINATION = 5
