@@ -244,9 +244,10 @@ class NavigationEnv(gym.Env):
                 f"action must have shape {self.action_space.shape}, got shape {a.shape}: "
                 f"{np.asarray(action).tolist()!r}"
             )
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"action must be finite, got {a.tolist()!r}")
-        self._decode_action(np.clip(a, -1.0, 1.0))
+        values = a.tolist()
+        if not all(map(math.isfinite, values)):
+            raise ValueError(f"action must be finite, got {values!r}")
+        self._decode_action(np.array([min(1.0, max(-1.0, v)) for v in values]))
 
         prev_pose = self._pose
         centers = self.scenario.centers

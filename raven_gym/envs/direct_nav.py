@@ -72,6 +72,8 @@ class DirectNavEnv(NavigationEnv):
                 f"u_min must be <= 0 and u_max >= 0 per axis, got u_min={tuple(u_min)}, "
                 f"u_max={tuple(u_max)}"
             )
+        self._u_min_list = self.u_min.tolist()
+        self._u_max_list = self.u_max.tolist()
         self.reward_weights = as_config(DirectNavRewardConfig, reward_weights, "reward_weights")
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
         self._pending = np.zeros(3)
@@ -80,7 +82,11 @@ class DirectNavEnv(NavigationEnv):
         self._pending = np.zeros(3)
 
     def _decode_action(self, action: np.ndarray) -> None:
-        self._pending = command_from_action(action, self.u_min, self.u_max)
+        # command_from_action on Python floats (three values; numpy's overhead dominates).
+        lo, hi = self._u_min_list, self._u_max_list
+        self._pending = np.array(
+            [a * hi[i] if a >= 0.0 else -a * lo[i] for i, a in enumerate(action.tolist())]
+        )
 
     def _tick_command(self) -> np.ndarray:
         return self._pending

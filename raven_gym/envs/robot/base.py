@@ -224,6 +224,12 @@ class BaseLocomotion(SceneLocomotion):
         mujoco.mj_forward(self.model, d)
 
     def set_command(self, command: np.ndarray) -> None:
+        if type(command) is np.ndarray and command.shape == (3,):
+            # Per-tick fast path: three Python floats, checked with math.isfinite.
+            c = command.tolist()
+            if math.isfinite(c[0]) and math.isfinite(c[1]) and math.isfinite(c[2]):
+                self._command_tuple = (float(c[0]), float(c[1]), float(c[2]))
+                return
         u = require_array("command", command, (3,))
         self._command_tuple = (float(u[0]), float(u[1]), float(u[2]))
 
