@@ -91,19 +91,21 @@ def sample_scenario(
     rng: np.random.Generator,
     config: ScenarioConfig,
     task: TaskConfig,
-    max_tries: int = 1000,
+    max_tries: int = 100,
 ) -> Scenario:
     """Sample a random scenario (DESIGN §3 "Episodes").
 
     Start: uniform in the arena shrunk by ``r_pen``; goal: at a distance uniform in
-    ``start_goal_distance`` in a uniform direction, resampled until inside the arena. Headings
+    ``start_goal_distance`` in a uniform direction, also inside the shrunk arena. Headings
     uniform in [-pi, pi). Obstacles: with probability ``blocked_fraction`` the first centre lies
-    within ``0.6 r_pen`` of the start–goal segment's middle part, so the straight line is blocked;
-    the others are placed near the corridor (within 2.5 m of the segment). Every centre keeps
-    ``r_pen + clearance`` from start and goal and ``min_obstacle_gap`` from the other centres.
+    within ``0.6 r_pen`` of the middle part of the start–goal segment, so the straight line is
+    blocked; the others are placed near the corridor (within 2.5 m of the segment). Every
+    centre lies in the arena and keeps ``r_pen + clearance`` from start and goal and
+    ``min_obstacle_gap`` from the other centres.
 
-    The number of draws depends only on the generator state, so the same seed gives the same
-    scenario bit for bit.
+    Candidates are drawn in fixed-size batches and the first valid one is taken, so the number
+    of draws depends only on the generator state: the same seed gives the same scenario, bit
+    for bit.
     """
     cx, cy = config.arena_center
     hx, hy = 0.5 * config.arena[0], 0.5 * config.arena[1]
@@ -113,51 +115,51 @@ def sample_scenario(
     keep = task.r_pen + config.clearance
     d_lo, d_hi = config.start_goal_distance
     k = config.num_obstacles
+    batch = 64
     for _ in range(max_tries):
-        start_xy = rng.uniform(lo + margin, hi - margin)
-        dist = rng.uniform(d_lo, d_hi)
-        ang = rng.uniform(-math.pi, math.pi)
-        goal_xy = start_xy + dist * np.array([math.cos(ang), math.sin(ang)])
+        # Start/goal pairs: a batch of candidates, the first inside the shrunk arena.
+        starts = rng.uniform(lo + margin, hi - margin, size=(batch, 2))
+        dist = rng.uniform(d_lo, d_hi, size=batch)
+        ang = rng.uniform(-math.pi, math.pi, size=batch)
+        goals = starts + dist[:, None] * np.column_stack([np.cos(ang), np.sin(ang)])
+        inside = np.all((goals >= lo + margin) & (goals <= hi - margin), axis=1)
         headings = rng.uniform(-math.pi, math.pi, size=2)
-        if np.any(goal_xy < lo + margin) or np.any(goal_xy > hi - margin):
-            continue
-        centers = np.zeros((k, 2))
         blocked = rng.uniform() < config.blocked_fraction
-        ok = True
+        # Obstacle candidates: along-segment parameter t and lateral offset, per obstacle.
+        t_first = rng.uniform(0.3, 0.7, size=batch)
+        off_first = rng.uniform(-0.6, 0.6, size=batch) * task.r_pen
+        t_other = rng.uniform(0.1, 0.9, size=(max(k, 1), batch))
+        off_other = rng.uniform(-2.5, 2.5, size=(max(k, 1), batch))
+        if not np.any(inside):
+            continue
+        i = int(np.argmax(inside))
+        start_xy, goal_xy = starts[i], goals[i]
         seg = goal_xy - start_xy
         normal = np.array([-seg[1], seg[0]]) / max(float(np.linalg.norm(seg)), 1e-12)
+        centers = np.zeros((k, 2))
+        ok = True
         for j in range(k):
-            placed = False
-            for _attempt in range(50):
-                if j == 0 and blocked:
-                    t = rng.uniform(0.3, 0.7)
-                    off = rng.uniform(-0.6, 0.6) * task.r_pen
-                else:
-                    t = rng.uniform(0.1, 0.9)
-                    off = rng.uniform(-2.5, 2.5)
-                c = start_xy + t * seg + off * normal
-                if np.any(c < lo) or np.any(c > hi):
-                    continue
-                if np.linalg.norm(c - start_xy) < keep or np.linalg.norm(c - goal_xy) < keep:
-                    continue
-                if (
-                    j > 0
-                    and np.min(np.linalg.norm(centers[:j] - c, axis=1)) < config.min_obstacle_gap
-                ):
-                    continue
-                centers[j] = c
-                placed = True
-                break
-            if not placed:
+            if j == 0 and blocked:
+                t, off = t_first, off_first
+            else:
+                t, off = t_other[j], off_other[j]
+            cand = start_xy + t[:, None] * seg + off[:, None] * normal
+            valid = np.all((cand >= lo) & (cand <= hi), axis=1)
+            valid &= np.linalg.norm(cand - start_xy, axis=1) >= keep
+            valid &= np.linalg.norm(cand - goal_xy, axis=1) >= keep
+            for q in range(j):
+                valid &= np.linalg.norm(cand - centers[q], axis=1) >= config.min_obstacle_gap
+            if not np.any(valid):
                 ok = False
                 break
+            centers[j] = cand[int(np.argmax(valid))]
         if not ok:
             continue
         start = np.array([start_xy[0], start_xy[1], headings[0]])
         goal = np.array([goal_xy[0], goal_xy[1], headings[1]])
         return Scenario(start, goal, centers, "random")
     raise RuntimeError(  # pragma: no cover - the defaults succeed within a few tries
-        f"could not sample a scenario in {max_tries} tries with {config!r}"
+        f"could not sample a scenario in {max_tries} batches with {config!r}"
     )
 
 
