@@ -261,7 +261,7 @@ class NavigationEnv(gym.Env):
             self.locomotion.set_command(command)
             self.locomotion.step()
             self._ticks += 1
-            pose = self.locomotion.base_pose()
+            pose = self.robot.base_pose()
             x, y = float(pose[0]), float(pose[1])
             step_len = math.hypot(x - self._pose[0], y - self._pose[1])
             self._pose = pose
@@ -269,7 +269,7 @@ class NavigationEnv(gym.Env):
             self._acc.add(step_len, self._dists, r_pen)
             self._tracker.update(pose, centers, self._ticks * self.ctrl_dt)
             self._measure()
-            self._fell = bool(self.locomotion.fallen)
+            self._fell = bool(self.robot.fallen)
             self._success = self._at_goal(pose) and not self._fell
             if self._fell or self._success:
                 terminated = True
@@ -318,7 +318,7 @@ class NavigationEnv(gym.Env):
         info: dict[str, Any] = {
             "is_success": self._success,
             "fell": self._fell,
-            "obstacle_contact": bool(self.locomotion.obstacle_contact),
+            "obstacle_contact": bool(self.robot.obstacle_contact),
             "penetration_depth": penetration,
             "min_clearance": clearance,
             "command": self._command.copy(),
