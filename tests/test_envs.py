@@ -365,3 +365,34 @@ def test_mpc_baseline_reaches_goal_in_paper_scenario() -> None:
     assert max_pen < 0.1
     m = info["episode_metrics"]
     assert m.success and m.time_to_completion < 20.0
+
+
+def _gl_available() -> bool:
+    import mujoco
+
+    try:
+        r = mujoco.Renderer(mujoco.MjModel.from_xml_string("<mujoco/>"), 16, 16)
+        r.close()
+        return True
+    except Exception:  # any GL start-up failure means "no renderer here"
+        return False
+
+
+@pytest.mark.skipif(not _gl_available(), reason="no OpenGL context (set MUJOCO_GL=egl)")
+def test_rgb_array_render_follows_the_robot() -> None:
+    env = gym.make("DirectNav-v0", render_mode="rgb_array", render_width=160,
+                   render_height=120, **CLEAN)
+    env.reset(seed=0, options={"scenario": "slalom"})
+    first = env.render()
+    assert first.shape == (120, 160, 3) and first.dtype == np.uint8
+    assert first.std() > 5.0  # an actual picture, not a blank frame
+    for _ in range(50):
+        env.step(np.array([1.0, 0.0, 0.0], dtype=np.float32))
+    later = env.render()
+    assert np.mean(np.abs(later.astype(float) - first.astype(float))) > 1.0
+    env.close()
+    plain = gym.make("DirectNav-v0")
+    plain.reset(seed=0)
+    assert plain.render() is None
+    with pytest.raises(ValueError, match="render_mode"):
+        gym.make("DirectNav-v0", render_mode="human")

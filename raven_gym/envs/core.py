@@ -54,7 +54,7 @@ class NavigationEnv(gym.Env):
     ``_meta_obs`` (whether the previous meta action is part of the observation).
     """
 
-    metadata = {"render_modes": [], "render_fps": 50}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
     _meta_obs: bool = False
 
     def __init__(
@@ -78,6 +78,8 @@ class NavigationEnv(gym.Env):
         locomotion_config: LocomotionConfig | None = None,
         scenario_config: ScenarioConfig | None = None,
         render_mode: str | None = None,
+        render_width: int = 640,
+        render_height: int = 480,
     ) -> None:
         super().__init__()
         k = require_int("num_obstacles", num_obstacles, minimum=0)
@@ -86,12 +88,15 @@ class NavigationEnv(gym.Env):
         if not isinstance(privileged_obs, bool):
             raise ValueError(f"privileged_obs must be True or False, got {privileged_obs!r}")
         self.privileged_obs = privileged_obs
-        if render_mode is not None:
+        if render_mode not in (None, "rgb_array"):
             raise ValueError(
-                f"render_mode must be None (record with raven_gym.viz / eval.py --render rerun), "
-                f"got {render_mode!r}"
+                f"render_mode must be None or 'rgb_array' (for recordings use "
+                f"raven_gym.viz / eval.py --render rerun), got {render_mode!r}"
             )
         self.render_mode = render_mode
+        self.render_width = require_int("render_width", render_width, minimum=16)
+        self.render_height = require_int("render_height", render_height, minimum=16)
+        self._renderer = None
 
         self.task = TaskConfig(
             eps_pos=eps_pos, eps_psi=eps_psi, r_pen=r_pen, max_episode_seconds=max_episode_seconds
@@ -332,6 +337,35 @@ class NavigationEnv(gym.Env):
         if self._episode_metrics is not None:
             info["episode_metrics"] = self._episode_metrics
         return info
+
+    # ------------------------------------------------------------------ rendering
+    def render(self) -> np.ndarray | None:
+        """``render_mode="rgb_array"``: an (H, W, 3) uint8 image from a camera that follows the
+        robot from behind and above. Headless machines need ``MUJOCO_GL=egl`` (or ``osmesa``)
+        set before MuJoCo is imported."""
+        if self.render_mode != "rgb_array":
+            return None
+        import mujoco
+
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(
+                self.robot.model, height=self.render_height, width=self.render_width
+            )
+            self._camera = mujoco.MjvCamera()
+            self._camera.type = mujoco.mjtCamera.mjCAMERA_FREE
+            self._camera.distance = 5.0
+            self._camera.elevation = -35.0
+        x, y, psi = self._pose.tolist()
+        self._camera.lookat[:] = (x, y, 0.5)
+        self._camera.azimuth = math.degrees(psi) + 180.0 + 25.0
+        self._renderer.update_scene(self.robot.data, camera=self._camera)
+        return self._renderer.render().copy()
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        super().close()
 
     # ------------------------------------------------------------------ accessors
     def current_metrics(self) -> EpisodeMetrics:
