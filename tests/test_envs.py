@@ -394,5 +394,7 @@ def test_rgb_array_render_follows_the_robot() -> None:
     plain = gym.make("DirectNav-v0")
     plain.reset(seed=0)
     assert plain.render() is None
+    from raven_gym.envs.direct_nav import DirectNavEnv
+
     with pytest.raises(ValueError, match="render_mode"):
-        gym.make("DirectNav-v0", render_mode="human")
+        DirectNavEnv(render_mode="depth")
