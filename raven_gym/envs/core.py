@@ -348,6 +348,9 @@ class NavigationEnv(gym.Env):
         import mujoco
 
         if self._renderer is None:
+            vis = self.robot.model.vis.global_
+            vis.offwidth = max(vis.offwidth, self.render_width)
+            vis.offheight = max(vis.offheight, self.render_height)
             self._renderer = mujoco.Renderer(
                 self.robot.model, height=self.render_height, width=self.render_width
             )
