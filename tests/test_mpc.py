@@ -290,3 +290,26 @@ def test_unknown_solver_names_argument_and_allowed_list() -> None:
     with pytest.raises(ValueError, match="ctrl_dt"):
         CfMpc(ctrl_dt=0.0)
     assert "daqp" in qpsolvers.available_solvers
+
+
+def test_slack_floor_is_implied_and_leaves_the_solution_unchanged() -> None:
+    # The slack's lower bound is the violation no feasible input can avoid: dropping it back to
+    # 0 gives the same QP optimum (daqp, tight), and it is attained (> 0) on some cases.
+    rng = np.random.default_rng(7)
+    mpc = CfMpc(MpcConfig(solver="daqp"), num_obstacles=3, ctrl_dt=CTRL_DT)
+    active = 0
+    for _ in range(40):
+        state, ref, centers, radii, u_prev = random_case(rng)
+        qp = mpc.build_qp(state, ref, centers, radii, u_prev)
+        floor = qp.lb[qp.slack_index]
+        assert np.all(floor >= 0.0)
+        lb0 = qp.lb.copy()
+        lb0[qp.slack_index] = 0.0
+        args = (qp.P.toarray(), qp.q, qp.G.toarray(), qp.h, qp.A.toarray(), qp.b)
+        z = qpsolvers.solve_qp(*args, qp.lb, qp.ub, solver="daqp")
+        z0 = qpsolvers.solve_qp(*args, lb0, qp.ub, solver="daqp")
+        assert z is not None and z0 is not None
+        np.testing.assert_allclose(z, z0, atol=1e-6)
+        assert np.all(z0[qp.slack_index] >= floor - 1e-9)
+        active += int(np.any(floor > 1e-3))
+    assert active >= 5

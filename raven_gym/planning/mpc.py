@@ -316,7 +316,7 @@ class _Layout:
         nx = add(crow, 3 * kk.ravel(), 1.0)  # n_kj,x on p_x of x_{k+1} (placeholder |n| = 1)
         ny = add(crow, 3 * kk.ravel() + 1, 1.0)  # n_kj,y on p_y
         add(crow, 6 * n_h + jj.ravel(), 1.0)  # +delta_j
-        add(9 * n_h + n_h * n_k + np.arange(n_k), 6 * n_h + np.arange(n_k), 1.0)  # delta >= 0
+        add(9 * n_h + n_h * n_k + np.arange(n_k), 6 * n_h + np.arange(n_k), 1.0)  # delta >= floor
 
         rows = np.concatenate([b[0] for b in blocks])
         cols = np.concatenate([b[1] for b in blocks])
@@ -468,8 +468,8 @@ class CfMpc:
         # Implied slack bound (see _slack_floor): reachable input interval of each step as
         # ``u_prev +- reach_k`` and the lower-triangular mask of the steps that move p_k.
         n_f = self._floor_steps = min(n_h, _FLOOR_STEPS)
-        self._reach = self._du_first + self._du_step * np.arange(n_f)[:, None]  # (F, 3)
-        self._tri = np.tril(np.ones((n_f, n_f)))[:, :, None] * dt  # (F_k, F_i, 1)
+        self._reach = (self._du_first + self._du_step * np.arange(n_f)[:, None])[:, :2]
+        self._tri_half = (0.5 * dt * np.tril(np.ones((n_f, n_f))))[:, :, None, None]
         # Per-tick multipliers with the scaling folded in.
         d_x = d_col[lay.x].reshape(n_h, 3)
         d_u = d_col[lay.uu].reshape(n_h, 3)
@@ -754,16 +754,19 @@ class CfMpc:
         own bound row instead of travelling through the collision, dynamics and rate rows.
         """
         n_f = self._floor_steps
-        lo = np.maximum(u_prev - self._reach, self._u_min)  # (F, 3)
-        hi = np.minimum(u_prev + self._reach, self._u_max)
-        mid = 0.5 * (lo[:, :2] + hi[:, :2])  # (F, 2)
-        half = 0.5 * (hi[:, :2] - lo[:, :2])
-        c = normals[:n_f, None, :] * rot[None, :n_f, None]  # (F_k, F_i, K): n_kj e^{-i psi_i}
-        cr, ci = c.real, c.imag
-        gain = cr * mid[None, :, 0:1] + np.abs(cr) * half[None, :, 0:1]
-        gain += ci * mid[None, :, 1:2] + np.abs(ci) * half[None, :, 1:2]
-        gain *= self._tri
-        floor = (offsets[:n_f] - gain.sum(axis=1)).max(axis=0)  # (K,); -inf for dropped obstacles
+        up = u_prev[:2]
+        lo = np.maximum(up - self._reach, self._u_min[:2])  # (F, 2) planar inputs only
+        hi = np.minimum(up + self._reach, self._u_max[:2])
+        mid = (lo + hi)[:, None, :] * self._tri_half  # (F_k, F_i, 1, 2): 0 where i > k
+        half = (hi - lo)[:, None, :] * self._tri_half
+        # (F_k, F_i, K, 2): (Re, Im) of n_kj e^{-i psi_bar_i}
+        c = (normals[:n_f, None, :] * rot[None, :n_f, None]).view(np.float64).reshape(
+            n_f, n_f, -1, 2)
+        gain = c * mid
+        np.abs(c, out=c)
+        c *= half
+        gain += c
+        floor = (offsets[:n_f] - gain.sum(axis=(1, 3))).max(axis=0)  # (K,); -inf if dropped
         return np.maximum(floor, 0.0, out=floor)
 
     def _assemble(self, tick: _Tick) -> QpProblem:
