@@ -81,6 +81,7 @@ import warnings
 from dataclasses import dataclass
 from typing import NamedTuple
 
+import daqp
 import numpy as np
 import osqp
 import qpsolvers
@@ -102,6 +103,8 @@ __all__ = [
 MPC_STATUSES = ("solved", "solved_inaccurate", "fallback_shifted", "fallback_brake")
 
 _NATIVE = "osqp"
+_DAQP_NATIVE = "daqp-native"  # condensed QP through DAQP's own API (_Condensed)
+_DAQP_OPTIMAL = 1  # daqp exitflag of an optimal solution
 _QPSOLVERS_PREFIX = "qpsolvers:"
 # Fixed rho-adaptation interval (iterations). OSQP can also pick it from the measured setup
 # time (interval 0), which would make results depend on the machine's load. 15 on the
@@ -391,6 +394,7 @@ class CfMpc:
         self.horizon = config.horizon
         self.dt = config.dt
         self._native, self._qp_solver = _parse_solver(config.solver)
+        self._condensed_qp = self._qp_solver == _DAQP_NATIVE
 
         n_h, n_k, dt = self.horizon, self.num_obstacles, self.dt
         lay = self._layout = _Layout(n_h, n_k, dt)
@@ -486,6 +490,7 @@ class CfMpc:
         self._step_min = self._u_min * dt  # input box on a reference step (displacement)
         self._step_max = self._u_max * dt
         self._osqp: osqp.OSQP | None = None
+        self._daqp = _Condensed(self, w_x, r_u, r_du) if self._condensed_qp else None
         self.reset()
 
     # ------------------------------------------------------------------------------ public
@@ -493,7 +498,9 @@ class CfMpc:
     @property
     def solver(self) -> str:
         """The backend in use: ``"osqp"`` (native API) or ``"qpsolvers:<name>"``."""
-        return _NATIVE if self._native else _QPSOLVERS_PREFIX + self._qp_solver
+        if self._native or self._condensed_qp:
+            return self._qp_solver
+        return _QPSOLVERS_PREFIX + self._qp_solver
 
     def reset(self) -> None:
         """Forget the warm start and the previous plan (start of an episode).
@@ -508,6 +515,8 @@ class CfMpc:
         self._plan_age = 0  # control ticks since _last_plan was computed
         if self._native:
             self._setup_osqp()
+        if self._daqp is not None:
+            self._daqp.reset()
 
     def build_qp(
         self,
@@ -549,6 +558,8 @@ class CfMpc:
         self._plan_age += 1
         if self._native:
             z, status, raw, iters = self._solve_native(tick)
+        elif self._daqp is not None:
+            z, status, raw, iters = self._daqp.solve(self, tick)
         else:
             z, status, raw, iters = self._solve_qpsolvers(tick)
 
@@ -940,6 +951,176 @@ class CfMpc:
         return np.sign(tick.u_prev) * mag, "fallback_brake"
 
 
+class _Condensed:
+    """The cf-MPC QP with the states eliminated, solved by DAQP's own API (``"daqp-native"``).
+
+    The states are linear in the inputs, ``x~_k = sum_{i<k} B_i u_i`` with ``B_i = dt
+    diag(R(psi_bar_i), 1)``, i.e. ``x~ = S u`` (``S`` block lower triangular), so the QP over
+    ``w = (u_0..u_{N-1}, delta)`` (``n_w = 3N + K``) reads::
+
+        min  1/2 w'Hw + f'w
+        H  = [[S' P_x S + P_u, 0], [0, P_d]],   f = [S' q_x + q_u; q_d]
+        s.t. lo_w <= w <= hi_w                      (simple bounds: the input box, with the
+                                                     first-move rate bound folded into u_0's
+                                                     box, and delta >= delta_min)
+             -du dt <= u_k - u_{k-1} <= du dt        (3 (N-1) rows, k >= 1; constant)
+             n_kj . p~_k + delta_j >= offset_kj      (N K rows, dense in u_0..u_{k-1})
+
+    with ``P_x, q_x, P_u, q_u, P_d, q_d`` the blocks of the sparse QP (``q_x`` already holds
+    ``-2 w_k x~_ref,k``). ``S' P_x S`` has the closed form ``(S' P_x S)_{ij} = dt^2 c_{max(i,j)}
+    diag(2 q_pos R(psi_bar_j - psi_bar_i), 2 q_psi)`` with ``c_m = sum_{k >= m} w_k`` (suffix sums
+    of the stage multipliers, ``w_{N-1} = q_terminal``), so only the planar 2N x 2N block changes
+    from tick to tick: ``2 dt^2 q_pos C o E``, ``E_ij = e^{i (psi_bar_j - psi_bar_i)}`` (one outer
+    product of the complex rotations). Likewise ``S' q_x`` is a suffix sum rotated by
+    ``e^{-i psi_bar_i}`` and the collision row ``(k, j)`` holds ``dt (Re, Im)(n_kj e^{-i
+    psi_bar_i})`` on ``(v_x, v_y)_i`` for ``i < k``. Everything is written into fixed buffers
+    by a handful of numpy calls; the index structures are built here, once.
+
+    A :class:`daqp.Model` is set up once and updated each tick: DAQP then starts from the
+    previous tick's working set (its warm start), refactorising the new ``H`` (63 x 63 at
+    N = 20, K = 3) itself. After a failure the next solve starts from the empty working set.
+    """
+
+    def __init__(self, mpc: CfMpc, w_x: np.ndarray, r_u: np.ndarray, r_du: np.ndarray) -> None:
+        cfg, n_h, n_k, dt = mpc.config, mpc.horizon, mpc.num_obstacles, mpc.dt
+        nu = 3 * n_h
+        self.nu, self.nw = nu, nu + n_k
+        n_rate = 3 * (n_h - 1)
+        self.m_a = n_rate + n_h * n_k
+        self.dt = dt
+        # Suffix sums of the stage multipliers: input i moves the states i+1..N.
+        mult = w_x[:, 0] / cfg.q_pos  # (N,) 1, ..., 1, q_terminal
+        suffix = np.cumsum(mult[::-1])[::-1]
+        idx = np.arange(n_h)
+        c_max = suffix[np.maximum(idx[:, None], idx[None, :])]  # (N, N) c_{max(i,j)}
+        self.c_pos = 2.0 * dt * dt * cfg.q_pos * c_max
+        h0 = np.zeros((self.nw, self.nw))
+        h4 = h0[:nu, :nu].reshape(n_h, 3, n_h, 3)
+        h4[:, 2, :, 2] = 2.0 * dt * dt * cfg.q_psi * c_max
+        n_terms = np.full((n_h, 1), 2.0)
+        n_terms[-1] = 1.0
+        d_u = (2.0 * r_u + 2.0 * r_du * n_terms).ravel()
+        h0[np.arange(nu), np.arange(nu)] += d_u
+        off = np.arange(nu - 3)
+        h0[off, off + 3] -= np.tile(2.0 * r_du, n_h - 1)
+        h0[off + 3, off] -= np.tile(2.0 * r_du, n_h - 1)
+        h0[nu + np.arange(n_k), nu + np.arange(n_k)] = 2.0 * cfg.slack_quadratic
+        self.h = h0
+        self.h_pp = h4[:, :2, :, :2]  # (N, 2, N, 2) view: the per-tick planar block
+        # Its constant part (input and rate weights on v_x with v_x, v_y with v_y).
+        self.h_xx0 = h4[:, 0, :, 0].copy()
+        self.h_yy0 = h4[:, 1, :, 1].copy()
+        if not np.shares_memory(self.h_pp, self.h):
+            raise AssertionError("planar Hessian block is not a view")
+        self.f = np.zeros(self.nw)
+        self.f[nu:] = cfg.slack_linear
+        self.f_u = self.f[:nu].reshape(n_h, 3)
+        # Constraint matrix: rate rows (constant), then collision rows (step k, obstacle j).
+        a = np.zeros((self.m_a, self.nw))
+        r = np.arange(n_rate)
+        a[r, r + 3] = 1.0
+        a[r, r] = -1.0
+        self.a = a
+        coll = a[n_rate:]
+        self.a_coll = coll[:, :nu].reshape(n_h, n_k, n_h, 3)[..., :2]  # (N, K, N, 2) view
+        if not np.shares_memory(self.a_coll, a):
+            raise AssertionError("collision block is not a view")
+        coll[np.arange(n_h * n_k), nu + np.tile(np.arange(n_k), n_h)] = 1.0
+        #: (N, 1, N, 1) mask i < k of the inputs that move p_k (row k = step k + 1).
+        self.causal = (idx[None, :] <= idx[:, None])[:, None, :, None] * dt
+        # Bounds: simple (u, delta) then general rows.
+        m = self.nw + self.m_a
+        self.bu = np.full(m, _OSQP_INF)
+        self.bl = np.full(m, -_OSQP_INF)
+        self.bu[:nu] = np.tile(mpc._u_max, n_h)
+        self.bl[:nu] = np.tile(mpc._u_min, n_h)
+        self.bu[self.nw : self.nw + n_rate] = np.tile(mpc._du_step, n_h - 1)
+        self.bl[self.nw : self.nw + n_rate] = -np.tile(mpc._du_step, n_h - 1)
+        self.bl_coll = self.bl[self.nw + n_rate :].reshape(n_h, n_k)
+        self.bl_d = self.bl[nu : self.nw]
+        self.u_min0, self.u_max0 = mpc._u_min, mpc._u_max
+        self.du_first = mpc._du_first
+        self.cold = np.zeros(m, dtype=np.int32)
+        self.settings = dict(iter_limit=cfg.max_iter)
+        self.model: daqp.Model | None = None
+        self.fresh = True
+
+    def reset(self) -> None:
+        """Forget the working set (the next solve sets the model up from scratch)."""
+        self.model = None
+        self.fresh = True
+
+    def fill(self, mpc: CfMpc, tick: _Tick) -> None:
+        """Write this tick's ``H``, ``f``, ``A`` and bounds into the buffers (unscaled)."""
+        lay, rot = mpc._layout, tick.rot
+        # Planar Hessian block: 2 dt^2 q_pos c_max(i,j) R(psi_bar_j - psi_bar_i).
+        e = np.multiply.outer(rot, rot.conjugate())  # (N, N) e^{i (psi_bar_j - psi_bar_i)}
+        e *= self.c_pos
+        hp = self.h_pp
+        np.add(e.real, self.h_xx0, out=hp[:, 0, :, 0])
+        np.add(e.real, self.h_yy0, out=hp[:, 1, :, 1])
+        hp[:, 1, :, 0] = e.imag
+        np.negative(e.imag, out=hp[:, 0, :, 1])
+        # f: S' q_x + q_u, q_x and q_u recovered from the (scaled) OSQP-side buffer.
+        q_x = (tick.q[lay.x] / mpc._q_scale[lay.x]).reshape(-1, 3)
+        s = np.cumsum(q_x[::-1], axis=0)[::-1]  # (N, 3) sum_{k >= i} q_x,k
+        s *= self.dt
+        s[:, :2].view(np.complex128)[:, 0] *= rot  # body frame of step i
+        np.add(s, (tick.q[lay.uu] / mpc._q_scale[lay.uu]).reshape(-1, 3), out=self.f_u)
+        # Collision rows: dt (Re, Im)(n_kj e^{-i psi_bar_i}) for i < k.
+        g = tick.normals[:, :, None] * rot[None, None, :]  # (N, K, N)
+        np.multiply(g.view(np.float64).reshape(self.a_coll.shape), self.causal, out=self.a_coll)
+        np.maximum(tick.offsets, -_OSQP_INF, out=self.bl_coll)
+        # u_0: the box intersected with the first-move rate bound.
+        np.maximum(self.u_min0, tick.u_prev - self.du_first, out=self.bl[:3])
+        np.minimum(self.u_max0, tick.u_prev + self.du_first, out=self.bu[:3])
+        if self.bl_d.size:
+            self.bl_d[:] = tick.l[lay.slack] / mpc._e_slack
+
+    def solve(self, mpc: CfMpc, tick: _Tick) -> tuple[np.ndarray | None, str, str, int]:
+        """``(z, status, raw, iterations)`` in the sparse QP's ``z`` layout (relative states)."""
+        self.fill(mpc, tick)
+        try:
+            if self.model is None:
+                model = daqp.Model()
+                flag = model.setup(self.h, self.f, self.a, self.bu, self.bl, self.cold)[0]
+                model.settings = self.settings
+                self.model = model
+            elif self.fresh:
+                flag = self.model.update(H=self.h, f=self.f, A=self.a, bupper=self.bu,
+                                         blower=self.bl, sense=self.cold)
+            else:
+                flag = self.model.update(H=self.h, f=self.f, A=self.a, bupper=self.bu,
+                                         blower=self.bl)
+            if flag < 0:
+                raise RuntimeError(f"daqp setup/update exitflag {flag}")
+            w, _, exitflag, info = self.model.solve()
+        except Exception as exc:  # any backend error is a runtime failure here
+            self.reset()
+            return None, "", f"{type(exc).__name__}: {exc}", 0
+        iters = int(info.get("iterations", 0))
+        raw = f"daqp exitflag {exitflag}"
+        w = np.asarray(w, dtype=np.float64)
+        if exitflag <= 0 or not math.isfinite(w.sum()):
+            self.fresh = True  # restart the next solve from the empty working set
+            return None, "", raw, iters
+        self.fresh = False
+        status = "solved" if exitflag == _DAQP_OPTIMAL else "solved_inaccurate"
+        # z = (x~, u, delta) with x~ = S u (the model rollout, relative to the measured state).
+        lay = mpc._layout
+        z = np.empty(lay.n)
+        u = w[: self.nu]
+        z[lay.uu] = u
+        z[lay.d] = w[self.nu :]
+        steps = z[lay.x].reshape(-1, 3)
+        steps[:] = u.reshape(-1, 3)
+        steps[:, :2].view(np.complex128)[:, 0] *= tick.rot.conjugate()  # world frame
+        np.cumsum(steps, axis=0, out=steps)
+        steps *= self.dt
+        return z, status, raw, iters
+
+
+
 def _checked(name: str, value: object, shape: tuple[int, ...]) -> np.ndarray:
     """``value`` as a float64 array of ``shape`` with finite entries, else ValueError.
 
@@ -981,14 +1162,17 @@ def _parse_solver(name: str) -> tuple[bool, str]:
     available = list(qpsolvers.available_solvers)
     if name == _NATIVE:
         return True, _NATIVE
+    if name == _DAQP_NATIVE:
+        return False, _DAQP_NATIVE
     inner = name[len(_QPSOLVERS_PREFIX):] if name.startswith(_QPSOLVERS_PREFIX) else name
     if inner in available:
         return False, inner
-    allowed = [_NATIVE, *[s for s in available if s != _NATIVE],
+    allowed = [_NATIVE, _DAQP_NATIVE, *[s for s in available if s != _NATIVE],
                *[_QPSOLVERS_PREFIX + s for s in available]]
     raise ValueError(
         f"config.solver (MpcConfig.solver) must be one of {allowed} ('osqp' = OSQP's own API; "
-        f"other names from qpsolvers.available_solvers), got {name!r}"
+        f"'daqp-native' = the condensed QP through DAQP's own API; other names from "
+        f"qpsolvers.available_solvers), got {name!r}"
     )
 
 
