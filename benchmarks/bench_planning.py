@@ -153,12 +153,14 @@ def format_table(rows: list[dict], note: str) -> str:
         return "—" if v is None else format(v, spec)
 
     lines = [
-        f"| benchmark | median µs | baseline median µs | ratio (baseline / ours) |  ({note})",
-        "|---|---:|---:|---:|",
+        f"| benchmark | median µs | baseline | baseline median µs | ratio (baseline / ours) |"
+        f"  ({note})",
+        "|---|---:|---|---:|---:|",
     ]
     for row in rows:
         lines.append(
             f"| {row['name']} | {fmt(row['median_us'], '.1f')} | "
+            f"{row.get('baseline', 'extremitypathfinder (hexagons)')} | "
             f"{fmt(row.get('baseline_median_us'), '.1f')} | {fmt(row.get('ratio'), '.1f')}× |"
         )
     return "\n".join(lines)

@@ -14,6 +14,7 @@ Sections (one per layer, see DESIGN.md §1):
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 
 from raven_gym._validation import (
@@ -338,6 +339,7 @@ class ScenarioConfig:
             keep-out circle.
         min_obstacle_gap: minimum distance between two obstacle centres [m].
         clearance: start and goal keep at least r_pen + clearance from every centre [m].
+        start_goal_margin: start and goal keep this distance from the arena border [m].
     """
 
     num_obstacles: int = 3
@@ -347,6 +349,7 @@ class ScenarioConfig:
     blocked_fraction: float = 0.85
     min_obstacle_gap: float = 1.6
     clearance: float = 0.2
+    start_goal_margin: float = 0.3
 
     def __post_init__(self) -> None:
         require_int("num_obstacles", self.num_obstacles, minimum=0)
@@ -357,6 +360,13 @@ class ScenarioConfig:
             raise ValueError(f"blocked_fraction must be in [0, 1], got {self.blocked_fraction!r}")
         require_non_negative("min_obstacle_gap", self.min_obstacle_gap)
         require_non_negative("clearance", self.clearance)
+        require_non_negative("start_goal_margin", self.start_goal_margin)
+        m2 = 2.0 * self.start_goal_margin
+        if math.hypot(self.arena[0] - m2, self.arena[1] - m2) < self.start_goal_distance[0]:
+            raise ValueError(
+                f"start_goal_distance {self.start_goal_distance} cannot fit in the arena "
+                f"{self.arena} with start_goal_margin {self.start_goal_margin}"
+            )
 
 
 @dataclass(frozen=True)

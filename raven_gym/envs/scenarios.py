@@ -95,13 +95,14 @@ def sample_scenario(
 ) -> Scenario:
     """Sample a random scenario (DESIGN §3 "Episodes").
 
-    Start: uniform in the arena shrunk by ``r_pen``; goal: at a distance uniform in
-    ``start_goal_distance`` in a uniform direction, also inside the shrunk arena. Headings
-    uniform in [-pi, pi). Obstacles: with probability ``blocked_fraction`` the first centre lies
-    within ``0.6 r_pen`` of the middle part of the start–goal segment, so the straight line is
-    blocked; the others are placed near the corridor (within 2.5 m of the segment). Every
-    centre lies in the arena and keeps ``r_pen + clearance`` from start and goal and
-    ``min_obstacle_gap`` from the other centres.
+    Start and goal: the distance d ~ U(start_goal_distance) and the direction are drawn first
+    (directions that cannot fit d inside the arena shrunk by ``start_goal_margin`` are redrawn),
+    then the midpoint uniformly among the positions that keep both ends inside, so d is exactly
+    uniform. Headings uniform in [-pi, pi). Obstacles: with probability ``blocked_fraction`` the
+    first centre lies within ``0.6 r_pen`` of the middle part of the start–goal segment, so the
+    straight line is blocked; the others are placed near the corridor (within 2.5 m of the
+    segment). Every centre lies in the arena and keeps ``r_pen + clearance`` from start and goal
+    and ``min_obstacle_gap`` from the other centres.
 
     Candidates are drawn in fixed-size batches and the first valid one is taken, so the number
     of draws depends only on the generator state: the same seed gives the same scenario, bit
@@ -111,18 +112,18 @@ def sample_scenario(
     hx, hy = 0.5 * config.arena[0], 0.5 * config.arena[1]
     lo = np.array([cx - hx, cy - hy])
     hi = np.array([cx + hx, cy + hy])
-    margin = task.r_pen
+    margin = config.start_goal_margin
     keep = task.r_pen + config.clearance
     d_lo, d_hi = config.start_goal_distance
     k = config.num_obstacles
     batch = 64
+    span = (hi - lo) - 2.0 * margin  # room for the start-goal vector per axis
     for _ in range(max_tries):
-        # Start/goal pairs: a batch of candidates, the first inside the shrunk arena.
-        starts = rng.uniform(lo + margin, hi - margin, size=(batch, 2))
-        dist = rng.uniform(d_lo, d_hi, size=batch)
+        dist = rng.uniform(d_lo, d_hi)
         ang = rng.uniform(-math.pi, math.pi, size=batch)
-        goals = starts + dist[:, None] * np.column_stack([np.cos(ang), np.sin(ang)])
-        inside = np.all((goals >= lo + margin) & (goals <= hi - margin), axis=1)
+        vec = dist * np.column_stack([np.cos(ang), np.sin(ang)])
+        fits = np.all(np.abs(vec) <= span, axis=1)
+        mid_u = rng.uniform(0.0, 1.0, size=2)
         headings = rng.uniform(-math.pi, math.pi, size=2)
         blocked = rng.uniform() < config.blocked_fraction
         # Obstacle candidates: along-segment parameter t and lateral offset, per obstacle.
@@ -130,10 +131,12 @@ def sample_scenario(
         off_first = rng.uniform(-0.6, 0.6, size=batch) * task.r_pen
         t_other = rng.uniform(0.1, 0.9, size=(max(k, 1), batch))
         off_other = rng.uniform(-2.5, 2.5, size=(max(k, 1), batch))
-        if not np.any(inside):
+        if not np.any(fits):
             continue
-        i = int(np.argmax(inside))
-        start_xy, goal_xy = starts[i], goals[i]
+        v = vec[int(np.argmax(fits))]
+        # Midpoints keeping both ends inside: a box of size span - |v| per axis.
+        mid = lo + margin + 0.5 * np.abs(v) + mid_u * (span - np.abs(v))
+        start_xy, goal_xy = mid - 0.5 * v, mid + 0.5 * v
         seg = goal_xy - start_xy
         normal = np.array([-seg[1], seg[0]]) / max(float(np.linalg.norm(seg)), 1e-12)
         centers = np.zeros((k, 2))
