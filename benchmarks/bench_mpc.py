@@ -109,6 +109,111 @@ def time_qpsolvers(ticks: list[Tick], passes: int, solver: str) -> list[float]:
     return times
 
 
+def record_env_ticks(steps: int = 1500, random_radii: bool = True, seed: int = 0
+                     ) -> list[Tick | None]:
+    """``CfMpc.solve`` arguments of every control tick of ``RavenMeta-v0`` (``None`` = reset).
+
+    Random meta actions (``action_space.seed(seed)``) change every radius every step, the
+    early-training case; ``random_radii=False`` holds the action at 0 (constant radii).
+    """
+    import gymnasium as gym
+
+    import raven_gym  # noqa: F401  (registers the envs)
+
+    env = gym.make("RavenMeta-v0")
+    env.action_space.seed(seed)
+    env.reset(seed=seed)
+    mpc = env.unwrapped.controller.mpc
+    ticks: list[Tick | None] = []
+    inner = mpc.solve
+
+    def recording(state, reference, centers, radii, u_prev):  # type: ignore[no-untyped-def]
+        ref = reference.states if hasattr(reference, "states") else reference
+        ticks.append(tuple(np.array(a, dtype=float) for a in (state, ref, centers, radii, u_prev)))
+        return inner(state, reference, centers, radii, u_prev)
+
+    mpc.solve = recording
+    zero = np.zeros(env.action_space.shape, dtype=np.float32)
+    for _ in range(steps):
+        a = env.action_space.sample() if random_radii else zero
+        *_, term, trunc, _ = env.step(a)
+        if term or trunc:
+            ticks.append(None)
+            env.reset()
+    env.close()
+    return ticks
+
+
+def time_replay(ticks: list[Tick | None], solver: str, passes: int
+                ) -> tuple[list[float], list[int]]:
+    """Seconds of every ``CfMpc.solve`` replaying ``ticks`` (reset at ``None``), iterations."""
+    mpc = CfMpc(MpcConfig(solver=solver), num_obstacles=3, ctrl_dt=CTRL_DT)
+    times, iters = [], []
+    for p in range(passes):
+        mpc.reset()
+        for tick in ticks:
+            if tick is None:
+                mpc.reset()
+                continue
+            t0 = time.perf_counter()
+            res = mpc.solve(*tick)
+            times.append(time.perf_counter() - t0)
+            if p == 0:
+                iters.append(res.iterations)
+    return times, iters
+
+
+def env_steps_per_second(solver: str, steps: int = 3000, random_radii: bool = True,
+                         seed: int = 0) -> float:
+    """``RavenMeta-v0`` steps/s with ``mpc_solver=solver`` (bench_envs.py protocol)."""
+    import gymnasium as gym
+
+    import raven_gym  # noqa: F401
+
+    env = gym.make("RavenMeta-v0", mpc_solver=solver)
+    env.action_space.seed(seed)
+    env.reset(seed=seed)
+    zero = np.zeros(env.action_space.shape, dtype=np.float32)
+    actions = [env.action_space.sample() if random_radii else zero for _ in range(steps)]
+    for a in actions[:50]:  # warm-up
+        *_, term, trunc, _ = env.step(a)
+        if term or trunc:
+            env.reset()
+    t0 = time.perf_counter()
+    for a in actions:
+        *_, term, trunc, _ = env.step(a)
+        if term or trunc:
+            env.reset()
+    dt = time.perf_counter() - t0
+    env.close()
+    return steps / dt
+
+
+def run_backends(passes: int = 2, env_steps: int = 1500) -> list[dict]:
+    """Native DAQP (condensed) vs native OSQP on the same recorded RavenMeta-v0 ticks.
+
+    Rows: ``name``, ``median_us``, ``mean_us``, ``p99_us``, ``iterations_median``,
+    ``iterations_max`` for each backend and radii mode.
+    """
+    rows = []
+    for random_radii in (False, True):
+        ticks = record_env_ticks(env_steps, random_radii)
+        n = sum(t is not None for t in ticks)
+        for solver in ("osqp", "daqp-native"):
+            times, iters = time_replay(ticks, solver, passes)
+            us = np.array(times) * 1e6
+            rows.append({
+                "name": (f"{solver}, RavenMeta-v0 ticks, "
+                         f"{'random' if random_radii else 'constant'} radii ({n} ticks)"),
+                "median_us": float(np.median(us)),
+                "mean_us": float(us.mean()),
+                "p99_us": float(np.percentile(us, 99)),
+                "iterations_median": float(np.median(iters)),
+                "iterations_max": int(max(iters)),
+            })
+    return rows
+
+
 def run(passes: int = 3) -> list[dict]:
     """Benchmark rows: ``name``, ``median_us``, ``baseline``, ``baseline_median_us``, ``ratio``."""
     ticks = record_ticks()
@@ -145,6 +250,9 @@ def _pin_to_one_core() -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[1])
     ap.add_argument("--passes", type=int, default=3, help="replays of the recorded ticks")
+    ap.add_argument("--backends", action="store_true",
+                    help="also: osqp vs daqp-native on recorded RavenMeta-v0 ticks, env steps/s")
+    ap.add_argument("--env-steps", type=int, default=3000, help="env steps for --backends")
     args = ap.parse_args()
     note = _pin_to_one_core()
     rows = run(args.passes)
@@ -153,6 +261,19 @@ def main() -> None:
     for r in rows:
         print(f"| {r['name']} | {r['median_us']:.1f} | {r['baseline']} | "
               f"{r['baseline_median_us']:.1f} | {r['ratio']:.1f}× |")
+    if args.backends:
+        print("\n| backend, ticks | median µs | mean µs | p99 µs | iterations median / max |")
+        print("|---|---:|---:|---:|---:|")
+        for r in run_backends(args.passes, args.env_steps // 2):
+            print(f"| {r['name']} | {r['median_us']:.1f} | {r['mean_us']:.1f} | "
+                  f"{r['p99_us']:.1f} | {r['iterations_median']:g} / {r['iterations_max']} |")
+        print("\n| RavenMeta-v0 env steps/s | osqp | daqp-native |")
+        print("|---|---:|---:|")
+        for random_radii in (True, False):
+            sps = [env_steps_per_second(s, args.env_steps, random_radii)
+                   for s in ("osqp", "daqp-native")]
+            print(f"| {'random' if random_radii else 'constant (a = 0)'} actions, "
+                  f"{args.env_steps} steps | {sps[0]:.0f} | {sps[1]:.0f} |")
     sys.stdout.flush()
 
 

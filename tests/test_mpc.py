@@ -61,7 +61,7 @@ def assert_bounds(result, u_prev: np.ndarray) -> None:
     np.testing.assert_array_equal(result.command, u[0])
 
 
-@pytest.mark.parametrize("solver", ["osqp", "daqp"])
+@pytest.mark.parametrize("solver", ["osqp", "daqp", "daqp-native"])
 def test_bounds_hold_on_random_states(solver: str) -> None:
     rng = np.random.default_rng(0)
     mpc = CfMpc(MpcConfig(solver=solver), num_obstacles=3, ctrl_dt=CTRL_DT)
@@ -76,10 +76,10 @@ def test_bounds_hold_on_random_states(solver: str) -> None:
         assert_bounds(res, u_prev)  # whatever the status, fallbacks included
     # Unrelated random problems in a row are OSQP's worst case (a poor warm start and
     # violated half-planes, which ADMM converges on slowly); a rare max_iter is a fallback.
-    assert solved >= (60 if solver == "daqp" else 57)
+    assert solved >= (57 if solver == "osqp" else 60)
 
 
-@pytest.mark.parametrize(("solver", "tol"), [("daqp", 1e-6), ("osqp", 5e-3)])
+@pytest.mark.parametrize(("solver", "tol"), [("daqp", 1e-6), ("osqp", 5e-3), ("daqp-native", 1e-6)])
 def test_collision_halfplanes_hold_or_slack_equals_violation(solver: str, tol: float) -> None:
     rng = np.random.default_rng(1)
     mpc = CfMpc(MpcConfig(solver=solver), num_obstacles=3, ctrl_dt=CTRL_DT)
@@ -144,7 +144,7 @@ def test_straight_line_steady_state_is_exact(num_obstacles: int) -> None:
                + np.outer([3.0, -3.0, 4.0], normal))[:num_obstacles]
     radii = np.ones(num_obstacles)
     # OSQP at the default tolerances (cold start here) is accurate to a few mm/s.
-    for solver, tol in (("osqp", 3e-3), ("daqp", 1e-9)):
+    for solver, tol in (("osqp", 3e-3), ("daqp", 1e-9), ("daqp-native", 1e-9)):
         mpc = CfMpc(MpcConfig(solver=solver), num_obstacles=num_obstacles)
         res = mpc.solve(state, ref, centers, radii, np.array([v, 0.0, 0.0]))
         assert res.ok
@@ -281,7 +281,7 @@ def test_bad_input_raises_naming_the_argument(kwargs: dict, name: str) -> None:
 
 
 def test_unknown_solver_names_argument_and_allowed_list() -> None:
-    with pytest.raises(ValueError, match=r"solver.*'osqp'.*daqp.*got 'nosuch'"):
+    with pytest.raises(ValueError, match=r"solver.*'osqp', 'daqp-native'.*daqp.*got 'nosuch'"):
         CfMpc(MpcConfig(solver="nosuch"))
     with pytest.raises(ValueError, match="solver"):
         CfMpc(MpcConfig(solver="qpsolvers:nosuch"))
@@ -313,3 +313,117 @@ def test_slack_floor_is_implied_and_leaves_the_solution_unchanged() -> None:
         assert np.all(z0[qp.slack_index] >= floor - 1e-9)
         active += int(np.any(floor > 1e-3))
     assert active >= 5
+
+
+# --------------------------------------------------------------------------- daqp-native
+
+
+def closed_loop_cases(rng: np.random.Generator, steps: int = 40):
+    """Consecutive ticks of a kinematic closed loop with radii that jump every tick."""
+    state, ref, centers, radii, _ = random_case(rng)
+    mpc = CfMpc(MpcConfig(solver="daqp"), num_obstacles=3, ctrl_dt=CTRL_DT)
+    u = np.zeros(3)
+    for _ in range(steps):
+        radii = np.clip(radii + rng.normal(0.0, 0.15, size=3), 0.3, 1.5)
+        yield state.copy(), ref.copy(), centers, radii.copy(), u.copy()
+        u = mpc.solve(state, ref, centers, radii, u).command
+        c, s_ = np.cos(state[2]), np.sin(state[2])
+        state = state + CTRL_DT * np.array([c * u[0] - s_ * u[1], s_ * u[0] + c * u[1], u[2]])
+        ref = ref + (ref[1] - ref[0])  # the reference moves on with the robot
+
+
+def test_daqp_native_agrees_with_qpsolvers_daqp_and_osqp() -> None:
+    """Condensed QP (daqp.Model, warm-started) == sparse QP (qpsolvers daqp) == native OSQP."""
+    rng = np.random.default_rng(8)
+    native = CfMpc(MpcConfig(solver="daqp-native"), num_obstacles=3, ctrl_dt=CTRL_DT)
+    dense = CfMpc(MpcConfig(solver="daqp"), num_obstacles=3, ctrl_dt=CTRL_DT)
+    osqp_tight = CfMpc(MpcConfig(eps_abs=1e-7, eps_rel=1e-7, max_iter=50000), num_obstacles=3,
+                       ctrl_dt=CTRL_DT)
+    assert native.solver == "daqp-native"
+    cases = [random_case(rng) for _ in range(30)] + list(closed_loop_cases(rng))
+    for case in cases:
+        a, b, c = (m.solve(*case) for m in (native, dense, osqp_tight))
+        assert a.status == "solved" and a.ok and a.solver_status == "daqp exitflag 1"
+        assert a.iterations > 0
+        np.testing.assert_allclose(a.inputs, b.inputs, atol=1e-6)
+        np.testing.assert_allclose(a.states, b.states, atol=1e-6)
+        np.testing.assert_allclose(a.slack, b.slack, atol=1e-6)
+        np.testing.assert_allclose(a.command, c.command, atol=1e-3)
+        assert_bounds(a, case[4])
+
+
+def test_daqp_native_states_are_the_model_rollout() -> None:
+    rng = np.random.default_rng(9)
+    mpc = CfMpc(MpcConfig(solver="daqp-native"), num_obstacles=3, ctrl_dt=CTRL_DT)
+    for _ in range(10):
+        state, ref, centers, radii, u_prev = random_case(rng)
+        res = mpc.solve(state, ref, centers, radii, u_prev)
+        tick = mpc._fill(*mpc._validate(state, ref, centers, radii, u_prev))
+        np.testing.assert_allclose(res.states, mpc._rollout(tick, res.inputs), atol=1e-9)
+        np.testing.assert_allclose(res.states[0], state)
+
+
+def test_daqp_native_failure_falls_back_and_recovers() -> None:
+    rng = np.random.default_rng(10)
+    state, ref, centers, radii, _ = random_case(rng)
+    u_prev = np.array([0.8, -0.3, 0.6])
+    # Iteration cap hit: DAQP reports failure, the MPC brakes within the rate bounds.
+    capped = CfMpc(MpcConfig(solver="daqp-native", max_iter=1), num_obstacles=3)
+    res = capped.solve(state, ref, centers, radii, u_prev)
+    assert res.status == "fallback_brake" and not res.ok
+    assert res.solver_status.startswith("daqp exitflag -")
+    assert_bounds(res, u_prev)
+    np.testing.assert_allclose(res.command, u_prev - np.sign(u_prev) * DU * CTRL_DT)
+    # A backend exception is a failure too; the next tick solves again from scratch.
+    mpc = CfMpc(MpcConfig(solver="daqp-native"), num_obstacles=3)
+    good = mpc.solve(state, ref, centers, radii, u_prev)
+    assert good.ok
+
+    class Broken:
+        def update(self, **_: object) -> int:
+            return 0
+
+        def solve(self) -> None:
+            raise RuntimeError("simulated")
+
+    assert mpc._daqp is not None and mpc._daqp.model is not None
+    mpc._daqp.model = Broken()  # type: ignore[assignment]
+    bad = mpc.solve(state, ref, centers, radii, good.command)
+    assert bad.status == "fallback_shifted" and "simulated" in bad.solver_status
+    assert_bounds(bad, good.command)
+    again = mpc.solve(state, ref, centers, radii, good.command)
+    assert again.ok
+    fresh = CfMpc(MpcConfig(solver="daqp-native"), num_obstacles=3).solve(
+        state, ref, centers, radii, good.command)
+    np.testing.assert_allclose(again.inputs, fresh.inputs, atol=1e-9)
+
+
+def test_daqp_native_deterministic_and_reset() -> None:
+    rng = np.random.default_rng(11)
+    cases = list(closed_loop_cases(rng, steps=15))
+    a = CfMpc(MpcConfig(solver="daqp-native"))
+    b = CfMpc(MpcConfig(solver="daqp-native"))
+    run_a = [a.solve(*c) for c in cases]
+    run_b = [b.solve(*c) for c in cases]
+    a.reset()
+    run_c = [a.solve(*c) for c in cases]
+    for x, y, z in zip(run_a, run_b, run_c):
+        assert x.command.tobytes() == y.command.tobytes() == z.command.tobytes()
+        assert x.iterations == y.iterations == z.iterations
+
+
+def test_daqp_native_zero_obstacles_and_dropped_obstacle() -> None:
+    state = np.zeros(3)
+    ref = line_reference(state, 0.0, 0.5)
+    cfg = MpcConfig(solver="daqp-native")
+    res = CfMpc(cfg, num_obstacles=0).solve(state, ref, np.zeros((0, 2)), np.zeros(0),
+                                            np.zeros(3))
+    assert res.ok and res.slack.shape == (0,)
+    free = CfMpc(cfg, num_obstacles=1).solve(state, ref, np.array([[1.0, 0.0]]), np.zeros(1),
+                                             np.zeros(3))
+    assert free.ok
+    np.testing.assert_allclose(free.command, res.command, atol=1e-9)
+    np.testing.assert_allclose(free.slack, 0.0)
+    one_step = CfMpc(MpcConfig(solver="daqp-native", horizon=1), num_obstacles=2).solve(
+        state, ref[:2], np.array([[1.0, 0.0], [0.0, 2.0]]), np.ones(2), np.zeros(3))
+    assert one_step.ok and one_step.inputs.shape == (1, 3)

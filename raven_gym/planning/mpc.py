@@ -1010,7 +1010,7 @@ class _Condensed:
         # Its constant part (input and rate weights on v_x with v_x, v_y with v_y).
         self.h_xx0 = h4[:, 0, :, 0].copy()
         self.h_yy0 = h4[:, 1, :, 1].copy()
-        if not np.shares_memory(self.h_pp, self.h):
+        if self.h_pp.size and not np.shares_memory(self.h_pp, self.h):
             raise AssertionError("planar Hessian block is not a view")
         self.f = np.zeros(self.nw)
         self.f[nu:] = cfg.slack_linear
@@ -1023,7 +1023,7 @@ class _Condensed:
         self.a = a
         coll = a[n_rate:]
         self.a_coll = coll[:, :nu].reshape(n_h, n_k, n_h, 3)[..., :2]  # (N, K, N, 2) view
-        if not np.shares_memory(self.a_coll, a):
+        if self.a_coll.size and not np.shares_memory(self.a_coll, a):
             raise AssertionError("collision block is not a view")
         coll[np.arange(n_h * n_k), nu + np.tile(np.arange(n_k), n_h)] = 1.0
         #: (N, 1, N, 1) mask i < k of the inputs that move p_k (row k = step k + 1).
