@@ -45,7 +45,7 @@ floor that multiplier sits on the slack's own bound row. On ticks recorded insid
 this halves the mean iteration count (81 -> 37 with constant radii, 181 -> 73 with random
 radii every step) at the same solution.
 
-Two backends share one data fill (:meth:`CfMpc._fill`, numpy only, no Python loop over the
+Three backends share one data fill (:meth:`CfMpc._fill`, numpy only, no Python loop over the
 horizon; planar vectors as complex numbers so that a rotation or all N K normals are one call):
 
 * ``solver="osqp"``: OSQP's own API. ``setup`` runs once in the constructor on a fixed sparsity
@@ -62,6 +62,13 @@ horizon; planar vectors as complex numbers so that a rotation or all N K normals
   apply to the equilibrated problem. Other settings are explicit: ``max_iter`` and ``polishing``
   (default off) from the config; ``adaptive_rho_interval = 15`` (a fixed iteration count, never
   OSQP's time-based choice, so results are bit-for-bit reproducible); ``check_termination = 5``.
+* ``solver="daqp-native"``: the *condensed* QP (states eliminated, ``x~ = S u``; ``3N + K``
+  variables, 63 at N = 20, K = 3) through DAQP's own API (:class:`daqp.Model`, set up once,
+  updated each tick and warm-started from the previous working set); see :class:`_Condensed`
+  for the closed forms of ``H = S' P_x S + P_u``, ``f = S' q_x + q_u`` and the dense collision
+  rows. Same data fill, same result contract; the predicted states are the model rollout of
+  the solved inputs. DAQP's own tolerances (primal 1e-6) apply, ``max_iter`` caps its
+  iterations; ``eps_abs``/``eps_rel``/``polishing`` are OSQP's and unused here.
 * any ``qpsolvers`` solver (``"daqp"``, ``"qpsolvers:osqp"``, ...): :meth:`CfMpc.build_qp` in
   textbook form ``min 1/2 z'Pz + q'z  s.t.  Gz <= h, Az = b, lb <= z <= ub``, re-solved each
   tick with the previous solution as ``initvals``.
@@ -377,7 +384,7 @@ class CfMpc:
             most ``du_max * ctrl_dt``.
 
     Raises:
-        ValueError: ``config.solver`` is not ``"osqp"``, a name in
+        ValueError: ``config.solver`` is not ``"osqp"``, ``"daqp-native"``, a name in
             ``qpsolvers.available_solvers`` or ``"qpsolvers:<available name>"``; or a bad
             ``num_obstacles`` / ``ctrl_dt``.
     """
@@ -497,7 +504,7 @@ class CfMpc:
 
     @property
     def solver(self) -> str:
-        """The backend in use: ``"osqp"`` (native API) or ``"qpsolvers:<name>"``."""
+        """The backend in use: ``"osqp"``, ``"daqp-native"`` or ``"qpsolvers:<name>"``."""
         if self._native or self._condensed_qp:
             return self._qp_solver
         return _QPSOLVERS_PREFIX + self._qp_solver
