@@ -19,11 +19,16 @@ import gymnasium as gym
 import raven_gym  # noqa: F401
 
 
-def steps_per_second(env_id: str, steps: int, seed: int = 0, **kwargs: object) -> float:
+def steps_per_second(
+    env_id: str, steps: int, seed: int = 0, constant: bool = False, **kwargs: object
+) -> float:
+    """Steps/s with seeded random actions (``constant``: the zero action every step)."""
     env = gym.make(env_id, **kwargs)
     env.action_space.seed(seed)
     env.reset(seed=seed)
     actions = [env.action_space.sample() for _ in range(steps)]
+    if constant:
+        actions = [a * 0 for a in actions]
     for a in actions[:50]:  # warm-up (solver set-up, caches)
         *_, term, trunc, _ = env.step(a)
         if term or trunc:
@@ -47,17 +52,15 @@ def main() -> None:
     rows = []
     ref = steps_per_second("Humanoid-v5", args.steps)
     rows.append(("Humanoid-v5 (gymnasium, reference)", ref, None))
-    for env_id, target, kwargs in (
-        ("RavenMeta-v0", 1500, {}),
-        (
-            "RavenMeta-v0",
-            1500,
-            {"delay": 0.0, "sigma_pos": 0.0, "sigma_psi": 0.0, "sigma_obs": 0.0},
-        ),
-        ("DirectNav-v0", 4000, {}),
-    ):
-        sps = steps_per_second(env_id, args.steps, **kwargs)
-        label = env_id + (" (clean)" if kwargs else " (training defaults)")
+    clean = {"delay": 0.0, "sigma_pos": 0.0, "sigma_psi": 0.0, "sigma_obs": 0.0}
+    cases = (
+        ("RavenMeta-v0, random actions, training defaults", "RavenMeta-v0", 1500, False, {}),
+        ("RavenMeta-v0, random actions, no delay/noise", "RavenMeta-v0", 1500, False, clean),
+        ("RavenMeta-v0, constant radii 1.15 m, training defaults", "RavenMeta-v0", 1500, True, {}),
+        ("DirectNav-v0, random actions, training defaults", "DirectNav-v0", 4000, False, {}),
+    )
+    for label, env_id, target, constant, kwargs in cases:
+        sps = steps_per_second(env_id, args.steps, constant=constant, **kwargs)
         rows.append((label, sps, target))
     print(f"| environment | steps/s | × Humanoid-v5 | target |  (one core, {args.steps} steps)")
     print("|---|---:|---:|---:|")

@@ -433,19 +433,18 @@ class StateNoise(EstimatorWrapper):
         if self._rng is None:
             raise RuntimeError("StateNoise.measure called before reset(rng)")
         est = self.estimator.measure(pose, centers)  # fresh arrays: safe to modify in place
-        k = est.centers.shape[0]
+        noisy_pose, noisy_centers = est.pose, est.centers
+        k = noisy_centers.shape[0]
         if self._scale.shape[0] != 3 + 2 * k:
             self._scale = np.array(
                 [self.sigma_pos, self.sigma_pos, self.sigma_psi] + [self.sigma_obs] * (2 * k)
             )
         noise = self._rng.standard_normal(3 + 2 * k)
         noise *= self._scale
-        noisy_pose = est.pose
         noisy_pose += noise[:3]
-        noisy_pose[2] = _wrap_scalar(float(noisy_pose[2]))
-        noisy_centers = est.centers
+        noisy_pose[2] = _wrap_scalar(noisy_pose.item(2))
         noisy_centers += noise[3:].reshape(k, 2)
-        return Estimate(pose=noisy_pose, centers=noisy_centers)
+        return est  # the inner estimate's fresh arrays, now noisy
 
     def __repr__(self) -> str:
         return (
