@@ -165,28 +165,18 @@ def time_replay(ticks: list[Tick | None], solver: str, passes: int
 
 def env_steps_per_second(solver: str, steps: int = 3000, random_radii: bool = True,
                          seed: int = 0) -> float:
-    """``RavenMeta-v0`` steps/s with ``mpc_solver=solver`` (bench_envs.py protocol)."""
-    import gymnasium as gym
+    """``RavenMeta-v0`` steps/s with ``mpc_solver=solver`` (the bench_envs.py protocol)."""
+    import importlib.util
+    from pathlib import Path
 
-    import raven_gym  # noqa: F401
-
-    env = gym.make("RavenMeta-v0", mpc_solver=solver)
-    env.action_space.seed(seed)
-    env.reset(seed=seed)
-    zero = np.zeros(env.action_space.shape, dtype=np.float32)
-    actions = [env.action_space.sample() if random_radii else zero for _ in range(steps)]
-    for a in actions[:50]:  # warm-up
-        *_, term, trunc, _ = env.step(a)
-        if term or trunc:
-            env.reset()
-    t0 = time.perf_counter()
-    for a in actions:
-        *_, term, trunc, _ = env.step(a)
-        if term or trunc:
-            env.reset()
-    dt = time.perf_counter() - t0
-    env.close()
-    return steps / dt
+    spec = importlib.util.spec_from_file_location(
+        "bench_envs", Path(__file__).with_name("bench_envs.py")
+    )
+    bench_envs = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench_envs)
+    return bench_envs.steps_per_second(
+        "RavenMeta-v0", steps, seed=seed, constant=not random_radii, mpc_solver=solver
+    )
 
 
 def run_backends(passes: int = 2, env_steps: int = 1500) -> list[dict]:

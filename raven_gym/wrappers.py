@@ -163,7 +163,29 @@ class LocomotionLike(Protocol):
     def step(self) -> None: ...
 
 
-class CommandDelay:
+class _DelayInfo:
+    """``delay_ticks`` / ``delay_seconds`` / ``delay_range`` of a wrapper holding a
+    ``_DelaySampler`` in ``self._delay``."""
+
+    _delay: _DelaySampler
+
+    @property
+    def delay_ticks(self) -> int:
+        """Current delay d [control ticks]."""
+        return self._delay.ticks
+
+    @property
+    def delay_seconds(self) -> float:
+        """Current effective delay ``d * ctrl_dt`` [s] (after quantisation)."""
+        return self._delay.seconds
+
+    @property
+    def delay_range(self) -> tuple[float, float]:
+        """Configured ``(low, high)`` delay [s] (``low == high`` for a fixed delay)."""
+        return (self._delay.low, self._delay.high)
+
+
+class CommandDelay(_DelayInfo):
     """Locomotion wrapper that delays the body-velocity command by ``d`` control ticks.
 
     Let ``c_t`` be the command held by the caller at control tick ``t`` (the last value passed
@@ -214,22 +236,7 @@ class CommandDelay:
         self._fifo: deque[np.ndarray] = deque()
         self._reset_fifo()
 
-    # -- delay ----------------------------------------------------------------------------
-
-    @property
-    def delay_ticks(self) -> int:
-        """Current delay d [control ticks]."""
-        return self._delay.ticks
-
-    @property
-    def delay_seconds(self) -> float:
-        """Current effective delay ``d * ctrl_dt`` [s] (after quantisation)."""
-        return self._delay.seconds
-
-    @property
-    def delay_range(self) -> tuple[float, float]:
-        """Configured ``(low, high)`` delay [s] (``low == high`` for a fixed delay)."""
-        return (self._delay.low, self._delay.high)
+    # -- queue (delay_ticks, delay_seconds, delay_range come from _DelayInfo) -------------
 
     @property
     def held_command(self) -> np.ndarray:
@@ -453,7 +460,7 @@ class StateNoise(EstimatorWrapper):
         )
 
 
-class StateDelay(EstimatorWrapper):
+class StateDelay(_DelayInfo, EstimatorWrapper):
     """Transport delay of the estimate by ``d`` control ticks.
 
     With ``e_t`` the inner estimate at the ``t``-th :meth:`measure` call after :meth:`reset`
@@ -476,21 +483,6 @@ class StateDelay(EstimatorWrapper):
     @property
     def ctrl_dt(self) -> float:
         return self._delay.ctrl_dt
-
-    @property
-    def delay_ticks(self) -> int:
-        """Current delay d [control ticks]."""
-        return self._delay.ticks
-
-    @property
-    def delay_seconds(self) -> float:
-        """Current effective delay ``d * ctrl_dt`` [s] (after quantisation)."""
-        return self._delay.seconds
-
-    @property
-    def delay_range(self) -> tuple[float, float]:
-        """Configured ``(low, high)`` delay [s] (``low == high`` for a fixed delay)."""
-        return (self._delay.low, self._delay.high)
 
     def reset(self, rng: np.random.Generator) -> None:
         _require_generator(rng)
