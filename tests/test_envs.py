@@ -398,3 +398,32 @@ def test_rgb_array_render_follows_the_robot() -> None:
 
     with pytest.raises(ValueError, match="render_mode"):
         DirectNavEnv(render_mode="depth")
+
+
+_HASH_SCRIPT = """
+import hashlib, gymnasium as gym, numpy as np, raven_gym
+h = hashlib.sha256()
+for env_id in ("RavenMeta-v0", "DirectNav-v0"):
+    env = gym.make(env_id)
+    env.action_space.seed(3)
+    obs, _ = env.reset(seed=3)
+    for _ in range(200):
+        obs, r, term, trunc, info = env.step(env.action_space.sample())
+        h.update(obs["critic"].tobytes()); h.update(np.float64(r).tobytes())
+        if term or trunc:
+            obs, _ = env.reset()
+print(h.hexdigest())
+"""
+
+
+@pytest.mark.slow
+def test_determinism_across_processes() -> None:
+    import subprocess
+    import sys
+
+    out = [
+        subprocess.run([sys.executable, "-c", _HASH_SCRIPT], capture_output=True, text=True,
+                       timeout=300, check=True).stdout.strip()
+        for _ in range(2)
+    ]
+    assert len(out[0]) == 64 and out[0] == out[1]
