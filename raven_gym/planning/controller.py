@@ -29,6 +29,7 @@ then takes ``radii=None``.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -146,6 +147,73 @@ class DavgCfMpcController:
                 ``fixed_radius``.
         """
         n_k = self.num_obstacles
+        checked = self._fast_inputs(state, goal, centers, radii)
+        if checked is None:  # the per-argument checks, which raise naming the argument
+            checked = self._checked_inputs(state, goal, centers, radii)
+        state, goal, centers, radii = checked
+
+        path: Path = self.planner.plan(state, goal, centers, radii)
+        reference: Reference = build_reference(
+            path, state, goal, self.reference_config, self.mpc.horizon, self.mpc.dt
+        )
+        if self.collision_radii == "planner" or n_k == 0:
+            mpc_radii = np.array(path.radii, dtype=np.float64)
+        else:
+            goal_inside = np.hypot(centers[:, 0] - goal[0], centers[:, 1] - goal[1]) < radii
+            mpc_radii = np.where(goal_inside, path.radii, radii)
+        mpc = self.mpc
+        if type(mpc).solve is CfMpc.solve:
+            # The inputs are checked above and the reference is built fresh for this MPC: skip
+            # the re-validation (CfMpc._solve_trusted still checks the reference's values).
+            result: MpcResult = mpc._solve_trusted(state, reference, centers, mpc_radii,
+                                                   self._u_prev)
+        else:
+            result = mpc.solve(state, reference, centers, mpc_radii, self._u_prev)
+        command = result.command.copy()
+        self._u_prev = command.copy()
+        info = {
+            "plan_status": path.status,
+            "mpc_status": result.status,
+            "path": path,
+            "reference": reference,
+            "mpc": result,
+            "mpc_radii": mpc_radii,
+        }
+        return command, info
+
+    def _fast_inputs(
+        self, state: Any, goal: Any, centers: Any, radii: Any
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+        """Fresh float64 copies of the four inputs if all are well formed, else ``None``.
+
+        The per-tick path: shapes and one finiteness test on all values together (a
+        huge-but-finite sum gives ``None`` too, and the per-argument checks then accept it).
+        """
+        n_k = self.num_obstacles
+        if radii is None:
+            if self.fixed_radius is None:
+                return None
+            radii = np.full(n_k, self.fixed_radius)
+        try:
+            st = np.array(state, dtype=np.float64)
+            gl = np.array(goal, dtype=np.float64)
+            if n_k == 0 and np.size(centers) == 0:
+                c = np.zeros((0, 2))
+            else:
+                c = np.array(centers, dtype=np.float64)
+            r = np.array(radii, dtype=np.float64)
+        except (TypeError, ValueError):
+            return None
+        if (st.shape != (3,) or gl.shape != (3,) or c.shape != (n_k, 2) or r.shape != (n_k,)
+                or not math.isfinite(np.concatenate((st, gl, c.ravel(), r)).sum())):
+            return None
+        return st, gl, c, r
+
+    def _checked_inputs(
+        self, state: Any, goal: Any, centers: Any, radii: Any
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The four inputs checked one by one (raises ``ValueError`` naming the argument)."""
+        n_k = self.num_obstacles
         state = require_array("state", state, (3,))
         goal = require_array("goal", goal, (3,))
         if n_k == 0 and np.size(centers) == 0:
@@ -159,25 +227,4 @@ class DavgCfMpcController:
                 )
             radii = np.full(n_k, self.fixed_radius)
         radii = require_array("radii", radii, (n_k,))
-
-        path: Path = self.planner.plan(state, goal, centers, radii)
-        reference: Reference = build_reference(
-            path, state, goal, self.reference_config, self.mpc.horizon, self.mpc.dt
-        )
-        if self.collision_radii == "planner" or n_k == 0:
-            mpc_radii = np.array(path.radii, dtype=np.float64)
-        else:
-            goal_inside = np.hypot(centers[:, 0] - goal[0], centers[:, 1] - goal[1]) < radii
-            mpc_radii = np.where(goal_inside, path.radii, radii)
-        result: MpcResult = self.mpc.solve(state, reference, centers, mpc_radii, self._u_prev)
-        command = result.command.copy()
-        self._u_prev = command.copy()
-        info = {
-            "plan_status": path.status,
-            "mpc_status": result.status,
-            "path": path,
-            "reference": reference,
-            "mpc": result,
-            "mpc_radii": mpc_radii,
-        }
-        return command, info
+        return state, goal, centers, radii

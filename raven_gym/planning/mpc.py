@@ -561,7 +561,43 @@ class CfMpc:
         Raises ``ValueError`` only for invalid input (shape, finiteness, negative radius).
         Solver failures become ``status`` ``"fallback_shifted"`` or ``"fallback_brake"``.
         """
-        tick = self._fill(*self._validate(state, reference, centers, radii, u_prev))
+        return self._solve_checked(*self._validate(state, reference, centers, radii, u_prev))
+
+    def _solve_trusted(
+        self,
+        state: np.ndarray,
+        reference: Reference,
+        centers: np.ndarray,
+        radii: np.ndarray,
+        u_prev: np.ndarray,
+    ) -> MpcResult:
+        """:meth:`solve` for a caller that has already checked its inputs (the controller).
+
+        ``state`` (3,), ``centers`` (K, 2), ``radii`` (K,) and ``u_prev`` (3,) must be finite
+        float64 arrays of these shapes; only the reference's values and the sign of the radii
+        are checked here (anything unusual goes through :meth:`_validate`, which raises as
+        :meth:`solve` does). Same result as :meth:`solve`, bit for bit.
+        """
+        ref = reference.states
+        if (ref.shape == self._ref_shape and ref.dtype == np.float64
+                and ref.flags.c_contiguous and math.isfinite(ref.sum() + u_prev.sum())):
+            r_min = min(radii.tolist()) if self.num_obstacles else 0.0
+            if r_min < 0.0:
+                raise ValueError(f"radii must be >= 0, got {radii.tolist()}")
+            return self._solve_checked(state, ref, centers, radii, u_prev, r_min)
+        return self.solve(state, reference, centers, radii, u_prev)
+
+    def _solve_checked(
+        self,
+        x0: np.ndarray,
+        ref: np.ndarray,
+        centers: np.ndarray,
+        radii: np.ndarray,
+        u_prev: np.ndarray,
+        r_min: float,
+    ) -> MpcResult:
+        """:meth:`solve` on the checked arrays of :meth:`_validate`."""
+        tick = self._fill(x0, ref, centers, radii, u_prev, r_min)
         self._plan_age += 1
         if self._native:
             z, status, raw, iters = self._solve_native(tick)
@@ -916,7 +952,7 @@ class CfMpc:
         np.subtract(inputs[1:], inputs[:-1], out=steps[1:])
         np.maximum(steps, self._neg_rate_lim, out=steps)
         np.minimum(steps, self._rate_lim, out=steps)
-        np.cumsum(steps, axis=0, out=steps)
+        np.add.accumulate(steps, axis=0, out=steps)
         steps += u_prev
         np.maximum(steps, self._u_min, out=steps)
         return np.minimum(steps, self._u_max, out=steps)
