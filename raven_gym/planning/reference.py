@@ -110,7 +110,7 @@ def build_reference(
     remaining = length - s0
     speed = min(config.v_max, config.k_goal * remaining)
 
-    s = _steps(horizon) * (speed * dt)
+    s = _steps(horizon) * (speed * dt)  # a fresh array
     s += s0
     np.minimum(s, length, out=s)
     points, tangent = path.sample(s)
@@ -131,25 +131,25 @@ def build_reference(
     # them gives the continuous sequence; then the branch nearest the robot heading.
     first = float(psi[0])
     first += _TWO_PI * round((float(st[2]) - first) / _TWO_PI)
-    heading = states[:, 2]
-    np.subtract(psi[1:], psi[:-1], out=heading[1:])
-    heading[1:] += math.pi
-    np.mod(heading[1:], _TWO_PI, out=heading[1:])
-    heading[1:] -= math.pi
-    np.cumsum(heading[1:], out=heading[1:])
-    heading[0] = 0.0
-    heading += first
+    step = psi[1:] - psi[:-1]  # contiguous scratch for the wrapped steps
+    step += math.pi
+    np.mod(step, _TWO_PI, out=step)
+    step -= math.pi
+    np.add.accumulate(step, out=step)  # the cumulative sum
+    states[0, 2] = 0.0 + first  # (0.0 + first: -0.0 becomes +0.0 as in a shifted sum)
+    np.add(step, first, out=states[1:, 2])
     states.flags.writeable = False
     s.flags.writeable = False
     return Reference(states=states, speed=float(speed), s0=s0, s=s)
 
 
 def _steps(horizon: int) -> np.ndarray:
-    """``arange(horizon + 1)`` as float64, a fresh copy of a cached array."""
+    """``arange(horizon + 1)`` as float64, cached and read-only (do not write into it)."""
     base = _STEPS.get(horizon)
     if base is None:
         base = _STEPS[horizon] = np.arange(horizon + 1, dtype=np.float64)
-    return base.copy()
+        base.flags.writeable = False
+    return base
 
 
 def _blend_weight(distance_to_end: np.ndarray, blend_distance: float) -> np.ndarray:
