@@ -205,7 +205,7 @@ class DavgCfMpcController:
         except (TypeError, ValueError):
             return None
         if (st.shape != (3,) or gl.shape != (3,) or c.shape != (n_k, 2) or r.shape != (n_k,)
-                or not math.isfinite(np.concatenate((st, gl, c.ravel(), r)).sum())):
+                or not math.isfinite(np.add.reduce(np.concatenate((st, gl, c.ravel(), r))))):
             return None
         return st, gl, c, r
 

@@ -580,7 +580,8 @@ class CfMpc:
         """
         ref = reference.states
         if (ref.shape == self._ref_shape and ref.dtype == np.float64
-                and ref.flags.c_contiguous and math.isfinite(ref.sum() + u_prev.sum())):
+                and ref.flags.c_contiguous
+                and math.isfinite(np.add.reduce(ref, axis=None) + np.add.reduce(u_prev))):
             r_min = min(radii.tolist()) if self.num_obstacles else 0.0
             if r_min < 0.0:
                 raise ValueError(f"radii must be >= 0, got {radii.tolist()}")
@@ -706,7 +707,8 @@ class CfMpc:
             up = np.asarray(u_prev, dtype=np.float64)
             ok = (x0.shape == (3,) and ref.shape == self._ref_shape
                   and c.shape == self._centers_shape and r.shape == (n_k,) and up.shape == (3,)
-                  and math.isfinite(np.concatenate((x0, ref.ravel(), c.ravel(), r, up)).sum()))
+                  and math.isfinite(
+                      np.add.reduce(np.concatenate((x0, ref.ravel(), c.ravel(), r, up)))))
         except (TypeError, ValueError):
             ok = False
         if not ok:  # raises with the standard message (a huge-but-finite sum lands here too)
@@ -760,7 +762,7 @@ class CfMpc:
         diff = ref[1:, :2].view(np.complex128) - cc  # (N, K) centre -> reference point
         dist = np.abs(diff)
         co = cc - complex(x0[0], x0[1])  # (K,) centres relative to the robot
-        if n_k and dist.min() < _NORMAL_EPS:
+        if n_k and np.minimum.reduce(dist, axis=None) < _NORMAL_EPS:
             diff, dist = _repair_normals(diff, dist, co)
         normals = diff / dist
         offsets = np.add((normals * co.conjugate()).real, radii)
@@ -820,7 +822,8 @@ class CfMpc:
         np.abs(c, out=c)
         c *= half
         gain += c
-        floor = (offsets[:n_f] - gain.sum(axis=(1, 3))).max(axis=0)  # (K,); -inf if dropped
+        # (K,), -inf if dropped; ufunc reductions as gain.sum(axis=(1, 3)) and .max(axis=0)
+        floor = np.maximum.reduce(offsets[:n_f] - np.add.reduce(gain, axis=(1, 3)), axis=0)
         return np.maximum(floor, 0.0, out=floor)
 
     def _assemble(self, tick: _Tick) -> QpProblem:
@@ -879,7 +882,7 @@ class CfMpc:
         z = None
         if status:
             xs = np.asarray(sol.x, dtype=np.float64)  # a fresh array from the extension
-            if math.isfinite(xs.sum()):
+            if math.isfinite(np.add.reduce(xs)):
                 z = xs * self._D
         if z is None:
             # The failed iterate is a poor warm start; restart from the last good solution.
@@ -1106,7 +1109,7 @@ class _Condensed:
         np.negative(e.imag, out=hp[:, 0, :, 1])
         # f: S' q_x + q_u, q_x and q_u recovered from the (scaled) OSQP-side buffer.
         q_x = (tick.q[lay.x] / mpc._q_scale[lay.x]).reshape(-1, 3)
-        s = np.cumsum(q_x[::-1], axis=0)[::-1]  # (N, 3) sum_{k >= i} q_x,k
+        s = np.add.accumulate(q_x[::-1], axis=0)[::-1]  # (N, 3) sum_{k >= i} q_x,k
         s *= self.dt
         s[:, :2].view(np.complex128)[:, 0] *= rot  # body frame of step i
         np.add(s, (tick.q[lay.uu] / mpc._q_scale[lay.uu]).reshape(-1, 3), out=self.f_u)
@@ -1144,7 +1147,7 @@ class _Condensed:
         iters = int(info.get("iterations", 0))
         raw = f"daqp exitflag {exitflag}"
         w = np.asarray(w, dtype=np.float64)
-        if exitflag <= 0 or not math.isfinite(w.sum()):
+        if exitflag <= 0 or not math.isfinite(np.add.reduce(w)):
             self.fresh = True  # restart the next solve from the empty working set
             return None, "", raw, iters
         self.fresh = False
@@ -1158,7 +1161,7 @@ class _Condensed:
         steps = z[lay.x].reshape(-1, 3)
         steps[:] = u.reshape(-1, 3)
         steps[:, :2].view(np.complex128)[:, 0] *= tick.rot.conjugate()  # world frame
-        np.cumsum(steps, axis=0, out=steps)
+        np.add.accumulate(steps, axis=0, out=steps)
         steps *= self.dt
         return z, status, raw, iters
 
