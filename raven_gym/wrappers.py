@@ -41,6 +41,7 @@ from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from raven_gym._angles import wrap_angle, wrap_scalar
 from raven_gym._validation import require_array, require_non_negative, require_positive
 
 if TYPE_CHECKING:
@@ -387,20 +388,6 @@ class EstimatorWrapper(Estimator):
         return inner
 
 
-def wrap_angle(angle: np.ndarray | float) -> np.ndarray | float:
-    """Wrap an angle [rad] to ``[-pi, pi)``: ``(a + pi) mod 2pi - pi`` (elementwise)."""
-    out = np.mod(np.asarray(angle, dtype=np.float64) + np.pi, 2.0 * np.pi) - np.pi
-    # (a + pi) mod 2pi can round up to 2pi itself for a tiny negative a + pi.
-    out = np.where(out >= np.pi, out - 2.0 * np.pi, out)
-    return float(out) if out.ndim == 0 else out
-
-
-def _wrap_scalar(angle: float) -> float:
-    """:func:`wrap_angle` for one Python float (fast path used every tick)."""
-    out = (angle + math.pi) % (2.0 * math.pi) - math.pi
-    return out - 2.0 * math.pi if out >= math.pi else out
-
-
 class StateNoise(EstimatorWrapper):
     """Additive zero-mean Gaussian measurement noise, drawn fresh every tick.
 
@@ -449,7 +436,7 @@ class StateNoise(EstimatorWrapper):
         noise = self._rng.standard_normal(3 + 2 * k)
         noise *= self._scale
         noisy_pose += noise[:3]
-        noisy_pose[2] = _wrap_scalar(noisy_pose.item(2))
+        noisy_pose[2] = wrap_scalar(noisy_pose.item(2))
         noisy_centers += noise[3:].reshape(k, 2)
         return est  # the inner estimate's fresh arrays, now noisy
 

@@ -400,7 +400,7 @@ def test_heading_noise_wraps() -> None:
     ],
 )
 def test_wrap_angle_range_and_value(angle: float) -> None:
-    from raven_gym.wrappers import _wrap_scalar
+    from raven_gym._angles import wrap_scalar as _wrap_scalar
 
     for out in (wrap_angle(angle), _wrap_scalar(angle)):
         assert -math.pi <= out < math.pi

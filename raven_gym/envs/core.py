@@ -27,7 +27,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from raven_gym._validation import require_array, require_choice, require_int, require_positive
+from raven_gym._angles import wrap_scalar
+from raven_gym._validation import require_choice, require_int, require_positive
 from raven_gym.config import (
     LOCOMOTION_BACKENDS,
     DelayNoiseConfig,
@@ -36,7 +37,7 @@ from raven_gym.config import (
     TaskConfig,
     replace,
 )
-from raven_gym.envs.observations import nav_features, nav_obs_dim, wrap_angle
+from raven_gym.envs.observations import nav_features, nav_obs_dim
 from raven_gym.envs.rewards import StepAccumulator
 from raven_gym.envs.robot.locomotion import Locomotion, make_locomotion
 from raven_gym.envs.scenarios import NAMED_SCENARIOS, Scenario, named_scenario, sample_scenario
@@ -297,7 +298,7 @@ class NavigationEnv(gym.Env):
         g = self.scenario.goal
         return (
             math.hypot(pose[0] - g[0], pose[1] - g[1]) < self.task.eps_pos
-            and abs(wrap_angle(float(pose[2] - g[2]))) < self.task.eps_psi
+            and abs(wrap_scalar(float(pose[2] - g[2]))) < self.task.eps_psi
         )
 
     def _observation(self) -> Any:
@@ -405,4 +406,4 @@ def as_config(cls, value, name: str):
     )
 
 
-__all__ = ["NavigationEnv", "as_config", "require_array"]
+__all__ = ["NavigationEnv", "as_config"]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -15,14 +16,18 @@ from raven_gym.envs.rewards import direct_nav_reward
 _DEFAULT_LIMITS = MpcConfig()
 
 
-def command_from_action(action: np.ndarray, u_min: np.ndarray, u_max: np.ndarray) -> np.ndarray:
+def command_from_action(
+    action: Sequence[float], u_min: Sequence[float], u_max: Sequence[float]
+) -> np.ndarray:
     """Scale a in [-1, 1]^3 to a body-velocity command; 0 means stop.
 
     The positive half is scaled by the upper bound and the negative half by the lower bound:
     u_i = a_i * u_max_i for a_i >= 0, u_i = -a_i * u_min_i for a_i < 0 (u_min_i <= 0).
+    Python floats on purpose: three values, where numpy's per-call overhead dominates.
     """
-    a = np.asarray(action, dtype=np.float64)
-    return np.where(a >= 0.0, a * u_max, -a * u_min)
+    return np.array(
+        [a * hi if a >= 0.0 else -a * lo for a, lo, hi in zip(action, u_min, u_max)]
+    )
 
 
 class DirectNavEnv(NavigationEnv):
@@ -82,11 +87,7 @@ class DirectNavEnv(NavigationEnv):
         self._pending = np.zeros(3)
 
     def _decode_action(self, action: np.ndarray) -> None:
-        # command_from_action on Python floats (three values; numpy's overhead dominates).
-        lo, hi = self._u_min_list, self._u_max_list
-        self._pending = np.array(
-            [a * hi[i] if a >= 0.0 else -a * lo[i] for i, a in enumerate(action.tolist())]
-        )
+        self._pending = command_from_action(action.tolist(), self._u_min_list, self._u_max_list)
 
     def _tick_command(self) -> np.ndarray:
         return self._pending

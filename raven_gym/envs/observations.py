@@ -26,11 +26,6 @@ import math
 import numpy as np
 
 
-def wrap_angle(angle):
-    """Wrap an angle (float or array) to [-pi, pi)."""
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
-
-
 def nav_obs_dim(num_obstacles: int, meta: bool) -> int:
     """Actor observation dimension: 15 + 4K (DirectNav) or 15 + 5K (RavenMeta)."""
     return 15 + (5 if meta else 4) * num_obstacles

@@ -24,6 +24,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from raven_gym._angles import wrap_angle
+
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
@@ -63,15 +65,6 @@ __all__ = [
     "wrap_angle",
     "wrap_to_2pi",
 ]
-
-
-def wrap_angle(angle: ArrayLike) -> FloatArray:
-    """Wrap angles to ``[-π, π)``.
-
-    ``wrap(a) = ((a + π) mod 2π) - π``; shape is preserved.
-    """
-    a = np.asarray(angle, dtype=np.float64)
-    return np.mod(a + np.pi, TWO_PI) - np.pi
 
 
 def wrap_to_2pi(angle: ArrayLike) -> FloatArray:

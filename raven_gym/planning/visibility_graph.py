@@ -69,6 +69,7 @@ from typing import Any
 
 import numpy as np
 
+from raven_gym._angles import wrap_scalar
 from raven_gym._validation import require_array, require_choice, require_int
 from raven_gym.config import PLANNER_SHAPES, PlannerConfig
 from raven_gym.planning.geometry import (
@@ -1086,11 +1087,6 @@ def _wrap(angle: np.ndarray) -> np.ndarray:
     return np.mod(angle + np.pi, TWO_PI) - np.pi
 
 
-def _py_wrap(a: float) -> float:
-    """Wrap to [-π, π) (:func:`~raven_gym.planning.geometry.wrap_angle` on one float)."""
-    return (a + math.pi) % TWO_PI - math.pi
-
-
 def _py_direct(
     sx: float, sy: float, spsi: float, gx: float, gy: float, gpsi: float
 ) -> tuple[list[Segment], float]:
@@ -1098,10 +1094,10 @@ def _py_direct(
     dx, dy = gx - sx, gy - sy
     d = math.hypot(dx, dy)
     if d < GEOM_TOL:
-        turn = abs(_py_wrap(gpsi - spsi))
+        turn = abs(wrap_scalar(gpsi - spsi))
     else:
         h = math.atan2(dy, dx)
-        turn = abs(_py_wrap(h - spsi)) + abs(_py_wrap(gpsi - h))
+        turn = abs(wrap_scalar(h - spsi)) + abs(wrap_scalar(gpsi - h))
     segs: list[Segment] = [LineSegment((sx, sy), (gx, gy))] if d > _MIN_SEGMENT else []
     return segs, turn
 

@@ -31,17 +31,13 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 
+from raven_gym._angles import wrap_scalar as wrap_angle
 from raven_gym._validation import require_array, require_int
 from raven_gym.config import LocomotionConfig
 from raven_gym.envs.robot import constants as c
 from raven_gym.envs.robot.scene import Scene, build_scene
 
 TWO_PI = 2.0 * np.pi
-
-
-def wrap_angle(angle: float) -> float:
-    """Wrap an angle [rad] to [-pi, pi)."""
-    return float((angle + np.pi) % TWO_PI - np.pi)
 
 
 class Locomotion(abc.ABC):
