@@ -69,17 +69,7 @@ def record_ticks(t_max: float = 12.0) -> list[Tick]:
 
 def time_native(ticks: list[Tick], passes: int) -> tuple[list[float], list[int]]:
     """Seconds of every ``CfMpc.solve`` and the OSQP iterations of the first pass."""
-    mpc = CfMpc(MpcConfig(), num_obstacles=3, ctrl_dt=CTRL_DT)
-    times, iters = [], []
-    for p in range(passes):
-        mpc.reset()
-        for tick in ticks:
-            t0 = time.perf_counter()
-            res = mpc.solve(*tick)
-            times.append(time.perf_counter() - t0)
-            if p == 0:
-                iters.append(res.iterations)
-    return times, iters
+    return time_replay(ticks, "osqp", passes)
 
 
 def time_qpsolvers(ticks: list[Tick], passes: int, solver: str) -> list[float]:

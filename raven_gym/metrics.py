@@ -147,15 +147,25 @@ class MetricsTracker:
     def update(self, pose: Any, centers: Any, time: float) -> None:
         """Add the state after one tick: ``pose`` (3,) or (2,), ``centers`` (K, 2) [m], and the
         simulation ``time`` [s] of that state."""
+        x, y = _position("pose", pose)
+        d_min = math.inf
+        for cx, cy in _centers_list(centers):
+            d_min = min(d_min, math.hypot(cx - x, cy - y))
+        self.record(x, y, d_min, time)
+
+    def record(self, x: float, y: float, min_distance: float, time: float) -> None:
+        """:meth:`update` for a caller that already has the distances (the environment, every
+        tick): position ``(x, y)`` [m], the smallest distance to an obstacle centre [m]
+        (``inf`` without obstacles) and the simulation ``time`` [s]."""
         if not self._started:
             raise RuntimeError("MetricsTracker.update called before reset()")
-        p = _position("pose", pose)
         t = require_finite_scalar("time", time)
         if t < self._t:
             raise ValueError(f"time must be non-decreasing, got {t} after {self._t}")
-        self._length += math.hypot(p[0] - self._prev[0], p[1] - self._prev[1])
-        self._observe(p, centers)
-        self._prev = p
+        self._length += math.hypot(x - self._prev[0], y - self._prev[1])
+        if min_distance < self._min_dist:
+            self._min_dist = min_distance
+        self._prev = (x, y)
         self._t = t
         self._n += 1
 

@@ -256,7 +256,6 @@ class NavigationEnv(gym.Env):
         self._decode_action(np.array([min(1.0, max(-1.0, v)) for v in values]))
 
         prev_pose = self._pose
-        centers = self.scenario.centers
         r_pen = self.task.r_pen
         self._acc.clear()
         self._prev_command = self._command
@@ -273,7 +272,9 @@ class NavigationEnv(gym.Env):
             self._pose = pose
             self._dists = [math.hypot(cx - x, cy - y) for cx, cy in self._centers_list]
             self._acc.add(step_len, self._dists, r_pen)
-            self._tracker.update(pose, centers, self._ticks * self.ctrl_dt)
+            self._tracker.record(
+                x, y, min(self._dists, default=math.inf), self._ticks * self.ctrl_dt
+            )
             self._measure()
             self._fell = bool(self.robot.fallen)
             self._success = self._at_goal(pose) and not self._fell

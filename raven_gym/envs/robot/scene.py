@@ -130,6 +130,24 @@ class Scene:
     standing_height: float
 
 
+def _check_scene_args(
+    num_obstacles: int,
+    backend: str,
+    obstacle_radius: float,
+    obstacle_height: float,
+    standing_height: float,
+) -> tuple[int, float, float, float]:
+    """Validated ``(K, radius, height, standing height)`` of :func:`build_scene` arguments."""
+    k = require_int("num_obstacles", num_obstacles, minimum=0)
+    require_choice("backend", backend, SCENE_BACKENDS)
+    return (
+        k,
+        require_positive("obstacle_radius", obstacle_radius),
+        require_positive("obstacle_height", obstacle_height),
+        require_positive("standing_height", standing_height),
+    )
+
+
 def build_scene(
     num_obstacles: int,
     backend: str = "base",
@@ -153,11 +171,9 @@ def build_scene(
     Raises:
         ValueError: on a bad argument (the message names it and shows the value).
     """
-    k = require_int("num_obstacles", num_obstacles, minimum=0)
-    require_choice("backend", backend, SCENE_BACKENDS)
-    radius = require_positive("obstacle_radius", obstacle_radius)
-    height = require_positive("obstacle_height", obstacle_height)
-    z0 = require_positive("standing_height", standing_height)
+    k, radius, height, z0 = _check_scene_args(
+        num_obstacles, backend, obstacle_radius, obstacle_height, standing_height
+    )
     cached = _compiled(k, backend, radius, height, z0)
     model = copy.deepcopy(cached)
     return Scene(
@@ -190,11 +206,9 @@ def scene_spec(
     standing_height: float = c.STANDING_HEIGHT,
 ) -> mujoco.MjSpec:
     """Build (without compiling) the ``MjSpec`` of the scene; arguments as :func:`build_scene`."""
-    k = require_int("num_obstacles", num_obstacles, minimum=0)
-    require_choice("backend", backend, SCENE_BACKENDS)
-    radius = require_positive("obstacle_radius", obstacle_radius)
-    height = require_positive("obstacle_height", obstacle_height)
-    z0 = require_positive("standing_height", standing_height)
+    k, radius, height, z0 = _check_scene_args(
+        num_obstacles, backend, obstacle_radius, obstacle_height, standing_height
+    )
 
     spec = mujoco.MjSpec.from_file(str(c.T1_XML))
     spec.modelname = f"t1_scene_{backend}_k{k}"
