@@ -22,7 +22,7 @@ import mujoco
 import numpy as np
 
 from raven_gym.config import LocomotionConfig
-from raven_gym.envs.robot import make_locomotion
+from raven_gym.robot import make_locomotion
 
 
 def pin_one_core() -> str:

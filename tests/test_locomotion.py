@@ -15,14 +15,14 @@ import numpy as np
 import pytest
 
 from raven_gym.config import LocomotionConfig
-from raven_gym.envs.robot import (
+from raven_gym.robot import (
     BaseLocomotion,
     Locomotion,
     build_scene,
     make_locomotion,
 )
-from raven_gym.envs.robot import constants as c
-from raven_gym.envs.robot.scene import scene_cache_info
+from raven_gym.robot import constants as c
+from raven_gym.robot.scene import scene_cache_info
 
 CFG = LocomotionConfig()
 H = CFG.ctrl_dt

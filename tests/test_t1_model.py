@@ -12,10 +12,10 @@ import mujoco
 import numpy as np
 import pytest
 
-import raven_gym.envs.robot as robot
-from raven_gym.envs.robot import T1_XML
-from raven_gym.envs.robot import constants as c
-from raven_gym.envs.robot.scene import build_scene
+import raven_gym.robot as robot
+from raven_gym.robot import T1_XML
+from raven_gym.robot import constants as c
+from raven_gym.robot.scene import build_scene
 
 # §2.2 masses [kg]
 MASSES = {

@@ -1,2 +1,2 @@
 """Environments: the shared navigation core, ``RavenMeta-v0``, ``DirectNav-v0``, scenarios,
-observation and reward builders, and the robot (``raven_gym.envs.robot``)."""
+observation and reward builders, and the robot (``raven_gym.robot``)."""

@@ -4,7 +4,7 @@ Two places in the loop carry the imperfections of a real robot, and both are com
 wrappers with one effect each, identical for every method (MPC, RL, RAVEN):
 
 * **Command path** — :class:`CommandDelay` wraps a locomotion object (the ``Locomotion``
-  interface of ``raven_gym.envs.robot.locomotion``) and delays the body-velocity command
+  interface of ``raven_gym.robot.locomotion``) and delays the body-velocity command
   ``u = (vx, vy, wz)`` by ``d`` control ticks through a FIFO.
 * **Measurement path** — an :class:`Estimator` turns the true state (robot pose, obstacle
   centres) into what the MPC and the actor see: :class:`TrueState` (the truth),

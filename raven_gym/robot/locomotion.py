@@ -34,8 +34,8 @@ import numpy as np
 from raven_gym._angles import wrap_scalar as wrap_angle
 from raven_gym._validation import require_array, require_int
 from raven_gym.config import LocomotionConfig
-from raven_gym.envs.robot import constants as c
-from raven_gym.envs.robot.scene import Scene, build_scene
+from raven_gym.robot import constants as c
+from raven_gym.robot.scene import Scene, build_scene
 
 TWO_PI = 2.0 * np.pi
 
@@ -230,7 +230,7 @@ LocomotionFactory = Callable[[LocomotionConfig, int], Locomotion]
 
 # name -> factory, or "module:attribute" resolved lazily (avoids an import cycle with base.py).
 _REGISTRY: dict[str, LocomotionFactory | str] = {
-    "base": "raven_gym.envs.robot.base:BaseLocomotion",
+    "base": "raven_gym.robot.base:BaseLocomotion",
 }
 
 

@@ -1,4 +1,4 @@
-"""Tests of the command delay and the state estimators (raven_gym.wrappers).
+"""Tests of the command delay and the state estimators (raven_gym.envs.delay_noise).
 
 Oracles are independent of the implementation: explicit index arithmetic for the FIFO, the
 analytic distribution of a quantised uniform, and standard errors of sample moments.
@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from raven_gym.config import DelayNoiseConfig
-from raven_gym.wrappers import (
+from raven_gym.envs.delay_noise import (
     CommandDelay,
     Estimate,
     StateDelay,
@@ -106,7 +106,7 @@ def _make_locomotion(num_obstacles: int = 3) -> Any:
     the double; this helper is for the interface/forwarding test.
     """
     try:
-        from raven_gym.envs.robot.locomotion import make_locomotion
+        from raven_gym.robot.locomotion import make_locomotion
     except ImportError:
         return RecordingLocomotion(num_obstacles)
     from raven_gym.config import LocomotionConfig
@@ -289,7 +289,7 @@ def test_interface_is_forwarded() -> None:
 
 def test_real_locomotion_trajectory_is_shifted_by_delay() -> None:
     """With the real backend: the 0.06 s-delayed run is the undelayed run 3 ticks later."""
-    loc_mod = pytest.importorskip("raven_gym.envs.robot.locomotion")
+    loc_mod = pytest.importorskip("raven_gym.robot.locomotion")
     from raven_gym.config import LocomotionConfig
 
     def run(delay: float) -> np.ndarray:

@@ -2,24 +2,24 @@
 
 Public names:
     T1_XML            path of the standalone T1 MJCF (free joint on Trunk, no floor)
-    constants         the robot's names and default poses (``raven_gym.envs.robot.constants``)
+    constants         the robot's names and default poses (``raven_gym.robot.constants``)
     build_scene       compiled (cached) scene with K obstacles for a backend
     Locomotion        the locomotion interface every backend implements
     make_locomotion   backend registry by ``LocomotionConfig.backend``
     BaseLocomotion    the ``base`` backend (planar mount + body-velocity servos)
 """
 
-from raven_gym.envs.robot import constants
-from raven_gym.envs.robot.base import BaseLocomotion
-from raven_gym.envs.robot.constants import T1_XML
-from raven_gym.envs.robot.locomotion import (
+from raven_gym.robot import constants
+from raven_gym.robot.base import BaseLocomotion
+from raven_gym.robot.constants import T1_XML
+from raven_gym.robot.locomotion import (
     Locomotion,
     SceneLocomotion,
     make_locomotion,
     register_locomotion,
     registered_backends,
 )
-from raven_gym.envs.robot.scene import Scene, SceneIds, build_scene
+from raven_gym.robot.scene import Scene, SceneIds, build_scene
 
 __all__ = [
     "T1_XML",

@@ -57,8 +57,8 @@ import numpy as np
 
 from raven_gym._validation import require_array
 from raven_gym.config import LocomotionConfig
-from raven_gym.envs.robot import constants as c
-from raven_gym.envs.robot.locomotion import SceneLocomotion, wrap_angle
+from raven_gym.robot import constants as c
+from raven_gym.robot.locomotion import SceneLocomotion, wrap_angle
 
 # Gait is on while ||s|| exceeds this (Booster deploy threshold) [m/s, rad/s mixed norm].
 WALK_THRESHOLD = 1e-5

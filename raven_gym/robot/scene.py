@@ -47,7 +47,7 @@ import mujoco
 import numpy as np
 
 from raven_gym._validation import require_choice, require_int, require_positive
-from raven_gym.envs.robot import constants as c
+from raven_gym.robot import constants as c
 
 SCENE_BACKENDS = ("base", "legged")
 
