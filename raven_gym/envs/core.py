@@ -37,12 +37,12 @@ from raven_gym.config import (
     TaskConfig,
     replace,
 )
+from raven_gym.envs.delay_noise import CommandDelay, make_estimator
 from raven_gym.envs.observations import nav_features, nav_obs_dim
 from raven_gym.envs.rewards import StepAccumulator
-from raven_gym.robot.locomotion import Locomotion, make_locomotion
 from raven_gym.envs.scenarios import NAMED_SCENARIOS, Scenario, named_scenario, sample_scenario
 from raven_gym.metrics import EpisodeMetrics, MetricsTracker
-from raven_gym.envs.delay_noise import CommandDelay, make_estimator
+from raven_gym.robot.locomotion import Locomotion, make_locomotion
 
 _SEED_HIGH = 2**63 - 1
 
