@@ -261,8 +261,9 @@ class DelayNoiseConfig:
     """Delay and noise between the layers, identical for every method.
 
     ``command_delay`` and ``state_delay`` are seconds, either a fixed value or a ``(low, high)``
-    range sampled uniformly per episode; they are quantised to control ticks, nearest tick with
-    ties rounded up (``raven_gym.envs.delay_noise.delay_to_ticks``; 0.06 s at 50 Hz is exactly 3 ticks).
+    range sampled uniformly per episode; they are quantised to control ticks, nearest tick
+    with ties rounded up (``raven_gym.envs.delay_noise.delay_to_ticks``; 0.06 s at 50 Hz is
+    exactly 3 ticks).
     Noise is zero-mean Gaussian, drawn fresh every control tick; the measurement is noised first,
     then delayed (``raven_gym.envs.delay_noise.make_estimator``). Training default: command delay
     U(0, 0.08) s, sigmas 0.02; ``clean()`` disables everything.
