@@ -27,7 +27,7 @@ from pathlib import Path as FsPath
 
 import numpy as np
 
-from raven_gym.planning.visibility_graph import VisibilityGraphPlanner
+from raven_gym.planning.davg import VisibilityGraphPlanner
 
 HERE = FsPath(__file__).resolve().parent
 EXTRA_MODULES = ("bench_mpc",)

@@ -67,11 +67,12 @@ def require_array(
     shape: Sequence[int | None],
     *,
     finite: bool = True,
+    minimum: float | None = None,
 ) -> np.ndarray:
     """Return ``value`` as a fresh float64 array of the given shape (``None`` = any length).
 
-    Raises ``ValueError`` naming ``name`` when the shape does not match or an entry is not
-    finite.
+    Raises ``ValueError`` naming ``name`` when the shape does not match, an entry is not
+    finite, or (with ``minimum``) an entry is below ``minimum``.
     """
     try:
         arr = np.array(value, dtype=np.float64)
@@ -79,14 +80,26 @@ def require_array(
         raise ValueError(
             f"{name} must be a numeric array of shape {_shape_text(shape)}, got {_show(value)}"
         ) from None
-    if arr.ndim != len(shape) or any(
-        want is not None and got != want for got, want in zip(arr.shape, shape)
-    ):
+    # Plain loops and one sum: this runs on every call of the public entry points, where
+    # numpy's per-call overhead (~1 µs per reduction) would dominate the check.
+    ok = arr.ndim == len(shape)
+    if ok:
+        for got, want in zip(arr.shape, shape):
+            if want is not None and got != want:
+                ok = False
+                break
+    if not ok:
         raise ValueError(
             f"{name} must have shape {_shape_text(shape)}, got shape {arr.shape}: {_show(value)}"
         )
-    if finite and not np.all(np.isfinite(arr)):
+    # Small arrays are checked on Python floats: inf and nan propagate through the sum (which
+    # overflows silently; a finite array whose sum overflows takes the elementwise test).
+    small = arr.size <= 64
+    vals = arr.ravel().tolist() if small else []
+    if finite and not ((small and math.isfinite(sum(vals))) or np.isfinite(arr).all()):
         raise ValueError(f"{name} must contain only finite values, got {_show(arr.tolist())}")
+    if minimum is not None and arr.size and (min(vals) if small else arr.min()) < minimum:
+        raise ValueError(f"{name} must be >= {minimum}, got {_show(arr.tolist())}")
     return arr
 
 

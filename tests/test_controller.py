@@ -10,8 +10,8 @@ import pytest
 
 from raven_gym.config import MpcConfig
 from raven_gym.planning.controller import DavgCfMpcController
+from raven_gym.planning.davg import PATH_STATUSES
 from raven_gym.planning.mpc import MPC_STATUSES, CfMpc
-from raven_gym.planning.visibility_graph import PATH_STATUSES
 
 CTRL_DT = 0.02
 TAU = 0.15  # first-order lag of the locomotion [s]

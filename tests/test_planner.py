@@ -6,7 +6,10 @@ Oracles (none of them uses the planner's code):
   (b) as the exact answer of polygon mode (with an edge-state Dijkstra for the turning cost);
 * extremitypathfinder (an independent library) on non-overlapping hexagon scenes, which also
   validates the brute-force oracle;
-* dense sampling for clearance and heading change.
+* dense sampling for clearance and heading change;
+* ``tests/davg_reference.py``: a second, vectorised implementation of circle mode (exhaustive
+  Bellman–Ford over a dense state layout, no A*, no laziness, no duplicate removal), for exact
+  route-by-route comparison.
 """
 
 from __future__ import annotations
@@ -16,9 +19,10 @@ import math
 
 import numpy as np
 import pytest
+from davg_reference import reference_plan
 
 from raven_gym.config import PlannerConfig
-from raven_gym.planning.visibility_graph import (
+from raven_gym.planning.davg import (
     PATH_STATUSES,
     ArcSegment,
     LineSegment,
@@ -537,12 +541,12 @@ def test_bad_plan_arguments(args: tuple, name: str) -> None:
 
 
 # ---------------------------------------------------------------------------------------------
-# fast paths vs the general (vectorised) implementation
+# the circle search vs the reference implementation
 # ---------------------------------------------------------------------------------------------
 
 
 def _equivalence_scene(rng: np.random.Generator, k: int, mode: int):
-    """Scenes for the fast-vs-general comparison. ``mode``: 0 random discs (any overlap),
+    """Scenes for the planner-vs-reference comparison. ``mode``: 0 random discs (any overlap),
     1 a chain of overlapping discs, 2 start inside disc 0, 3 goal inside the last disc,
     4 start and goal inside (possibly the same) discs."""
     c = rng.uniform([0.0, -3.0], [7.0, 3.0], (k, 2))
@@ -580,45 +584,41 @@ def _assert_same_path(a: Path, b: Path, tol: float = 1e-9) -> None:
 
 @pytest.mark.parametrize("prune", [False, True])
 @pytest.mark.parametrize("turn_weight", [0.0, 0.3])
-def test_circle_fast_path_matches_general(turn_weight: float, prune: bool) -> None:
-    """The Python-float circle search (K <= threshold) gives the vectorised solver's answer:
+def test_circle_planner_matches_reference(turn_weight: float, prune: bool) -> None:
+    """The A* circle search gives the reference Bellman–Ford's answer, route by route:
     100 scenes per setting, K in {0, 1, 2, 3, 5, 8}, overlapping discs, start/goal inside,
-    start == goal."""
+    start == goal (the reference never prunes: pruning must not change the route)."""
     rng = np.random.default_rng(int(1000 * turn_weight) + prune)
-    fast = VisibilityGraphPlanner(turn_weight=turn_weight, prune=prune)
-    general = VisibilityGraphPlanner(turn_weight=turn_weight, prune=prune)
-    general._fast_max_k = -1
-    assert fast._fast_max_k >= 8
+    planner = VisibilityGraphPlanner(turn_weight=turn_weight, prune=prune)
     statuses = set()
     for trial in range(100):
         k = (0, 1, 2, 3, 3, 5, 8)[trial % 7]
         s, g, c, r = _equivalence_scene(rng, k, trial % 5)
         if trial == 50:
             g = s + np.array([0.0, 0.0, 1.0])  # start == goal
-        a = fast.plan(s, g, c, r)
-        b = general.plan(s, g, c, r)
+        a = planner.plan(s, g, c, r)
+        b = reference_plan(s, g, c, r, turn_weight)
         _assert_same_path(a, b)
         statuses.add(a.status)
-        if trial % 10 == 0:  # the lazily built graph edges too
+        if trial % 10 == 0 and not prune:  # the lazily built graph edges too
             np.testing.assert_allclose(a.edges, b.edges, rtol=0.0, atol=1e-12)
     assert {"ok", "start_inside", "goal_inside", "start_goal_inside"} <= statuses
 
 
-def test_circle_fast_path_matches_general_on_benchmark_like_scenes() -> None:
+def test_circle_planner_matches_reference_on_benchmark_like_scenes() -> None:
     """Disjoint unit discs far apart and the enclosed-start case (no_path)."""
     rng = np.random.default_rng(5)
-    fast, general = VisibilityGraphPlanner(), VisibilityGraphPlanner()
-    general._fast_max_k = -1
+    planner = VisibilityGraphPlanner()
     for _ in range(40):
         k = int(rng.integers(1, 7))
         c = rng.uniform(0.0, 8.0, (k, 2))
         s = np.r_[rng.uniform(-1.0, 9.0, 2), rng.uniform(-np.pi, np.pi)]
         g = np.r_[rng.uniform(-1.0, 9.0, 2), rng.uniform(-np.pi, np.pi)]
-        _assert_same_path(fast.plan(s, g, c, np.ones(k)), general.plan(s, g, c, np.ones(k)))
+        _assert_same_path(planner.plan(s, g, c, np.ones(k)), reference_plan(s, g, c, np.ones(k)))
     ang = np.linspace(0, 2 * np.pi, 9)[:-1]
     ring = 2.0 * np.stack((np.cos(ang), np.sin(ang)), 1)
     args = ((0, 0, 0), (5, 1, 0), ring, np.full(8, 0.9))
-    a, b = fast.plan(*args), general.plan(*args)
+    a, b = planner.plan(*args), reference_plan(*args)
     assert a.status == "no_path"
     _assert_same_path(a, b)
 

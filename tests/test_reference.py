@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from raven_gym.config import ReferenceConfig
+from raven_gym.planning.davg import VisibilityGraphPlanner
 from raven_gym.planning.reference import Reference, build_reference
-from raven_gym.planning.visibility_graph import VisibilityGraphPlanner
 
 N = 20
 DT = 0.1

@@ -19,8 +19,8 @@ from raven_gym.config import (
 from raven_gym.envs.core import NavigationEnv, as_config
 from raven_gym.envs.rewards import raven_reward
 from raven_gym.planning.controller import DavgCfMpcController
+from raven_gym.planning.davg import VisibilityGraphPlanner
 from raven_gym.planning.mpc import CfMpc
-from raven_gym.planning.visibility_graph import VisibilityGraphPlanner
 
 
 def radii_from_action(action: np.ndarray, r_min: float, r_max: float) -> np.ndarray:

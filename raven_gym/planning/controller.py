@@ -36,9 +36,9 @@ import numpy as np
 
 from raven_gym._validation import require_array, require_choice, require_int, require_positive
 from raven_gym.config import MpcConfig, ReferenceConfig
+from raven_gym.planning.davg import Path, VisibilityGraphPlanner
 from raven_gym.planning.mpc import CfMpc, MpcResult
 from raven_gym.planning.reference import Reference, build_reference
-from raven_gym.planning.visibility_graph import Path, VisibilityGraphPlanner
 
 __all__ = ["COLLISION_RADII", "DavgCfMpcController"]
 
@@ -137,7 +137,7 @@ class DavgCfMpcController:
         Returns:
             ``(command, info)``: the body-frame command ``(v_x, v_y, w_z)`` (3,) and
             ``info`` with ``plan_status`` (str), ``mpc_status`` (str), ``path``
-            (:class:`~raven_gym.planning.visibility_graph.Path`), ``reference``
+            (:class:`~raven_gym.planning.davg.Path`), ``reference``
             (:class:`~raven_gym.planning.reference.Reference`) and ``mpc``
             (:class:`~raven_gym.planning.mpc.MpcResult`), ``mpc_radii`` (K,) the collision
             radii the MPC used. No timings (determinism).

@@ -1,7 +1,7 @@
 """Reference trajectory for the cf-MPC, re-sampled from the planned path every control tick.
 
 Given an arc-length parametrised path ``s -> (x(s), y(s))`` of length ``L`` (a DAVG
-:class:`~raven_gym.planning.visibility_graph.Path`), the robot pose ``(x, y, psi)`` and the goal
+:class:`~raven_gym.planning.davg.Path`), the robot pose ``(x, y, psi)`` and the goal
 pose ``(x_g, y_g, psi_g)``, the reference of horizon ``N`` and step ``dt`` is
 
 ::
@@ -37,7 +37,7 @@ from raven_gym.config import ReferenceConfig
 from raven_gym.planning.geometry import wrap_angle
 
 if TYPE_CHECKING:  # the planner module is only needed for the type
-    from raven_gym.planning.visibility_graph import Path
+    from raven_gym.planning.davg import Path
 
 __all__ = ["Reference", "build_reference"]
 

@@ -1,0 +1,417 @@
+"""The planned path: straight and circular segments, parametrised by arc length (numpy only).
+
+:class:`Path` is what :class:`~raven_gym.planning.davg.VisibilityGraphPlanner` returns. Its
+:meth:`Path.sample` and :meth:`Path.project` run every control tick; for the handful of segments
+of a typical path they work on Python floats (numpy's per-call overhead, about 1 µs per
+operation, would be paid once per element), switching to vectorised numpy for many samples or
+segments. Both give the same numbers up to rounding.
+"""
+
+from __future__ import annotations
+
+import math
+from bisect import bisect_right
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+
+from raven_gym.planning.geometry import TWO_PI, wrap_angle
+
+__all__ = ["PATH_STATUSES", "ArcSegment", "LineSegment", "Path", "Segment", "build_path",
+           "path_status"]
+
+#: Every value :attr:`Path.status` can take.
+PATH_STATUSES = ("ok", "start_inside", "goal_inside", "start_goal_inside", "no_path")
+
+_HALF_PI = 0.5 * np.pi
+#: [m] segments shorter than this are dropped from a path.
+MIN_SEGMENT = 1e-12
+
+@dataclass(frozen=True)
+class LineSegment:
+    """Straight piece of a path from ``start`` to ``end`` [m]."""
+
+    start: tuple[float, float]
+    end: tuple[float, float]
+
+    @property
+    def length(self) -> float:
+        """Length [m]."""
+        return math.hypot(self.end[0] - self.start[0], self.end[1] - self.start[1])
+
+    @property
+    def heading(self) -> float:
+        """Direction of travel [rad]."""
+        return math.atan2(self.end[1] - self.start[1], self.end[0] - self.start[0])
+
+
+@dataclass(frozen=True)
+class ArcSegment:
+    """Circular piece of a path: ``center + radius · u(theta0 + t · sweep)``, t ∈ [0, 1].
+
+    ``sweep`` is signed [rad]: > 0 is counter-clockwise. The heading of a point moving along
+    the arc is ``θ + sign(sweep) π/2`` and changes by ``|sweep|`` in total.
+    """
+
+    center: tuple[float, float]
+    radius: float
+    theta0: float
+    sweep: float
+
+    @property
+    def length(self) -> float:
+        """Length ``r |sweep|`` [m]."""
+        return abs(self.radius * self.sweep)
+
+    @property
+    def direction(self) -> str:
+        """``"ccw"`` or ``"cw"``."""
+        return "ccw" if self.sweep >= 0.0 else "cw"
+
+    @property
+    def theta1(self) -> float:
+        """End angle ``theta0 + sweep`` [rad]."""
+        return self.theta0 + self.sweep
+
+    @property
+    def start(self) -> tuple[float, float]:
+        """Point at ``theta0`` [m]."""
+        return (
+            self.center[0] + self.radius * math.cos(self.theta0),
+            self.center[1] + self.radius * math.sin(self.theta0),
+        )
+
+    @property
+    def end(self) -> tuple[float, float]:
+        """Point at ``theta1`` [m]."""
+        return (
+            self.center[0] + self.radius * math.cos(self.theta1),
+            self.center[1] + self.radius * math.sin(self.theta1),
+        )
+
+
+Segment = LineSegment | ArcSegment
+
+_Row = tuple[bool, float, float, float, float, float, float, float, float, float, float]
+
+#: Up to this many samples (and segments, for ``project``) ``Path`` works on Python floats;
+#: above it the vectorised numpy code is cheaper (numpy's per-call overhead, ~1 µs per
+#: operation, is paid once per call instead of once per element).
+_PY_SAMPLE_MAX = 48
+_PY_PROJECT_MAX_SEGMENTS = 24
+
+
+@dataclass(frozen=True, eq=False)
+class Path:
+    """A planned path, parametrised by arc length ``s ∈ [0, length]``.
+
+    Attributes:
+        status: ``"ok"``; ``"start_inside"`` / ``"goal_inside"`` / ``"start_goal_inside"``
+            (the point was inside an obstacle, which was shrunk for planning, see ``radii``);
+            ``"no_path"`` (no collision-free path exists; the straight start-goal line is
+            returned). ``"no_path"`` takes precedence over the ``*_inside`` values.
+        length: path length [m].
+        cost: ``length + turn_weight · heading_change`` [m].
+        heading_change: total absolute heading change [rad], including the turn from the start
+            heading onto the path and from the path onto the goal heading.
+        waypoints: ``(M, 2)`` start, tangent points (or polygon vertices), goal [m].
+        segments: the lines and arcs of the path in order (zero-length pieces omitted).
+        radii: ``(K,)`` planning radii actually used [m] (after shrinking; polygon apothems in
+            polygon mode; 0 for an obstacle dropped because the start or goal is at its
+            centre). An obstacle lying inside another one (e.g. a second detection of the
+            same object) keeps its radius here: it does not change the free space, so the
+            search leaves it out, and the path clears it.
+        edges: ``(E, 2, 2)`` the straight edges of the (last) visibility graph searched, for
+            visualisation [m].
+        start, goal: ``(3,)`` the poses ``(x, y, ψ)`` the path was planned for.
+
+    ``sample`` and ``project`` run every control tick (the tracking reference); their segment
+    tables are built lazily, once per path.
+    """
+
+    status: str
+    length: float
+    cost: float
+    heading_change: float
+    waypoints: np.ndarray
+    segments: tuple[Segment, ...]
+    radii: np.ndarray
+    start: np.ndarray
+    goal: np.ndarray
+    # The graph's edges, an (E, 2, 2) array or a callable producing it (read via .edges).
+    _edges: Any = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        for name in ("waypoints", "radii", "start", "goal"):
+            value = getattr(self, name)
+            if isinstance(value, np.ndarray) and value.flags.writeable:
+                value.setflags(write=False)
+
+    # -- lazily built segment tables (cached_property writes the instance __dict__ directly,
+    # -- which a frozen dataclass allows)
+
+    @cached_property
+    def _rows(self) -> tuple[tuple[_Row, ...], tuple[float, ...]]:
+        """Per-segment rows (see ``_Row``) and the arc length at each segment start [m]."""
+        rows: list[_Row] = []
+        s0: list[float] = []
+        acc = 0.0
+        for seg in self.segments:
+            s0.append(acc)
+            if isinstance(seg, ArcSegment):
+                L = seg.length
+                rows.append((True, seg.center[0], seg.center[1], 0.0, 0.0, L, seg.radius,
+                             seg.theta0, 1.0 if seg.sweep >= 0.0 else -1.0, abs(seg.sweep), 0.0))
+            else:
+                (x0, y0), (x1, y1) = seg.start, seg.end
+                L = seg.length
+                inv = 1.0 / L if L > 0.0 else 0.0
+                dx, dy = (x1 - x0) * inv, (y1 - y0) * inv
+                rows.append((False, x0, y0, dx, dy, L, 0.0, 0.0, 0.0, 0.0, math.atan2(dy, dx)))
+            acc += L
+        return tuple(rows), tuple(s0)
+
+    @cached_property
+    def _arrays(self) -> dict[str, np.ndarray]:
+        """The rows as numpy arrays for the vectorised code paths (``n`` segments):
+        ``is_arc`` (n,), ``s0`` (n,) [m], ``p0`` (n, 2) line start / arc centre [m], ``dir``
+        (n, 2) line unit direction, ``geo`` (n, 4) arc radius, θ0, sign, |sweep|, ``len``
+        (n,) [m]."""
+        rows, _ = self._rows
+        n = len(rows)
+        table = np.array([row[:10] for row in rows], dtype=np.float64).reshape(n, 10)
+        lengths = table[:, 5]
+        s0 = np.zeros(n)
+        if n > 1:
+            np.cumsum(lengths[:-1], out=s0[1:])
+        return {
+            "is_arc": table[:, 0] > 0.0, "s0": s0, "p0": table[:, 1:3], "dir": table[:, 3:5],
+            "geo": table[:, 6:10], "len": lengths,
+        }
+
+    @property
+    def edges(self) -> np.ndarray:
+        """``(E, 2, 2)`` straight edges of the (last) visibility graph searched [m]."""
+        raw = self._edges
+        if raw is None:
+            raw = np.zeros((0, 2, 2))
+        elif callable(raw):
+            raw = raw()
+        if raw is not self._edges:
+            raw.setflags(write=False)
+            object.__setattr__(self, "_edges", raw)
+        return raw
+
+    @property
+    def ok(self) -> bool:
+        """``status == "ok"``."""
+        return self.status == "ok"
+
+    def sample(self, s: Any) -> tuple[np.ndarray, np.ndarray]:
+        """Points and tangent headings at arc lengths ``s``.
+
+        Args:
+            s: ``(n,)`` (or scalar) arc lengths [m], clamped to ``[0, length]``.
+
+        Returns:
+            ``points`` ``(n, 2)`` [m] and ``heading`` ``(n,)`` [rad] (direction of travel; at a
+            joint between segments the later segment's). A path without segments
+            (``start == goal``) returns the start point and the goal heading.
+        """
+        s_arr = np.atleast_1d(np.asarray(s, dtype=np.float64))
+        rows, s0 = self._rows
+        if not rows:
+            n = s_arr.shape[0]
+            pts = np.broadcast_to(self.start[:2], (n, 2)).copy()
+            return pts, np.full(n, float(self.goal[2]))
+        if s_arr.ndim != 1 or s_arr.shape[0] > _PY_SAMPLE_MAX:
+            return self._sample_numpy(np.clip(s_arr, 0.0, self.length))
+        # Python floats: p = p0 + local·d on a line, c + r·u(θ0 + sign·local/r) on an arc.
+        # Segment index k = the last with s0[k] <= s (searchsorted 'right' - 1, clipped);
+        # sorted input (the reference's case) only ever walks forward.
+        length = self.length
+        last = len(rows) - 1
+        cos, sin, pi = math.cos, math.sin, math.pi
+        xy: list[float] = []
+        heads: list[float] = []
+        k = 0
+        for v in s_arr.tolist():
+            v = 0.0 if v < 0.0 else (length if v > length else v)
+            if v < s0[k]:
+                k = max(bisect_right(s0, v) - 1, 0)
+            while k < last and s0[k + 1] <= v:
+                k += 1
+            is_arc, x0, y0, dx, dy, _, r, th0, sign, _, h = rows[k]
+            local = v - s0[k]
+            if is_arc:
+                theta = th0 + sign * local / r
+                xy.append(x0 + r * cos(theta))
+                xy.append(y0 + r * sin(theta))
+                heads.append((theta + sign * _HALF_PI + pi) % TWO_PI - pi)
+            else:
+                xy.append(x0 + local * dx)
+                xy.append(y0 + local * dy)
+                heads.append(h)
+        return (np.array(xy, dtype=np.float64).reshape(-1, 2),
+                np.array(heads, dtype=np.float64))
+
+    def _sample_numpy(self, s_arr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Vectorised :meth:`sample` for clamped ``s_arr`` ``(n,)`` (at least one segment)."""
+        a = self._arrays
+        s0_arr = a["s0"]
+        n_seg = s0_arr.shape[0]
+        k = np.clip(np.searchsorted(s0_arr, s_arr, side="right") - 1, 0, n_seg - 1)
+        local = s_arr - s0_arr[k]
+        is_arc = a["is_arc"][k]
+        p0 = a["p0"][k]
+        # Lines: p = a + local · d.
+        d = a["dir"][k]
+        pts = p0 + local[:, None] * d
+        heading = np.arctan2(d[:, 1], d[:, 0])
+        if np.any(is_arc):
+            geo = a["geo"]
+            r, th0, sign = geo[k, 0], geo[k, 1], geo[k, 2]
+            theta = th0 + sign * local / np.where(r > 0.0, r, 1.0)
+            arc_pts = p0 + r[:, None] * np.stack((np.cos(theta), np.sin(theta)), axis=-1)
+            pts = np.where(is_arc[:, None], arc_pts, pts)
+            heading = np.where(is_arc, wrap_angle(theta + sign * _HALF_PI), heading)
+        return pts, heading
+
+    def project(self, p: Any) -> float:
+        """Arc length ``s`` [m] of the point of the path closest to ``p`` ``(2,)`` [m].
+
+        Ties are broken towards the smaller ``s``.
+        """
+        q = np.asarray(p, dtype=np.float64).reshape(-1)
+        rows, s0 = self._rows
+        if not rows:
+            return 0.0
+        if len(rows) > _PY_PROJECT_MAX_SEGMENTS:
+            return self._project_numpy(q[:2])
+        qx, qy = float(q[0]), float(q[1])
+        best = math.inf
+        best_s = 0.0
+        for k, (is_arc, x0, y0, dx, dy, L, r, th0, sign, sweep, _) in enumerate(rows):
+            rx, ry = qx - x0, qy - y0
+            if is_arc:
+                # Angle of q about the centre in arc coordinates o = sign·(φ - θ0) mod 2π;
+                # inside [0, |sweep|] the closest point is radial, otherwise an end point.
+                o = (sign * (math.atan2(ry, rx) - th0)) % TWO_PI
+                if o <= sweep:
+                    dist = abs(math.hypot(rx, ry) - r)
+                    local = r * o
+                else:
+                    th1 = th0 + sign * sweep
+                    d_start = math.hypot(rx - r * math.cos(th0), ry - r * math.sin(th0))
+                    d_end = math.hypot(rx - r * math.cos(th1), ry - r * math.sin(th1))
+                    dist, local = (d_start, 0.0) if d_start <= d_end else (d_end, L)
+            else:
+                # t* = clip((q - a)·d, 0, L).
+                local = min(max(rx * dx + ry * dy, 0.0), L)
+                dist = math.hypot(rx - local * dx, ry - local * dy)
+            if dist < best:  # strict: the first (smallest s) of equal distances wins
+                best = dist
+                best_s = s0[k] + local
+        return min(best_s, self.length)
+
+    def _project_numpy(self, q: np.ndarray) -> float:
+        """Vectorised :meth:`project` for ``q`` ``(2,)`` (at least one segment)."""
+        a = self._arrays
+        p0, direction, lengths, is_arc = a["p0"], a["dir"], a["len"], a["is_arc"]
+        # Lines: t* = clip((q - a)·d, 0, L).
+        rel = q - p0
+        t_line = np.clip(np.sum(rel * direction, axis=1), 0.0, lengths)
+        foot = p0 + t_line[:, None] * direction
+        dist_line = np.hypot(q[0] - foot[:, 0], q[1] - foot[:, 1])
+        # Arcs: as in the Python loop of project().
+        r, th0, sign, sweep = a["geo"].T
+        phi = np.arctan2(rel[:, 1], rel[:, 0])
+        o = np.mod(sign * (phi - th0), TWO_PI)
+        rho = np.hypot(rel[:, 0], rel[:, 1])
+        d_radial = np.abs(rho - r)
+        th1 = th0 + sign * sweep
+        d_start = np.hypot(rel[:, 0] - r * np.cos(th0), rel[:, 1] - r * np.sin(th0))
+        d_end = np.hypot(rel[:, 0] - r * np.cos(th1), rel[:, 1] - r * np.sin(th1))
+        within = o <= sweep
+        arc_dist = np.where(within, d_radial, np.minimum(d_start, d_end))
+        arc_local = np.where(within, r * o, np.where(d_start <= d_end, 0.0, lengths))
+        dist = np.where(is_arc, arc_dist, dist_line)
+        local = np.where(is_arc, arc_local, t_line)
+        k = int(np.argmin(dist))
+        return float(min(a["s0"][k] + local[k], self.length))
+
+    def points(self, ds: float) -> np.ndarray:
+        """Dense samples ``(n, 2)`` [m] along every segment with spacing at most ``ds`` [m].
+
+        Both path ends and every segment joint are included; a path without segments returns
+        the start point.
+        """
+        if not np.isfinite(ds) or ds <= 0.0:
+            raise ValueError(f"ds must be a finite number > 0, got {ds!r}")
+        chunks = [self.start[None, :2]]
+        a = self._arrays
+        lengths, p0 = a["len"], a["p0"]
+        for k in range(lengths.shape[0]):
+            n = max(1, int(np.ceil(lengths[k] / ds)))
+            local = lengths[k] * np.arange(1, n + 1) / n
+            if a["is_arc"][k]:
+                r, th0, sign, _ = a["geo"][k]
+                theta = th0 + sign * local / r
+                chunks.append(p0[k] + r * np.stack((np.cos(theta), np.sin(theta)), -1))
+            else:
+                chunks.append(p0[k] + local[:, None] * a["dir"][k])
+        return np.concatenate(chunks, axis=0)
+
+
+def path_status(found: bool, inside_s: bool, inside_g: bool) -> str:
+    """:attr:`Path.status` from the search outcome and the shrink flags."""
+    if not found:
+        return "no_path"
+    if inside_s and inside_g:
+        return "start_goal_inside"
+    if inside_s:
+        return "start_inside"
+    if inside_g:
+        return "goal_inside"
+    return "ok"
+
+
+def build_path(
+    status: str, start: np.ndarray, goal: np.ndarray, radii: np.ndarray,
+    segments: list[Segment], heading_change: float, turn_weight: float,
+    edges: np.ndarray | Callable[[], np.ndarray] | None,
+) -> Path:
+    """The :class:`Path` of ``segments``; takes ownership of the (fresh) arrays ``start``,
+    ``goal`` ``(3,)`` and ``radii`` ``(K,)`` (they become read-only). ``edges`` is the
+    ``(E, 2, 2)`` graph edge array or a callable that builds it on first access."""
+    length = 0.0
+    pts = [(float(start[0]), float(start[1]))]
+    for seg in segments:
+        length += seg.length
+        if isinstance(seg, ArcSegment):
+            pts.append(seg.start)
+        pts.append(seg.end)
+    if not segments:
+        pts.append((float(goal[0]), float(goal[1])))
+    # Drop consecutive duplicates (a line ending where an arc starts).
+    kept = [pts[0]]
+    for q in pts[1:]:
+        if abs(q[0] - kept[-1][0]) + abs(q[1] - kept[-1][1]) > MIN_SEGMENT:
+            kept.append(q)
+    if len(kept) == 1:
+        kept.append(pts[-1])
+    return Path(
+        status=status,
+        length=length,
+        cost=length + turn_weight * heading_change,
+        heading_change=heading_change,
+        waypoints=np.array(kept, dtype=np.float64),
+        segments=tuple(segments),
+        radii=radii,
+        _edges=edges,
+        start=start,
+        goal=goal,
+    )
