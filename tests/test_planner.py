@@ -649,3 +649,138 @@ def test_path_sample_and_project_python_match_numpy() -> None:
             assert p.project(q) == pytest.approx(p._project_numpy(q), abs=1e-12)
         pt, _ = p.sample([p.length / 3])
         assert p.project(pt[0]) == pytest.approx(p.length / 3, abs=1e-9)
+
+
+# ---------------------------------------------------------------------------------------------
+# duplicate, near-duplicate, nested and tangent obstacles
+# ---------------------------------------------------------------------------------------------
+
+
+def test_duplicate_disc_reproduction() -> None:
+    """Two detections of one disc plan like one disc (exact length), also with a third disc."""
+    one = VisibilityGraphPlanner(turn_weight=0.0).plan((0, 0, 0), (4, 0, 0), [[2, 0]], [1])
+    two = VisibilityGraphPlanner(turn_weight=0.0).plan((0, 0, 0), (4, 0, 0),
+                                                       [[2, 0], [2, 0]], [1, 1])
+    assert two.ok and two.length == pytest.approx(2 * np.sqrt(3) + np.pi / 3, abs=1e-12)
+    assert two.length == one.length
+    np.testing.assert_array_equal(two.radii, [1.0, 1.0])
+    c3, r3 = [[2, 0], [2, 0], [2, 2.5]], [1, 1, 1]
+    three = VisibilityGraphPlanner(turn_weight=0.0).plan((0, 0, 0), (4, 0, 0), c3, r3)
+    assert three.ok and three.length == pytest.approx(one.length, abs=1e-12)  # goes below
+    _assert_clear(three, np.array(c3, float), np.array(r3, float))
+    for shape in ("circle", "polygon"):
+        p = VisibilityGraphPlanner(shape).plan((0, 0, 0), (4, 0, 0), [[2, 0], [2, 0]], [1, 1])
+        q = VisibilityGraphPlanner(shape).plan((0, 0, 0), (4, 0, 0), [[2, 0]], [1])
+        assert p.ok and p.cost == q.cost
+
+
+def _closest_on_segment(a: np.ndarray, b: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """``(K, 2)`` the points of segment ``[a, b]`` closest to the points ``p`` ``(K, 2)``."""
+    t = np.clip((p - a) @ (b - a) / max(float((b - a) @ (b - a)), 1e-300), 0.0, 1.0)
+    return a + t[:, None] * (b - a)
+
+
+def _duplicated_scene(rng: np.random.Generator, shape: str):
+    """A random scene plus copies of some of its discs: exact duplicates, near-duplicates
+    (centre offset and radius change from 1e-14 m to 1e-2 m), a disc nested inside another,
+    an internally tangent disc and an externally tangent one. Returns the base scene's discs
+    too (what the exact duplicates collapse to)."""
+    s, g, c, r = _random_scene(rng, int(rng.integers(1, 4)), clearance=1.25)
+    base_c, base_r = c.copy(), r.copy()
+    extra_c, extra_r = [], []
+    # Mostly copies of a disc in the way (the straight start-goal line enters it).
+    in_way = np.flatnonzero(np.hypot(*(c - _closest_on_segment(s[:2], g[:2], c)).T) < r)
+    for _ in range(int(rng.integers(1, 4))):
+        pool = in_way if in_way.size and rng.random() < 0.8 else np.arange(c.shape[0])
+        j = int(rng.choice(pool))
+        kind = rng.integers(5)
+        ang = rng.uniform(-np.pi, np.pi)
+        u = np.array([np.cos(ang), np.sin(ang)])
+        if kind == 0:  # exact duplicate
+            extra_c.append(c[j]), extra_r.append(r[j])
+        elif kind == 1:  # near-duplicate
+            delta, dr = 10.0 ** rng.uniform(-14, -2, 2)
+            extra_c.append(c[j] + delta * u), extra_r.append(r[j] + rng.choice([-1, 1]) * dr)
+        elif kind == 2:  # nested strictly inside
+            rr = rng.uniform(0.1, 0.9) * r[j]
+            extra_c.append(c[j] + rng.uniform(0, 0.9) * (r[j] - rr) * u), extra_r.append(rr)
+        elif kind == 3:  # internally tangent
+            rr = rng.uniform(0.1, 0.9) * r[j]
+            extra_c.append(c[j] + (r[j] - rr) * u), extra_r.append(rr)
+        else:  # externally tangent, small (stays clear of start and goal by the margin)
+            rr = 0.2
+            extra_c.append(c[j] + (r[j] + rr) * u), extra_r.append(rr)
+    c = np.concatenate((c, extra_c))
+    r = np.concatenate((r, extra_r))
+    order = rng.permutation(c.shape[0])  # duplicates before and after their original
+    return s, g, c[order], r[order], base_c, base_r
+
+
+@pytest.mark.parametrize("seed", range(30))
+def test_duplicate_and_nested_discs_circle(seed: int) -> None:
+    """Against the 32-gon bracketing (brute force on the full, duplicated set) and dense
+    clearance sampling; scenes whose extras are exact duplicates or nested discs must give
+    exactly the reference solver's answer on the base set."""
+    rng = np.random.default_rng(5000 + seed)
+    s, g, c, r, base_c, base_r = _duplicated_scene(rng, "circle")
+    clear = np.all(np.hypot(*(s[None, :2] - c).T) > r) and np.all(np.hypot(*(g[None, :2] - c).T) > r)
+    if not clear:  # an externally tangent extra disc swallowed the start or goal
+        return
+    p = VisibilityGraphPlanner(turn_weight=0.0).plan(s, g, c, r)
+    n = 32
+    lo = _dijkstra_length(s[:2], g[:2], [_ngon(c[k], r[k], n, 0.0) for k in range(len(r))])
+    hi = _dijkstra_length(s[:2], g[:2], [_ngon(c[k], r[k] / np.cos(np.pi / n), n, 0.0)
+                                         for k in range(len(r))])
+    if not np.isfinite(lo):
+        assert p.status == "no_path"
+        return
+    assert p.ok, p.status
+    assert lo - 1e-9 <= p.length <= hi + 1e-9, (lo, p.length, hi)
+    _assert_clear(p, c, r)
+    np.testing.assert_array_equal(p.radii, r)
+    # Every extra disc inside a base disc: the free space is the base scene's.
+    d = np.hypot(c[:, None, 0] - base_c[None, :, 0], c[:, None, 1] - base_c[None, :, 1])
+    if np.all(np.any(d + r[:, None] <= base_r[None, :] + 1e-12, axis=1)):
+        want = reference_plan(s, g, base_c, base_r, 0.0)
+        assert p.length == pytest.approx(want.length, abs=1e-9)
+        for w in (0.3,):
+            assert VisibilityGraphPlanner(turn_weight=w).plan(s, g, c, r).cost == pytest.approx(
+                reference_plan(s, g, base_c, base_r, w).cost, abs=1e-9)
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_duplicate_and_nested_polygons(seed: int) -> None:
+    """Polygon mode on the same scenes: exact brute-force vertex graph on the full set."""
+    rng = np.random.default_rng(7000 + seed)
+    s, g, c, r, _, _ = _duplicated_scene(rng, "polygon")
+    sides = 6
+    gauge = lambda p: np.max((p - c) @ regular_normals(sides).T, axis=1)  # noqa: E731
+    if not (np.all(gauge(s[:2]) > r) and np.all(gauge(g[:2]) > r)):
+        return
+    polys = [_ngon(c[k], r[k] / np.cos(np.pi / sides), sides, np.pi / sides)
+             for k in range(c.shape[0])]
+    want = _dijkstra_length(s[:2], g[:2], polys)
+    p = VisibilityGraphPlanner("polygon", sides=sides, turn_weight=0.0).plan(s, g, c, r)
+    if not np.isfinite(want):
+        assert p.status == "no_path"
+        return
+    assert p.ok and p.length == pytest.approx(want, abs=1e-7)
+    _assert_clear_polygons(p, c, r, sides)
+
+
+def regular_normals(sides: int) -> np.ndarray:
+    """Unit outward normals of the planner's regular polygons (edge midpoints at angles
+    2πk/n, as the vertices of ``_ngon(.., phase=π/n)`` imply)."""
+    ang = 2 * np.pi * np.arange(sides) / sides
+    return np.stack((np.cos(ang), np.sin(ang)), 1)
+
+
+@pytest.mark.parametrize("shape", ["circle", "polygon"])
+def test_sides_is_bounded(shape: str) -> None:
+    from raven_gym.planning.davg import MAX_POLYGON_SIDES
+
+    assert VisibilityGraphPlanner(shape, sides=MAX_POLYGON_SIDES).sides == MAX_POLYGON_SIDES
+    with pytest.raises(ValueError, match=r"sides .*\[3, "):
+        VisibilityGraphPlanner(shape, sides=MAX_POLYGON_SIDES + 1)
+    with pytest.raises(ValueError, match="sides"):
+        VisibilityGraphPlanner(shape, sides=10**12)
