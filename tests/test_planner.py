@@ -680,7 +680,7 @@ def _closest_on_segment(a: np.ndarray, b: np.ndarray, p: np.ndarray) -> np.ndarr
     return a + t[:, None] * (b - a)
 
 
-def _duplicated_scene(rng: np.random.Generator, shape: str):
+def _duplicated_scene(rng: np.random.Generator):
     """A random scene plus copies of some of its discs: exact duplicates, near-duplicates
     (centre offset and radius change from 1e-14 m to 1e-2 m), a disc nested inside another,
     an internally tangent disc and an externally tangent one. Returns the base scene's discs
@@ -722,9 +722,8 @@ def test_duplicate_and_nested_discs_circle(seed: int) -> None:
     clearance sampling; scenes whose extras are exact duplicates or nested discs must give
     exactly the reference solver's answer on the base set."""
     rng = np.random.default_rng(5000 + seed)
-    s, g, c, r, base_c, base_r = _duplicated_scene(rng, "circle")
-    clear = np.all(np.hypot(*(s[None, :2] - c).T) > r) and np.all(np.hypot(*(g[None, :2] - c).T) > r)
-    if not clear:  # an externally tangent extra disc swallowed the start or goal
+    s, g, c, r, base_c, base_r = _duplicated_scene(rng)
+    if not all(np.all(np.hypot(*(p[None, :2] - c).T) > r) for p in (s, g)):  # an externally tangent extra disc swallowed the start or goal
         return
     p = VisibilityGraphPlanner(turn_weight=0.0).plan(s, g, c, r)
     n = 32
@@ -752,7 +751,7 @@ def test_duplicate_and_nested_discs_circle(seed: int) -> None:
 def test_duplicate_and_nested_polygons(seed: int) -> None:
     """Polygon mode on the same scenes: exact brute-force vertex graph on the full set."""
     rng = np.random.default_rng(7000 + seed)
-    s, g, c, r, _, _ = _duplicated_scene(rng, "polygon")
+    s, g, c, r, _, _ = _duplicated_scene(rng)
     sides = 6
     gauge = lambda p: np.max((p - c) @ regular_normals(sides).T, axis=1)  # noqa: E731
     if not (np.all(gauge(s[:2]) > r) and np.all(gauge(g[:2]) > r)):

@@ -34,10 +34,10 @@ from raven_gym.planning.geometry import (
 
 __all__ = ["MAX_POLYGON_SIDES", "PolygonSolver"]
 
-#: Largest ``sides`` the planner accepts. The graph's memory and time grow as
-#: ``(K·sides)³``; at 32 sides the circumscribed polygon exceeds its disc by
-#: ``1/cos(π/32) - 1`` = 0.48 % of the radius, so more sides buy nothing that the exact
-#: ``shape="circle"`` does not give, while 3 obstacles at 32 sides already take tens of ms.
+#: Largest ``sides`` the planner accepts. The graph's memory and time grow as about
+#: ``(K·sides)³`` (9 obstacles at 32 sides: ~2 s and ~300 MB per plan; at 48 sides ~1 GB);
+#: at 32 sides the circumscribed polygon exceeds its disc by ``1/cos(π/32) - 1`` = 0.48 % of
+#: the radius, so more sides buy nothing that the exact ``shape="circle"`` does not give.
 MAX_POLYGON_SIDES = 32
 
 
