@@ -723,7 +723,8 @@ def test_duplicate_and_nested_discs_circle(seed: int) -> None:
     exactly the reference solver's answer on the base set."""
     rng = np.random.default_rng(5000 + seed)
     s, g, c, r, base_c, base_r = _duplicated_scene(rng)
-    if not all(np.all(np.hypot(*(p[None, :2] - c).T) > r) for p in (s, g)):  # an externally tangent extra disc swallowed the start or goal
+    # An externally tangent extra disc may have swallowed the start or the goal.
+    if not all(np.all(np.hypot(*(p[None, :2] - c).T) > r) for p in (s, g)):
         return
     p = VisibilityGraphPlanner(turn_weight=0.0).plan(s, g, c, r)
     n = 32
