@@ -3,7 +3,10 @@
 
     python benchmarks/bench_planning.py [--scenes 30] [--repeats 20] [--no-epf]
 
-Random scenes (fixed seed) with K = 3, 10, 30 discs; both planner shapes. The baseline is
+Random scenes (fixed seed) with K = 3, 10, 30 discs; both planner shapes. Two more rows time
+the planner on the inputs it really sees: the ticks of ``RavenMeta-v0`` with random actions
+(recorded first, seeds 0-1, 300 steps each), through ``plan`` (argument checks) and
+``plan_checked`` (the trusted per-tick entry point, baseline: ``plan``). The baseline is
 extremitypathfinder (environment build + query, the usual per-tick use when obstacles move) on
 the hexagon version of the same scenes, measured in the same process; extremitypathfinder needs
 disjoint holes, so its scenes keep the hexagons apart. The process is pinned to one core where
@@ -131,6 +134,50 @@ def planning_rows(n_scenes: int, repeats: int, use_epf: bool) -> list[dict]:
     return rows
 
 
+def record_ravenmeta_ticks(seeds: int = 2, steps: int = 300) -> list[tuple[np.ndarray, ...]]:
+    """The planner inputs ``(start, goal, centers, radii)`` of ``RavenMeta-v0`` ticks with
+    uniformly random actions."""
+    import gymnasium as gym
+
+    import raven_gym  # noqa: F401
+
+    env = gym.make("RavenMeta-v0")
+    planner = env.unwrapped.controller.planner
+    ticks: list[tuple[np.ndarray, ...]] = []
+    plan = planner.plan
+
+    def spy(*args: np.ndarray) -> object:
+        ticks.append(tuple(np.array(a, dtype=np.float64) for a in args))
+        return plan(*args)
+
+    planner.plan = spy
+    for seed in range(seeds):
+        env.reset(seed=seed)
+        rng = np.random.default_rng(seed)
+        for _ in range(steps):
+            a = rng.uniform(-1.0, 1.0, env.action_space.shape).astype(np.float32)
+            _, _, term, trunc, _ = env.step(a)
+            if term or trunc:
+                env.reset()
+    env.close()
+    return ticks
+
+
+def ravenmeta_rows(repeats: int) -> list[dict]:
+    ticks = record_ravenmeta_ticks()
+    planner = VisibilityGraphPlanner()
+    reps = max(1, repeats // 10)
+    full = bench_scenes(lambda sc: planner.plan(*sc), ticks, reps)
+    trusted = bench_scenes(lambda sc: planner.plan_checked(*sc), ticks, reps)
+    name = f"DAVG on {len(ticks)} recorded RavenMeta-v0 ticks (random actions)"
+    return [
+        {"name": f"{name}, plan", "median_us": full, "baseline": "—",
+         "baseline_median_us": None, "ratio": None},
+        {"name": f"{name}, plan_checked", "median_us": trusted, "baseline": "plan",
+         "baseline_median_us": full, "ratio": full / trusted},
+    ]
+
+
 def extra_rows() -> list[dict]:
     rows: list[dict] = []
     for mod_name in EXTRA_MODULES:
@@ -181,6 +228,7 @@ def main() -> None:
             print("extremitypathfinder not installed: no baseline column", file=sys.stderr)
             use_epf = False
     rows = planning_rows(args.scenes, args.repeats, use_epf)
+    rows.extend(ravenmeta_rows(args.repeats))
     rows.extend(extra_rows())
     note += "; baseline: extremitypathfinder build+query on hexagons" if use_epf else ""
     print(format_table(rows, note))
