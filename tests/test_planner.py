@@ -784,3 +784,17 @@ def test_sides_is_bounded(shape: str) -> None:
         VisibilityGraphPlanner(shape, sides=MAX_POLYGON_SIDES + 1)
     with pytest.raises(ValueError, match="sides"):
         VisibilityGraphPlanner(shape, sides=10**12)
+
+
+@pytest.mark.parametrize("shape", ["circle", "polygon"])
+def test_plan_checked_matches_plan_and_leaves_inputs_alone(shape: str) -> None:
+    rng = np.random.default_rng(21)
+    planner = VisibilityGraphPlanner(shape)
+    for _ in range(20):
+        s, g, c, r = _random_scene(rng, int(rng.integers(0, 5)), overlap=True)
+        copies = [x.copy() for x in (s, g, c, r)]
+        a = planner.plan_checked(s, g, c, r)
+        for x, y in zip((s, g, c, r), copies):
+            np.testing.assert_array_equal(x, y)
+            assert x.flags.writeable
+        _assert_same_path(a, planner.plan(s, g, c, r), tol=0.0)
