@@ -1,0 +1,396 @@
+"""Navigation methods compared by the evaluation.
+
+A *method* turns observations into actions of one registered environment. Every method
+satisfies the :class:`Method` protocol:
+
+* ``name``: the column label of the results table (``"MPC 1.0 m"``, ``"RAVEN"``, ...);
+* ``key``: a short path-safe identifier (recording entity paths, JSON keys);
+* ``env_id``: the environment it acts in (``"RavenMeta-v0"`` or ``"DirectNav-v0"``);
+* ``env_kwargs()``: environment arguments the method itself needs (e.g. a wider radius range);
+  the evaluation settings (delay, noise, scenario) are added by the runner;
+* ``params()``: its parameters as a JSON-serialisable ``dict``;
+* ``reset(env, info)`` after every ``env.reset`` and ``act(obs, env) -> action`` every step.
+
+Methods act only on the **actor** part of the observation (the noisy, delayed estimate a robot
+has); none reads the clean state.
+
+Methods here:
+
+* :class:`FixedRadiusMpc` — the paper's MPC baseline: DAVG + cf-MPC with one constant planning
+  radius for every obstacle.
+* :class:`InflationHeuristic` — the hand-made delay-aware alternative to learning: the radius of
+  an obstacle ahead grows with the distance the robot travels "blind" during the command delay
+  and the locomotion lag.
+* :class:`LearnedPolicy` — a trained policy (RAVEN meta-policy on ``RavenMeta-v0`` or the
+  end-to-end RL baseline on ``DirectNav-v0``) loaded from a model directory.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from raven_gym._validation import require_finite_scalar, require_non_negative, require_positive
+from raven_gym.envs.observations import nav_obs_dim
+from raven_gym.envs.raven_meta import action_from_radius
+
+#: Environment ids a learned policy can act in.
+LEARNED_ENV_IDS = ("RavenMeta-v0", "DirectNav-v0")
+
+#: Default model directories of the learned methods, relative to the repository root.
+DEFAULT_MODEL_DIRS: dict[str, str] = {
+    "rl": "models/direct_nav_base",
+    "raven": "models/raven_meta_base",
+}
+
+#: Default radius range of ``RavenMeta-v0`` [m]; a method needing radii outside it widens it.
+_R_MIN, _R_MAX = 0.8, 1.5
+
+#: Environment arguments of a model's ``config.json`` that fix the observation/action layout
+#: the policy was trained with; evaluation settings (delay, noise, scenario) are not copied.
+STRUCTURAL_ENV_KWARGS = (
+    "num_obstacles",
+    "decimation",
+    "r_min",
+    "r_max",
+    "u_min",
+    "u_max",
+    "planner_shape",
+    "planner_sides",
+    "turn_weight",
+    "r_pen",
+    "obstacle_radius",
+)
+
+
+class Method(Protocol):
+    """What the evaluation runner needs from a method (see the module docstring)."""
+
+    name: str
+    key: str
+    env_id: str
+
+    def env_kwargs(self) -> dict[str, Any]: ...
+
+    def params(self) -> dict[str, Any]: ...
+
+    def reset(self, env: Any, info: Mapping[str, Any]) -> None: ...
+
+    def act(self, obs: Any, env: Any) -> np.ndarray: ...
+
+
+@runtime_checkable
+class PolicyLike(Protocol):
+    """A policy object a :class:`LearnedPolicy` acts through (an SB3 model has this shape).
+
+    ``predict(actor_obs, deterministic=True)`` receives the raw actor observation (d,) float32
+    of the environment (normalisation, if any, is the policy's own business) and returns the
+    action, or an ``(action, state)`` tuple as Stable-Baselines3 does.
+    """
+
+    def predict(self, observation: np.ndarray, deterministic: bool = True) -> Any: ...
+
+
+def actor_observation(obs: Any) -> np.ndarray:
+    """The actor part of an observation: ``obs["actor"]`` of the ``Dict`` observation, or the
+    observation itself when the env was made with ``privileged_obs=False``."""
+    if isinstance(obs, Mapping):
+        return obs["actor"]
+    return obs
+
+
+def format_radius(radius: float) -> str:
+    """``1.0`` -> ``"1.0"``, ``1.25`` -> ``"1.25"`` (labels keep one decimal at least)."""
+    text = f"{radius:g}"
+    return text if any(c in text for c in ".e") else text + ".0"
+
+
+def _radius_range(*radii: float) -> dict[str, float]:
+    return {"r_min": min(_R_MIN, *radii), "r_max": max(_R_MAX, *radii)}
+
+
+@dataclass
+class FixedRadiusMpc:
+    """The paper's MPC baseline: ``RavenMeta-v0``'s DAVG + cf-MPC inner loop with every planning
+    radius fixed at ``radius`` [m] (the paper uses 1.0 m).
+
+    The constant meta action is the inverse of the env's radius map,
+    a = 2 (radius − r_min) / (r_max − r_min) − 1; :meth:`env_kwargs` widens [r_min, r_max] from
+    the default [0.8, 1.5] m when ``radius`` lies outside it.
+    """
+
+    radius: float = 1.0
+    name: str = ""
+    env_id: str = "RavenMeta-v0"
+
+    def __post_init__(self) -> None:
+        self.radius = require_positive("radius", self.radius)
+        if not self.name:
+            self.name = f"MPC {format_radius(self.radius)} m"
+        self._action: np.ndarray | None = None
+
+    @property
+    def key(self) -> str:
+        return f"mpc_{format_radius(self.radius)}"
+
+    def env_kwargs(self) -> dict[str, Any]:
+        return _radius_range(self.radius)
+
+    def params(self) -> dict[str, Any]:
+        return {"method": "mpc", "radius": self.radius}
+
+    def reset(self, env: Any, info: Mapping[str, Any]) -> None:
+        u = env.unwrapped
+        a = action_from_radius(self.radius, u.r_min, u.r_max)
+        self._action = np.full(u.num_obstacles, a, dtype=np.float32)
+
+    def act(self, obs: Any, env: Any) -> np.ndarray:
+        return self._action
+
+
+@dataclass
+class InflationHeuristic:
+    """Delay-aware inflation: obstacles ahead get a radius that grows with speed × dead time.
+
+    While a command waits in the delay queue and the locomotion lag catches up, the robot keeps
+    moving at about its current speed without reacting; the heuristic adds that distance to the
+    planning radius of every obstacle the robot is moving towards:
+
+        r_i = clip(r_base + k · |v| · (delay + lag), r_base, r_cap)   if  v · o_i > 0
+        r_i = r_base                                                  otherwise
+
+    with v = (v_x, v_y) the previous velocity command in the body frame (part of the actor
+    observation; the MPC's own output, so it carries no estimation noise), |v| its norm [m/s],
+    o_i the estimated body-frame position of obstacle i [m] (so v · o_i > 0 means "ahead in the
+    direction of travel"), and ``delay`` the env's command delay in seconds (read from
+    ``info["command_delay_ticks"]`` at every reset, so a sampled delay is known exactly).
+
+    Args:
+        r_base: radius with no motion [m] (the paper's 1.0 m keep-out radius).
+        gain: k, dimensionless; 1 adds exactly the blind distance |v| (delay + lag).
+        lag: locomotion lag [s] added to the delay (the ``base`` backend's first-order
+            velocity lag is 0.15 s).
+        r_cap: largest radius [m] (>= r_base); the env's r_max is widened to it if needed.
+        delay: command delay [s] to assume; ``None`` (default) uses the env's actual delay.
+    """
+
+    r_base: float = 1.0
+    gain: float = 1.0
+    lag: float = 0.15
+    r_cap: float = 1.5
+    delay: float | None = None
+    name: str = "Heuristic"
+    key: str = "heuristic"
+    env_id: str = "RavenMeta-v0"
+
+    def __post_init__(self) -> None:
+        self.r_base = require_positive("r_base", self.r_base)
+        self.gain = require_non_negative("gain", self.gain)
+        self.lag = require_non_negative("lag", self.lag)
+        self.r_cap = require_finite_scalar("r_cap", self.r_cap)
+        if self.r_cap < self.r_base:
+            raise ValueError(f"r_cap must be >= r_base = {self.r_base}, got {self.r_cap}")
+        if self.delay is not None:
+            self.delay = require_non_negative("delay", self.delay)
+        self._delay_s = 0.0
+        self._k = 0
+        self._r_min, self._r_max = _R_MIN, _R_MAX
+
+    def env_kwargs(self) -> dict[str, Any]:
+        return _radius_range(self.r_base, self.r_cap)
+
+    def params(self) -> dict[str, Any]:
+        return {
+            "method": "heuristic",
+            "r_base": self.r_base,
+            "gain": self.gain,
+            "lag": self.lag,
+            "r_cap": self.r_cap,
+            "delay": self.delay,
+        }
+
+    def reset(self, env: Any, info: Mapping[str, Any]) -> None:
+        u = env.unwrapped
+        self._k = int(u.num_obstacles)
+        self._r_min, self._r_max = float(u.r_min), float(u.r_max)
+        if self.delay is None:
+            self._delay_s = int(info["command_delay_ticks"]) * float(u.ctrl_dt)
+        else:
+            self._delay_s = self.delay
+
+    def radii(self, command_xy: np.ndarray, obstacles_body: np.ndarray) -> np.ndarray:
+        """Radii (K,) [m] for a body-frame velocity ``command_xy`` (2,) [m/s] and body-frame
+        obstacle positions ``obstacles_body`` (K, 2) [m] (the formula of the class docstring)."""
+        v = np.asarray(command_xy, dtype=np.float64)
+        o = np.asarray(obstacles_body, dtype=np.float64).reshape(-1, 2)
+        grow = self.gain * math.hypot(float(v[0]), float(v[1])) * (self._delay_s + self.lag)
+        r = np.full(o.shape[0], self.r_base)
+        ahead = o @ v > 0.0
+        r[ahead] = min(self.r_base + grow, self.r_cap)
+        return r
+
+    def act(self, obs: Any, env: Any) -> np.ndarray:
+        x = np.asarray(actor_observation(obs), dtype=np.float64)
+        k = self._k
+        # Actor layout: 12 pose/goal features, K world centres, K body-frame centres, command.
+        body = x[12 + 2 * k : 12 + 4 * k].reshape(k, 2)
+        cmd = x[12 + 4 * k : 12 + 4 * k + 2]
+        r = self.radii(cmd, body)
+        a = 2.0 * (r - self._r_min) / (self._r_max - self._r_min) - 1.0
+        return np.clip(a, -1.0, 1.0).astype(np.float32)
+
+
+class ModelNotFoundError(FileNotFoundError):
+    """A learned method's model directory does not exist (the message says how to train one)."""
+
+
+class LearnedMethodUnavailable(RuntimeError):
+    """The policy loader (``raven_gym.training``) or its dependencies are not installed."""
+
+
+def train_command(env_id: str, model_dir: str | Path) -> str:
+    """The command line that trains a model for ``env_id`` into ``model_dir``."""
+    return f"python train.py --algo ppo --env {env_id} --out {model_dir}"
+
+
+def load_policy(model_dir: str | Path) -> PolicyLike:
+    """Load a trained policy with ``raven_gym.training.load_policy`` (imported lazily, so the
+    evaluation works without the training extra until a learned method is asked for)."""
+    try:
+        training = importlib.import_module("raven_gym.training")
+    except ModuleNotFoundError as exc:
+        if exc.name is not None and exc.name.startswith("raven_gym.training"):
+            raise LearnedMethodUnavailable(
+                "learned methods need raven_gym.training (the trainer), which this installation "
+                "does not have"
+            ) from None
+        raise LearnedMethodUnavailable(
+            f"learned methods need the training extra ({exc.name} is missing): "
+            "pip install -e '.[train]'"
+        ) from None
+    loader = getattr(training, "load_policy", None)
+    if loader is None:
+        raise LearnedMethodUnavailable("raven_gym.training has no load_policy(model_dir)")
+    return loader(Path(model_dir))
+
+
+class LearnedPolicy:
+    """A trained policy acting in ``env_id`` through ``policy.predict(actor_obs, True)``.
+
+    Args:
+        model_dir: the model directory (``model.zip``, normaliser, ``config.json``); the policy
+            is loaded from it with ``raven_gym.training.load_policy`` unless ``policy`` is given.
+            When it holds a ``config.json`` with ``"env_id"``, that id must equal ``env_id``; its
+            ``"env_kwargs"`` entries that fix the observation/action layout
+            (:data:`STRUCTURAL_ENV_KWARGS`) are used for the evaluation env.
+        env_id: ``"RavenMeta-v0"`` (RAVEN) or ``"DirectNav-v0"`` (end-to-end RL).
+        policy: an already loaded :class:`PolicyLike` (then ``model_dir`` may be ``None``).
+        name: column label; default ``"RAVEN"`` or ``"RL"`` by ``env_id``.
+
+    Raises:
+        ModelNotFoundError: ``model_dir`` does not exist (the message has the training command).
+        LearnedMethodUnavailable: the loader is not installed.
+        ValueError: a bad ``env_id``, or one that disagrees with the model's ``config.json``.
+    """
+
+    def __init__(
+        self,
+        model_dir: str | Path | None,
+        env_id: str,
+        *,
+        policy: PolicyLike | None = None,
+        name: str | None = None,
+    ) -> None:
+        if env_id not in LEARNED_ENV_IDS:
+            raise ValueError(f"env_id must be one of {LEARNED_ENV_IDS}, got {env_id!r}")
+        self.env_id = env_id
+        self.name = name or ("RAVEN" if env_id == "RavenMeta-v0" else "RL")
+        self.key = "raven" if env_id == "RavenMeta-v0" else "rl"
+        self.model_dir = None if model_dir is None else Path(model_dir)
+        self._env_kwargs: dict[str, Any] = {}
+        if self.model_dir is not None:
+            if not self.model_dir.is_dir():
+                raise ModelNotFoundError(
+                    f"no {self.name} model at {self.model_dir} (a directory written by train.py); "
+                    f"train one with: {train_command(env_id, self.model_dir)}"
+                )
+            self._read_config(self.model_dir / "config.json")
+        if policy is None:
+            if self.model_dir is None:
+                raise ValueError("LearnedPolicy needs a model_dir or a policy")
+            policy = load_policy(self.model_dir)
+        if not callable(getattr(policy, "predict", None)):
+            raise ValueError(f"policy must have a predict(obs, deterministic) method, got {policy!r}")
+        self.policy = policy
+        self._shape: tuple[int, ...] = ()
+
+    def _read_config(self, path: Path) -> None:
+        if not path.is_file():
+            return
+        try:
+            config = json.loads(path.read_text())
+        except (OSError, ValueError) as exc:
+            raise ValueError(f"model config {path} is not readable JSON: {exc}") from None
+        trained_id = config.get("env_id")
+        if trained_id is not None and trained_id != self.env_id:
+            raise ValueError(
+                f"the model in {self.model_dir} was trained on {trained_id}, not {self.env_id}"
+            )
+        kwargs = config.get("env_kwargs") or {}
+        self._env_kwargs = {k: kwargs[k] for k in STRUCTURAL_ENV_KWARGS if k in kwargs}
+
+    def env_kwargs(self) -> dict[str, Any]:
+        return dict(self._env_kwargs)
+
+    def params(self) -> dict[str, Any]:
+        return {
+            "method": self.key,
+            "env_id": self.env_id,
+            "model_dir": None if self.model_dir is None else str(self.model_dir),
+            "policy": type(self.policy).__name__,
+            "deterministic": True,
+            "env_kwargs": self.env_kwargs(),
+        }
+
+    def reset(self, env: Any, info: Mapping[str, Any]) -> None:
+        u = env.unwrapped
+        self._shape = tuple(env.action_space.shape)
+        expected = nav_obs_dim(u.num_obstacles, self.env_id == "RavenMeta-v0")
+        space = getattr(self.policy, "observation_space", None)
+        shape = getattr(space, "shape", None)
+        if shape is not None and tuple(shape) != (expected,):
+            raise ValueError(
+                f"{self.name} policy expects observations of shape {tuple(shape)}, but "
+                f"{self.env_id} with num_obstacles={u.num_obstacles} gives ({expected},)"
+            )
+
+    def act(self, obs: Any, env: Any) -> np.ndarray:
+        out = self.policy.predict(actor_observation(obs), deterministic=True)
+        if isinstance(out, tuple):
+            out = out[0]
+        return np.asarray(out, dtype=np.float32).reshape(self._shape)
+
+
+__all__ = [
+    "DEFAULT_MODEL_DIRS",
+    "LEARNED_ENV_IDS",
+    "STRUCTURAL_ENV_KWARGS",
+    "FixedRadiusMpc",
+    "InflationHeuristic",
+    "LearnedMethodUnavailable",
+    "LearnedPolicy",
+    "Method",
+    "ModelNotFoundError",
+    "PolicyLike",
+    "actor_observation",
+    "format_radius",
+    "load_policy",
+    "train_command",
+]
