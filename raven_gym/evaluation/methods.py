@@ -327,7 +327,9 @@ class LearnedPolicy:
                 raise ValueError("LearnedPolicy needs a model_dir or a policy")
             policy = load_policy(self.model_dir)
         if not callable(getattr(policy, "predict", None)):
-            raise ValueError(f"policy must have a predict(obs, deterministic) method, got {policy!r}")
+            raise ValueError(
+                f"policy must have a predict(obs, deterministic) method, got {policy!r}"
+            )
         self.policy = policy
         self._shape: tuple[int, ...] = ()
 

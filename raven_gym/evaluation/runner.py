@@ -195,9 +195,7 @@ class Evaluation:
         self.methods = list(methods)
         self.env_kwargs = dict(env_kwargs or {})
         self.columns = [
-            Column(
-                m, d, {**self.env_kwargs, **m.env_kwargs(), "delay": d}
-            )
+            Column(m, d, {**self.env_kwargs, **m.env_kwargs(), "delay": d})
             for m in self.methods
             for d in self.delays
         ]
