@@ -1,245 +1,484 @@
 #!/usr/bin/env python
-"""Evaluate navigation methods and print the paper-style table (Table I of the RAVEN paper).
+"""Evaluate navigation methods on the same seeded episodes and print the paper's Table I with
+95 % confidence intervals and paired differences against a reference method.
 
 Examples::
 
-    python eval.py --render rerun                         # MPC baseline, delays 0 and 0.06 s
-    python eval.py --method mpc --radius 1.2 --episodes 50 --delay 0 0.03 0.06
-    python eval.py --scenario paper --render rerun --out runs/paper.rrd --png docs/paper.png
+    python eval.py                                          # MPC 1.0 m, delays 0 and 0.06 s
+    python eval.py --method mpc heuristic --radius 1.0 1.2 --episodes 200 --delay 0 0.06 0.12
+    python eval.py --method mpc rl raven --scenario paper --render rerun --png runs/paper.png
+    python eval.py --method raven --model models/raven_meta_base --json runs/raven.json
 
-Every method and delay runs the same seeded episodes (episode i uses ``--seed + i``), so the
-columns are directly comparable. With ``--render rerun`` the first ``--record`` episodes of each
-column are written to a rerun recording (never a viewer; open it with ``rerun FILE.rrd``), and a
-top-down trajectory plot is saved as PNG.
+Every method and delay runs the same seeded episodes (episode i is reset with ``--seed + i``),
+so columns compare pair by pair. Methods: ``mpc`` (DAVG + cf-MPC with a fixed planning radius,
+one column per ``--radius``), ``heuristic`` (radii of obstacles ahead grow with speed × (delay +
+lag)), ``rl`` (a trained ``DirectNav-v0`` policy) and ``raven`` (a trained ``RavenMeta-v0``
+meta-policy), the last two loaded from ``--model`` directories written by ``train.py``.
+
+Outputs: the tables on stdout; ``--render rerun`` / ``--out FILE.rrd`` a rerun recording of the
+first ``--record`` episodes of every column (never a viewer; open it with ``rerun FILE.rrd``);
+``--png FILE`` a top-down figure of those episodes, all methods overlaid per delay; ``--json
+FILE`` every per-episode result with the seeds, settings and method parameters. Output paths are
+checked before anything runs. Ctrl-C (SIGINT) or SIGTERM stops after the current step: the
+tables, the recording and the files then hold the finished episodes, and the exit status is
+128 + the signal number; a second signal stops at once.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
+import signal
 import sys
-from dataclasses import dataclass, field
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
-import numpy as np
-from tqdm import tqdm
-
-from raven_gym.evaluation import FixedRadiusMpc, run_episodes, scenario_env_kwargs
-from raven_gym.metrics import EpisodeMetrics, format_table, summarize
-
-METHODS = ("mpc",)
+ROOT = Path(__file__).resolve().parent
+METHODS = ("mpc", "heuristic", "rl", "raven")
+LEARNED = {"rl": "DirectNav-v0", "raven": "RavenMeta-v0"}
 
 
-@dataclass
-class EvalArgs:
-    """Command-line arguments (each field is one ``--flag``)."""
-
-    method: list[str] = field(default_factory=lambda: ["mpc"])  # methods to compare
-    radius: float = 1.0  # fixed planning radius of the MPC baseline [m]
-    episodes: int = 10  # episodes per (method, delay)
-    delay: list[float] = field(default_factory=lambda: [0.0, 0.06])  # command delays [s]
-    sigma_pos: float = 0.0  # position noise std [m]
-    sigma_psi: float = 0.0  # heading noise std [rad]
-    sigma_obs: float = 0.0  # obstacle position noise std [m]
-    seed: int = 0  # episode i uses seed + i
-    scenario: str = "random"  # "random" or a named scenario ("paper", "gap", "slalom")
-    render: str = "none"  # "rerun" writes a recording and a PNG
-    out: str = "runs/eval.rrd"  # recording path (with --render rerun)
-    png: str = "runs/trajectories.png"  # top-down plot path (with --render rerun)
-    record: int = 2  # episodes per column recorded (with --render rerun)
-    json: str = ""  # optional path for the raw results as JSON
+def plural(n: int, word: str) -> str:
+    """``"1 episode"``, ``"2 episodes"``."""
+    return f"{n} {word}" if n == 1 else f"{n} {word}s"
 
 
-def parse_args(argv: list[str] | None = None) -> EvalArgs:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--method", nargs="+", default=["mpc"], choices=METHODS)
-    p.add_argument("--radius", type=float, default=1.0, help="MPC baseline radius [m]")
-    p.add_argument("--episodes", type=int, default=10, help="episodes per method and delay")
-    p.add_argument("--delay", nargs="+", type=float, default=[0.0, 0.06], help="delays [s]")
-    p.add_argument("--sigma-pos", type=float, default=0.0, help="position noise std [m]")
-    p.add_argument("--sigma-psi", type=float, default=0.0, help="heading noise std [rad]")
-    p.add_argument("--sigma-obs", type=float, default=0.0, help="obstacle noise std [m]")
-    p.add_argument("--seed", type=int, default=0, help="episode i uses seed + i")
-    p.add_argument("--scenario", default="random", help="random | paper | gap | slalom")
-    p.add_argument("--render", default="none", choices=("none", "rerun"))
-    p.add_argument("--out", default="runs/eval.rrd", help="rerun recording (.rrd)")
-    p.add_argument("--png", default="runs/trajectories.png", help="top-down trajectory plot")
-    p.add_argument("--record", type=int, default=2, help="recorded episodes per column")
-    p.add_argument("--json", default="", help="write raw per-episode results here")
-    ns = p.parse_args(argv)
-    args = EvalArgs(**{k: v for k, v in vars(ns).items()})
-    if args.episodes < 1:
-        p.error(f"--episodes must be >= 1, got {args.episodes}")
-    if any(d < 0 for d in args.delay):
-        p.error(f"--delay values must be >= 0, got {args.delay}")
-    if args.radius <= 0:
-        p.error(f"--radius must be > 0, got {args.radius}")
-    return args
+# ---------------------------------------------------------------------------- argument types
+def _number(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
+    return value
 
 
-def make_method(name: str, args: EvalArgs) -> FixedRadiusMpc:
-    if name == "mpc":
-        return FixedRadiusMpc(radius=args.radius)
-    raise ValueError(f"method must be one of {METHODS}, got {name!r}")  # pragma: no cover
+def non_negative(text: str) -> float:
+    value = _number(text)
+    if value < 0.0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {text!r}")
+    return value
 
 
-def plot_trajectories(traces: dict[str, list[dict]], png: str) -> None:
-    """Top-down plot, one panel per (recorded episode, column): keep-out circles (r_pen),
-    physical obstacle radii, the first plan, the true trajectory, start and goal poses."""
-    import matplotlib
+def positive(text: str) -> float:
+    value = _number(text)
+    if value <= 0.0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text!r}")
+    return value
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
-    columns = list(traces)
-    n_rows = max(len(v) for v in traces.values())
-    fig, axes = plt.subplots(
-        n_rows, len(columns), figsize=(5.0 * len(columns), 3.9 * n_rows), squeeze=False
+def _integer(minimum: int) -> Callable[[str], int]:
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be an integer >= {minimum}, got {text!r}")
+        return value
+
+    parse.__name__ = f"integer >= {minimum}"
+    return parse
+
+
+def confidence(text: str) -> float:
+    value = _number(text)
+    if not 0.0 < value < 1.0:
+        raise argparse.ArgumentTypeError(f"must be in (0, 1), got {text!r}")
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from raven_gym.envs.scenarios import NAMED_SCENARIOS
+
+    p = argparse.ArgumentParser(
+        prog="eval.py",
+        description=__doc__.split("\n\n")[0],
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    for j, col in enumerate(columns):
-        for i in range(n_rows):
-            ax = axes[i][j]
-            if i >= len(traces[col]):
-                ax.axis("off")
-                continue
-            tr = traces[col][i]
-            for c in tr["centers"]:
-                ax.add_patch(plt.Circle(c, tr["r_pen"], color="tab:red", alpha=0.10))
-                ax.add_patch(plt.Circle(c, tr["r_pen"], color="tab:red", fill=False, lw=1.0))
-                ax.add_patch(plt.Circle(c, tr["r_phys"], color="pink", alpha=0.9))
-                ax.plot(*c, "r.", ms=5)
-            if tr.get("path") is not None:
-                ax.plot(
-                    tr["path"][:, 0],
-                    tr["path"][:, 1],
-                    "--",
-                    color="tab:orange",
-                    lw=1.0,
-                    label="first plan",
-                )
-            xy = np.asarray(tr["xy"])
-            m = tr["metrics"]
-            outcome = "success" if m.success else ("fall" if m.fell else "timeout")
-            ax.plot(xy[:, 0], xy[:, 1], color="tab:blue", lw=1.8, label="robot (true)")
-            for pose, color in ((tr["start"], "tab:blue"), (tr["goal"], "tab:green")):
-                ax.plot(pose[0], pose[1], "o", color=color, ms=6)
-                ax.arrow(
-                    pose[0],
-                    pose[1],
-                    0.45 * np.cos(pose[2]),
-                    0.45 * np.sin(pose[2]),
-                    color=color,
-                    width=0.02,
-                    head_width=0.12,
-                    length_includes_head=True,
-                )
-            ax.set_aspect("equal")
-            ax.set_title(
-                f"{col}, seed {tr['episode']}: {outcome}, L = {m.path_length:.2f} m, "
-                f"max pen. {m.max_penetration:.3f} m",
-                fontsize=8,
-            )
-            ax.grid(alpha=0.3)
-            ax.set_xlabel("x [m]")
-            ax.set_ylabel("y [m]")
-            ax.legend(fontsize=7, loc="best")
-    fig.tight_layout()
-    Path(png).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(png, dpi=110)
-    plt.close(fig)
-
-
-def main(argv: list[str] | None = None) -> int:
-    args = parse_args(argv)
-    recorder = None
-    if args.render == "rerun":
-        from raven_gym.viz.rerun_viz import EpisodeRecorder
-
-        recorder = EpisodeRecorder(args.out)
-    sigmas = (args.sigma_pos, args.sigma_psi, args.sigma_obs)
-    summaries: dict[str, dict] = {}
-    raw: dict[str, list[dict]] = {}
-    traces: dict[str, list[dict]] = {}
-    total = len(args.method) * len(args.delay) * args.episodes
-    with tqdm(total=total, desc="episodes", unit="ep", file=sys.stderr) as bar:
-        for name in args.method:
-            method = make_method(name, args)
-            for delay in args.delay:
-                col = f"{method.name} @ {delay:g} s"
-                kwargs = {
-                    **scenario_env_kwargs(args.scenario, delay, sigmas),
-                    **method.env_kwargs(),
-                }
-                prefix = f"{name}/delay_{delay:g}"
-                traces[col] = []
-                current: dict = {}
-
-                def on_reset(env, i, prefix=prefix, current=current):
-                    u = env.unwrapped
-                    current.clear()
-                    current.update(
-                        episode=args.seed + i,
-                        xy=[u.pose[:2]],
-                        centers=u.obstacle_centers,
-                        start=u.scenario.start,
-                        goal=u.scenario.goal,
-                        r_pen=u.task.r_pen,
-                        r_phys=u.locomotion_config.obstacle_radius,
-                        path=None,
-                    )
-                    if recorder is not None and i < args.record:
-                        recorder.begin_episode(u, f"{prefix}/ep_{args.seed + i:03d}")
-
-                def on_step(env, info, i, current=current):
-                    current["xy"].append(info["pose"][:2])
-                    ctrl = getattr(env.unwrapped, "last_control", None) or {}
-                    if current["path"] is None and ctrl.get("path") is not None:
-                        current["path"] = ctrl["path"].points(0.05)
-                    if recorder is not None and i < args.record:
-                        recorder.log_step(env.unwrapped, info)
-
-                def on_end(env, metrics: EpisodeMetrics, i, col=col, current=current):
-                    if i < max(1, args.record):
-                        traces[col].append({**current, "metrics": metrics})
-                    if recorder is not None and i < args.record:
-                        recorder.end_episode(metrics)
-
-                results = run_episodes(
-                    method,
-                    args.episodes,
-                    args.seed,
-                    kwargs,
-                    on_reset,
-                    on_step,
-                    on_end,
-                    progress=bar,
-                )
-                summaries[col] = summarize(results)
-                raw[col] = [m.as_dict() for m in results]
-
-    noise = (
-        "no noise"
-        if not any(sigmas)
-        else (f"noise σ_pos={args.sigma_pos} m, σ_ψ={args.sigma_psi} rad, σ_obs={args.sigma_obs} m")
+    g = p.add_argument_group("methods")
+    g.add_argument("--method", nargs="+", default=["mpc"], choices=METHODS, help="methods")
+    g.add_argument(
+        "--radius", nargs="+", type=positive, default=[1.0], help="mpc planning radii [m]"
     )
-    print(
-        f"\nScenario: {args.scenario}, {args.episodes} episodes per column (seeds "
-        f"{args.seed}..{args.seed + args.episodes - 1}), {noise}\n"
+    g.add_argument(
+        "--model",
+        nargs="+",
+        default=None,
+        metavar="DIR|METHOD=DIR",
+        help="model directories of rl/raven (default: models/direct_nav_base and "
+        "models/raven_meta_base); with both methods use rl=DIR raven=DIR",
     )
-    print(format_table(summaries))
-    if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(
-            json.dumps(
-                {"args": vars(args), "summaries": summaries, "episodes": raw}, indent=2, default=str
-            )
+    g.add_argument("--heuristic-base", type=positive, default=1.0, help="heuristic r_base [m]")
+    g.add_argument("--heuristic-gain", type=non_negative, default=1.0, help="heuristic gain k")
+    g.add_argument("--heuristic-lag", type=non_negative, default=0.15, help="heuristic lag [s]")
+    g.add_argument("--heuristic-cap", type=positive, default=1.5, help="heuristic r_cap [m]")
+    g.add_argument(
+        "--reference",
+        choices=METHODS,
+        default=None,
+        help="method the paired differences are taken against (default: the first --method; "
+        "for mpc its first --radius)",
+    )
+    g = p.add_argument_group("episodes")
+    g.add_argument("--episodes", type=_integer(1), default=10, help="episodes per column")
+    g.add_argument("--seed", type=_integer(0), default=0, help="episode i uses seed + i")
+    g.add_argument(
+        "--delay", nargs="+", type=non_negative, default=[0.0, 0.06], help="command delays [s]"
+    )
+    g.add_argument("--sigma-pos", type=non_negative, default=0.0, help="position noise std [m]")
+    g.add_argument("--sigma-psi", type=non_negative, default=0.0, help="heading noise std [rad]")
+    g.add_argument("--sigma-obs", type=non_negative, default=0.0, help="obstacle noise std [m]")
+    g.add_argument(
+        "--scenario", default="random", choices=("random", *NAMED_SCENARIOS), help="scenario"
+    )
+    g.add_argument(
+        "--locomotion", default=None, help="locomotion backend (env argument; default: env's)"
+    )
+    g = p.add_argument_group("outputs")
+    g.add_argument("--render", default="none", choices=("none", "rerun"), help="recording")
+    g.add_argument(
+        "--out", default=None, help="rerun recording .rrd (implies --render rerun) "
+        "[default with --render rerun: runs/eval.rrd]"
+    )  # fmt: skip
+    g.add_argument("--png", default=None, help="top-down trajectory figure (.png)")
+    g.add_argument("--record", type=_integer(0), default=2, help="recorded episodes per column")
+    g.add_argument("--json", default=None, help="raw per-episode results (.json)")
+    g.add_argument("--confidence", type=confidence, default=0.95, help="interval confidence")
+    return p
+
+
+def _check_output(parser: argparse.ArgumentParser, option: str, path: str, suffix: str) -> Path:
+    """Fail now (usage error naming ``option``) unless ``path`` can be written later: not a
+    directory, the right suffix, and a parent folder that exists or can be made and in which a
+    file can be created (probed by creating it; a file that did not exist is removed again)."""
+    out = Path(path)
+    if out.suffix.lower() != suffix:
+        parser.error(f"{option} must name a {suffix} file, got {path!r}")
+    if out.is_dir():
+        parser.error(f"{option} {path!r} is a directory; give a file name")
+    existed = out.exists()
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        with open(out, "a"):
+            pass
+    except OSError as exc:
+        parser.error(f"{option} {path!r} cannot be written: {exc.strerror or exc}")
+    if not existed:
+        out.unlink()
+    return out
+
+
+def parse_args(argv: Sequence[str] | None = None) -> tuple[argparse.Namespace, Any]:
+    """Parse and check the command line; returns (arguments, parser). Every check that needs
+    no environment happens here (usage errors exit with status 2)."""
+    p = build_parser()
+    a = p.parse_args(argv)
+    for option, values in (("--method", a.method), ("--delay", a.delay), ("--radius", a.radius)):
+        twice = sorted({str(v) for v in values if values.count(v) > 1})
+        if twice:
+            p.error(f"{option} lists {', '.join(twice)} more than once")
+    if a.heuristic_cap < a.heuristic_base:
+        p.error(
+            f"--heuristic-cap ({a.heuristic_cap}) must be >= --heuristic-base ({a.heuristic_base})"
         )
-    if recorder is not None:
-        recorder.close()
-        plot_trajectories(traces, args.png)
-        print(f"\nrerun recording: {args.out}  (open with: rerun {args.out})")
-        print(f"trajectory plot: {args.png}")
-    return 0
+    if a.reference is not None and a.reference not in a.method:
+        p.error(f"--reference {a.reference} is not among --method {' '.join(a.method)}")
+    a.models = _model_dirs(p, a)
+    a.record_rrd = a.render == "rerun" or a.out is not None
+    if a.record_rrd and a.out is None:
+        a.out = "runs/eval.rrd"
+    outputs = [("--out", a.out, ".rrd"), ("--png", a.png, ".png"), ("--json", a.json, ".json")]
+    outputs = [(o, v, s) for o, v, s in outputs if v is not None]
+    seen: dict[Path, str] = {}
+    for option, value, suffix in outputs:
+        resolved = Path(value).resolve()
+        if resolved in seen:
+            p.error(f"{option} and {seen[resolved]} name the same file {value!r}")
+        seen[resolved] = option
+        _check_output(p, option, value, suffix)
+    return a, p
+
+
+def _model_dirs(p: argparse.ArgumentParser, a: argparse.Namespace) -> dict[str, Path]:
+    learned = [m for m in a.method if m in LEARNED]
+    models: dict[str, Path] = {}
+    for item in a.model or []:
+        key, sep, value = item.partition("=")
+        if sep:
+            if key not in LEARNED:
+                p.error(f"--model {item!r}: METHOD must be one of {tuple(LEARNED)}")
+            models[key] = Path(value)
+        elif len(learned) == 1:
+            models[learned[0]] = Path(item)
+        else:
+            p.error(
+                f"--model {item!r} is ambiguous with --method {' '.join(a.method)}; use "
+                "--model rl=DIR raven=DIR"
+            )
+    unused = sorted(set(models) - set(learned))
+    if unused:
+        p.error(f"--model gives a model for {', '.join(unused)}, which --method does not list")
+    from raven_gym.evaluation.methods import DEFAULT_MODEL_DIRS
+
+    for m in learned:
+        models.setdefault(m, ROOT / DEFAULT_MODEL_DIRS[m])
+    return models
+
+
+def make_methods(p: argparse.ArgumentParser, a: argparse.Namespace) -> list[tuple[str, Any]]:
+    """(``--method`` name, method object) in column order (usage error when a learned model
+    is missing or cannot be loaded)."""
+    from raven_gym.evaluation.methods import (
+        FixedRadiusMpc,
+        InflationHeuristic,
+        LearnedMethodUnavailable,
+        LearnedPolicy,
+    )
+
+    methods: list[tuple[str, Any]] = []
+    for name in a.method:
+        if name == "mpc":
+            methods += [(name, FixedRadiusMpc(radius=r)) for r in a.radius]
+        elif name == "heuristic":
+            methods.append(
+                (
+                    name,
+                    InflationHeuristic(
+                        r_base=a.heuristic_base,
+                        gain=a.heuristic_gain,
+                        lag=a.heuristic_lag,
+                        r_cap=a.heuristic_cap,
+                    ),
+                )
+            )
+        else:
+            try:
+                methods.append((name, LearnedPolicy(a.models[name], LEARNED[name])))
+            except (FileNotFoundError, LearnedMethodUnavailable, ValueError) as exc:
+                p.error(f"--method {name}: {exc}")
+    return methods
+
+
+class StopFlag:
+    """SIGINT/SIGTERM handler: the first signal asks the evaluation to stop after the current
+    step (the runner polls the flag); a second one raises ``KeyboardInterrupt`` at once."""
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+        self._previous: dict[int, Any] = {}
+
+    def install(self) -> None:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            self._previous[sig] = signal.signal(sig, self._handle)
+
+    def restore(self) -> None:
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+        self._previous.clear()
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        if self.signum is not None:
+            raise KeyboardInterrupt
+        self.signum = signum
+
+    def __call__(self) -> bool:
+        return self.signum is not None
+
+
+def _jsonable(x: Any) -> Any:
+    """Strict JSON: NaN becomes null, ±inf the strings "inf"/"-inf", paths strings."""
+    if isinstance(x, float):
+        if math.isnan(x):
+            return None
+        if math.isinf(x):
+            return "inf" if x > 0 else "-inf"
+        return x
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, Path):
+        return str(x)
+    if hasattr(x, "item") and callable(x.item):  # numpy scalars
+        return _jsonable(x.item())
+    return x
+
+
+def _reference_labels(ev: Any, ref_method: Any) -> dict[str, str]:
+    return {c.label: ev.column(ref_method, c.delay).label for c in ev.columns}
+
+
+def write_json(path: Path, a: argparse.Namespace, ev: Any, refs: dict[str, str], status: str):
+    import raven_gym
+    from raven_gym.evaluation.stats import column_intervals, paired_differences
+    from raven_gym.metrics import summarize
+
+    by_label = {c.label: c for c in ev.columns}
+    columns = []
+    for c in ev.columns:
+        ref = by_label[refs[c.label]]
+        columns.append(
+            {
+                "label": c.label,
+                "key": c.key,
+                "method": c.method.name,
+                "delay": c.delay,
+                "env_id": c.method.env_id,
+                "env_kwargs": c.env_kwargs,
+                "n_finished": len(c.results),
+                "summary": summarize(c.metrics),
+                "intervals": {
+                    k: v.as_dict() for k, v in column_intervals(c.results, a.confidence).items()
+                },
+                "paired_reference": ref.label,
+                "paired_differences": {
+                    k: v.as_dict()
+                    for k, v in paired_differences(c.results, ref.results, a.confidence).items()
+                },
+                "episodes": [r.as_dict() for r in c.results],
+            }
+        )
+    args = {k: v for k, v in vars(a).items() if k not in ("models", "record_rrd")}
+    data = {
+        "raven_gym_version": raven_gym.__version__,
+        "command": [Path(sys.argv[0]).name, *sys.argv[1:]],
+        "status": status,
+        "args": args,
+        "models": a.models,
+        "seeds": ev.seeds,
+        "confidence": a.confidence,
+        "finished_episodes": ev.finished_episodes,
+        "total_episodes": ev.total_episodes,
+        "env_kwargs": ev.env_kwargs,
+        "methods": {m.name: {"env_id": m.env_id, **m.params()} for m in ev.methods},
+        "columns": columns,
+    }
+    path.write_text(json.dumps(_jsonable(data), indent=1, allow_nan=False) + "\n")
+
+
+def write_png(path: Path, a: argparse.Namespace, ev: Any, traces: dict[str, list]) -> bool:
+    from raven_gym.viz.figures import plot_episode_grid
+
+    panels: dict[str, dict[str, Any]] = {}
+    for d in ev.delays:
+        for i in range(max(1, a.record)):
+            panel = {}
+            for m in ev.methods:
+                col = ev.column(m, d)
+                got = traces.get(col.label, [])
+                if i < len(got):
+                    panel[m.name] = got[i]
+            if panel:
+                seed = next(iter(panel.values())).seed
+                panels[f"{a.scenario} scenario, delay {d:g} s, seed {seed}"] = panel
+    if not panels:
+        return False
+    plot_episode_grid(panels, path, ncols=len(ev.delays))
+    return True
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    a, parser = parse_args(argv)
+    from raven_gym.evaluation.runner import Evaluation, TraceObserver, setting_env_kwargs
+    from raven_gym.evaluation.tables import format_ci_table, format_paired_table
+
+    named = make_methods(parser, a)
+    methods = [m for _, m in named]
+    extra = {} if a.locomotion is None else {"locomotion": a.locomotion}
+    try:
+        shared = setting_env_kwargs(a.scenario, (a.sigma_pos, a.sigma_psi, a.sigma_obs), **extra)
+        ev = Evaluation(methods, a.delay, episodes=a.episodes, seed=a.seed, env_kwargs=shared)
+        ev.make_envs()
+    except ValueError as exc:
+        parser.error(f"invalid environment setting: {exc}")
+    ref_name = a.reference or a.method[0]
+    ref_method = next(m for n, m in named if n == ref_name)
+    refs = _reference_labels(ev, ref_method)
+
+    observers: list[Any] = []
+    tracer = None
+    if a.png is not None:
+        tracer = TraceObserver(max(1, a.record))
+        observers.append(tracer)
+    recorder = None
+    stop = StopFlag()
+    stop.install()
+    hard_stop = False
+    try:
+        if a.record_rrd:
+            from raven_gym.viz.rerun_viz import EpisodeRecorder, RecordingObserver
+
+            recorder = EpisodeRecorder(a.out)
+            observers.append(RecordingObserver(recorder, a.record))
+        try:
+            from tqdm import tqdm
+
+            bar = tqdm(total=ev.total_episodes, desc="episodes", unit="ep", file=sys.stderr)
+        except ImportError:
+            bar = None
+        try:
+            ev.run(observers=observers, stop=stop, progress=bar)
+        except KeyboardInterrupt:
+            ev.interrupted = hard_stop = True
+        finally:
+            if bar is not None:
+                bar.close()
+    except KeyboardInterrupt:
+        ev.interrupted = hard_stop = True
+    finally:
+        if recorder is not None:
+            recorder.close()
+        ev.close()
+        stop.restore()
+    signum = stop.signum if stop.signum is not None else signal.SIGINT
+    status = "complete"
+    if ev.interrupted:
+        status = f"interrupted by {signal.Signals(signum).name}"
+
+    noise = "no noise"
+    if a.sigma_pos or a.sigma_psi or a.sigma_obs:
+        noise = f"noise σ_pos={a.sigma_pos} m, σ_ψ={a.sigma_psi} rad, σ_obs={a.sigma_obs} m"
+    last = a.seed + a.episodes - 1
+    seeds = f"seed {a.seed}" if a.episodes == 1 else f"seeds {a.seed}..{last}"
+    print(
+        f"\nScenario: {a.scenario}, {plural(a.episodes, 'episode')} per column ({seeds}), "
+        f"{noise}, {a.confidence:.0%} confidence intervals"
+    )
+    if ev.interrupted:
+        print(
+            f"{status}{' (second signal: stopped at once)' if hard_stop else ''}: "
+            f"{ev.finished_episodes} of {plural(ev.total_episodes, 'episode')} finished; the "
+            "tables show the finished episodes"
+        )
+    done = {c.label: c.results for c in ev.columns if c.results}
+    if done:
+        print("\n" + format_ci_table(done, a.confidence))
+        paired = format_paired_table(
+            done, {k: v for k, v in refs.items() if k in done and v in done}, a.confidence
+        )
+        if paired:
+            print(f"\nPaired differences against {ref_method.name} (same seeds and delay):\n")
+            print(paired)
+    else:
+        print("\nNo episode finished.")
+    if a.json is not None:
+        write_json(Path(a.json), a, ev, refs, status)
+        print(
+            f"\nresults: {a.json} ({plural(ev.finished_episodes, 'episode')}, seeds, settings "
+            "and method parameters)"
+        )
+    if a.record_rrd:
+        print(f"rerun recording: {a.out}  (open with: rerun {a.out})")
+    if tracer is not None:
+        if write_png(Path(a.png), a, ev, tracer.traces):
+            print(f"trajectory figure: {a.png}")
+        else:
+            print(f"trajectory figure: not written ({a.png}): no episode finished")
+    return 128 + int(signum) if ev.interrupted else 0
 
 
 if __name__ == "__main__":

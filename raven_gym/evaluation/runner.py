@@ -20,7 +20,7 @@ Usage::
     ev.close()
 
 An *observer* watches episodes without influencing them (recordings, trajectory traces): any
-object with ``on_reset(column, index, env, info)``, ``on_step(column, index, env, info)`` and
+object with ``on_reset(column, index, seed, env, info)``, ``on_step(column, index, env, info)`` and
 ``on_end(column, index, env, result)`` (all optional).
 """
 
@@ -131,7 +131,7 @@ def run_column(
             return False
         obs, info = env.reset(seed=int(seed))
         method.reset(env, info)
-        _call(observers, "on_reset", column, index, env, info)
+        _call(observers, "on_reset", column, index, int(seed), env, info)
         while True:
             if stop is not None and stop():
                 return False
@@ -291,7 +291,9 @@ class TraceObserver:
         self.traces: dict[str, list[EpisodeTrace]] = {}
         self._cur: dict[str, Any] | None = None
 
-    def on_reset(self, column: Column, index: int, env: Any, info: dict[str, Any]) -> None:
+    def on_reset(
+        self, column: Column, index: int, seed: int, env: Any, info: dict[str, Any]
+    ) -> None:
         self._cur = None
         if index >= self.episodes:
             return

@@ -6,13 +6,17 @@ Entity layout of one recorded episode under ``<prefix>`` (e.g. ``mpc/delay_0.06/
                                   via ``rerun_loader_mjcf``, body transforms every tick
     <prefix>/keep_out             keep-out circles r_pen (static per episode)
     <prefix>/physical             physical obstacle radii (static per episode)
-    <prefix>/inflation            planning radii chosen this tick (RavenMeta)
+    <prefix>/inflation            planning radii chosen this tick (``RavenMeta-v0`` methods:
+                                  fixed, heuristic or learned radii; they change over time)
+    <prefix>/command              the velocity command sent this tick, as a world-frame arrow
+                                  from the robot (any method: MPC output or an RL policy's action)
     <prefix>/graph_edges          visibility-graph edges of this tick's plan
     <prefix>/path                 planned path
     <prefix>/mpc_horizon          MPC predicted positions
     <prefix>/trajectory           true positions so far
     <prefix>/start, /goal         start and goal poses (arrows)
-    metrics/<prefix>/<name>       scalar time series (clearance, penetration, speed, radii, ...)
+    metrics/<prefix>/<name>       scalar time series (clearance, penetration, command/vx|vy|wz,
+                                  radius/<j>, reward terms)
 
 Time lines: ``sim_time`` (seconds since the episode's reset) and ``tick``.
 """
@@ -146,6 +150,16 @@ class EpisodeRecorder:
         if self._tick % self.every and not done:
             return
         self._mjcf.log_data(env.robot.data, recording=self.rec)
+        c, s = math.cos(float(pose[2])), math.sin(float(pose[2]))
+        self.rec.log(
+            f"{p}/command",
+            rr.Arrows3D(
+                origins=[[float(pose[0]), float(pose[1]), 2 * _Z]],
+                vectors=[[c * cmd[0] - s * cmd[1], s * cmd[0] + c * cmd[1], 0.0]],
+                colors=[[20, 160, 160]],
+                radii=0.02,
+            ),
+        )
         self.rec.log(
             f"{p}/trajectory",
             rr.LineStrips3D([_lift(np.array(self._traj))], colors=[40, 90, 230], radii=0.015),
@@ -194,9 +208,38 @@ class EpisodeRecorder:
         )
 
     def close(self) -> None:
+        """Flush everything to the file and close it (idempotent). Call it on every exit path:
+        a recording that is never closed can end truncated."""
+        if self.rec is None:
+            return
         self.rec.flush()
         self.rec.disconnect()
+        self.rec = None
 
     def _set_time(self, t: float) -> None:
         self.rec.set_time("sim_time", duration=t)
         self.rec.set_time("tick", sequence=self._tick)
+
+
+class RecordingObserver:
+    """Evaluation-runner observer that records the first ``episodes`` episodes of every column
+    with an :class:`EpisodeRecorder` under ``<column key>/ep_<seed>``."""
+
+    def __init__(self, recorder: EpisodeRecorder, episodes: int = 1) -> None:
+        self.recorder = recorder
+        self.episodes = int(episodes)
+        self._active = False
+
+    def on_reset(self, column: Any, index: int, seed: int, env: Any, info: dict[str, Any]) -> None:
+        self._active = index < self.episodes
+        if self._active:
+            self.recorder.begin_episode(env.unwrapped, f"{column.key}/ep_{seed:03d}")
+
+    def on_step(self, column: Any, index: int, env: Any, info: dict[str, Any]) -> None:
+        if self._active:
+            self.recorder.log_step(env.unwrapped, info)
+
+    def on_end(self, column: Any, index: int, env: Any, result: Any) -> None:
+        if self._active:
+            self.recorder.end_episode(result.metrics)
+        self._active = False
