@@ -27,6 +27,7 @@ tables, the recording and the files then hold the finished episodes, and the exi
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import math
 import signal
@@ -191,6 +192,12 @@ def parse_args(argv: Sequence[str] | None = None) -> tuple[argparse.Namespace, A
     a.record_rrd = a.render == "rerun" or a.out is not None
     if a.record_rrd and a.out is None:
         a.out = "runs/eval.rrd"
+    needs = [("--png", "matplotlib")] if a.png is not None else []
+    if a.record_rrd:
+        needs += [("--render rerun", "rerun"), ("--render rerun", "rerun_loader_mjcf")]
+    for option, module in needs:
+        if importlib.util.find_spec(module) is None:
+            p.error(f"{option} needs {module}, which is not installed: pip install -e '.[viz]'")
     outputs = [("--out", a.out, ".rrd"), ("--png", a.png, ".png"), ("--json", a.json, ".json")]
     outputs = [(o, v, s) for o, v, s in outputs if v is not None]
     seen: dict[Path, str] = {}
