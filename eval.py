@@ -389,6 +389,19 @@ def write_png(path: Path, a: argparse.Namespace, ev: Any, traces: dict[str, list
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run eval.py; returns the exit status (0, or 128 + signal number when interrupted)."""
+    stop = StopFlag()
+    stop.install()  # from the start, so that a signal while envs are built is also clean
+    try:
+        return _main(argv, stop)
+    except KeyboardInterrupt:  # a further signal while the results were being written
+        print("\nstopped", file=sys.stderr)
+        return 128 + int(stop.signum or signal.SIGINT)
+    finally:
+        stop.restore()
+
+
+def _main(argv: Sequence[str] | None, stop: StopFlag) -> int:
     a, parser = parse_args(argv)
     from raven_gym.evaluation.runner import Evaluation, TraceObserver, setting_env_kwargs
     from raven_gym.evaluation.tables import format_ci_table, format_paired_table
@@ -412,8 +425,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         tracer = TraceObserver(max(1, a.record))
         observers.append(tracer)
     recorder = None
-    stop = StopFlag()
-    stop.install()
     hard_stop = False
     try:
         if a.record_rrd:
@@ -440,7 +451,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         if recorder is not None:
             recorder.close()
         ev.close()
-        stop.restore()
     signum = stop.signum if stop.signum is not None else signal.SIGINT
     status = "complete"
     if ev.interrupted:
