@@ -231,8 +231,9 @@ def _model_dirs(p: argparse.ArgumentParser, a: argparse.Namespace) -> dict[str, 
         p.error(f"--model gives a model for {', '.join(unused)}, which --method does not list")
     from raven_gym.evaluation.methods import DEFAULT_MODEL_DIRS
 
-    for m in learned:
-        models.setdefault(m, ROOT / DEFAULT_MODEL_DIRS[m])
+    for m in learned:  # relative to the repository root; shown relative when run from there
+        default = ROOT / DEFAULT_MODEL_DIRS[m]
+        models.setdefault(m, Path(DEFAULT_MODEL_DIRS[m]) if Path.cwd() == ROOT else default)
     return models
 
 
