@@ -13,26 +13,51 @@ The public classes are re-exported lazily (importing ``raven_gym`` stays cheap):
 ``RavenMetaEnv``, ``DirectNavEnv``, ``VisibilityGraphPlanner``, ``Path``, ``CfMpc``,
 ``MpcResult``, ``DavgCfMpcController``, ``EpisodeMetrics``, ``MetricsTracker`` and the config
 dataclasses of :mod:`raven_gym.config`.
+
+Horizon: the ids are registered without ``max_episode_steps``; each env truncates itself after
+``max_episode_seconds`` (default 20 s = 1000 steps, ``env.unwrapped.max_episode_steps``), so
+``gym.make(id, max_episode_seconds=40)`` runs 2000 steps and the last one always carries
+``info["episode_metrics"]``.
+
+Rendering: on Linux without a display (no ``DISPLAY`` / ``WAYLAND_DISPLAY``), importing this
+package sets ``MUJOCO_GL=egl`` when it is unset and MuJoCo has not been imported yet, so
+``render_mode="rgb_array"`` (and Gymnasium's ``check_env`` render check) work headless. Set
+``MUJOCO_GL`` yourself (``osmesa`` for software rendering) to choose otherwise.
 """
 
 from __future__ import annotations
 
 import importlib
+import os
+import sys
 from typing import Any
 
-from gymnasium.envs.registration import register, registry
+
+def _default_mujoco_gl() -> None:
+    """``MUJOCO_GL=egl`` on a headless Linux machine, if unset and MuJoCo not yet imported."""
+    if (
+        sys.platform.startswith("linux")
+        and "MUJOCO_GL" not in os.environ
+        and not os.environ.get("DISPLAY")
+        and not os.environ.get("WAYLAND_DISPLAY")
+        and "mujoco" not in sys.modules
+    ):
+        os.environ["MUJOCO_GL"] = "egl"
+
+
+_default_mujoco_gl()
+
+from gymnasium.envs.registration import register, registry  # noqa: E402
 
 __version__ = "0.1.0"
-
-#: 20 s at 50 Hz.
-MAX_EPISODE_STEPS = 1000
 
 for _env_id, _entry in (
     ("RavenMeta-v0", "raven_gym.envs.raven_meta:RavenMetaEnv"),
     ("DirectNav-v0", "raven_gym.envs.direct_nav:DirectNavEnv"),
 ):
     if _env_id not in registry:
-        register(id=_env_id, entry_point=_entry, max_episode_steps=MAX_EPISODE_STEPS)
+        # No max_episode_steps: the env owns its horizon (max_episode_seconds).
+        register(id=_env_id, entry_point=_entry)
 
 _LAZY = {
     "RavenMetaEnv": "raven_gym.envs.raven_meta",
@@ -53,6 +78,11 @@ _LAZY = {
     "DelayNoiseConfig": "raven_gym.config",
     "TaskConfig": "raven_gym.config",
     "ScenarioConfig": "raven_gym.config",
+    "ObservationConfig": "raven_gym.config",
+    "RavenActionConfig": "raven_gym.config",
+    "DirectNavActionConfig": "raven_gym.config",
+    "register_locomotion": "raven_gym.robot.locomotion",
+    "registered_backends": "raven_gym.robot.locomotion",
     "RavenRewardConfig": "raven_gym.config",
     "DirectNavRewardConfig": "raven_gym.config",
 }
@@ -64,4 +94,4 @@ def __getattr__(name: str) -> Any:
     raise AttributeError(f"module 'raven_gym' has no attribute {name!r}")
 
 
-__all__ = ["MAX_EPISODE_STEPS", "__version__", *_LAZY]
+__all__ = ["__version__", *_LAZY]

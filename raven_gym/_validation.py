@@ -21,7 +21,14 @@ def _show(value: Any) -> str:
 
 
 def require_finite_scalar(name: str, value: Any) -> float:
-    """Return ``value`` as a float, raising if it is not a finite real number."""
+    """Return ``value`` as a float, raising if it is not a finite real number.
+
+    Only real numbers are accepted (Python or numpy ints and floats, 0-d arrays); strings (also
+    numeric ones such as ``"1.0"``) and bools are rejected, so a config never stores a string
+    where a number belongs.
+    """
+    if isinstance(value, (str, bytes, bool, np.bool_)):
+        raise ValueError(f"{name} must be a finite number, got {_show(value)}")
     try:
         out = float(value)
     except (TypeError, ValueError):
@@ -54,6 +61,13 @@ def require_int(name: str, value: Any, minimum: int | None = None) -> int:
     return out
 
 
+def require_bool(name: str, value: Any) -> bool:
+    """``value`` as a bool; only ``True``/``False`` (also numpy bools) are accepted."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} must be True or False, got {_show(value)}")
+    return bool(value)
+
+
 def require_choice(name: str, value: Any, allowed: Iterable[str]) -> str:
     allowed = tuple(allowed)
     if value not in allowed:
@@ -73,6 +87,10 @@ def require_array(
     Raises ``ValueError`` naming ``name`` when the shape does not match or an entry is not
     finite.
     """
+    if _has_text(value):
+        raise ValueError(
+            f"{name} must be a numeric array of shape {_shape_text(shape)}, got {_show(value)}"
+        )
     try:
         arr = np.array(value, dtype=np.float64)
     except (TypeError, ValueError):
@@ -112,3 +130,27 @@ def _shape_text(shape: Sequence[int | None]) -> str:
         + ("," if len(shape) == 1 else "")
         + ")"
     )
+
+
+def _has_text(value: Any) -> bool:
+    """Whether ``value`` is or contains a string (numpy would parse ``"1.0"`` as a number)."""
+    if isinstance(value, (str, bytes)):
+        return True
+    if isinstance(value, np.ndarray):
+        return value.dtype.kind in "USO" and any(_has_text(v) for v in value.ravel().tolist())
+    if isinstance(value, (list, tuple)):
+        return any(_has_text(v) for v in value)
+    return False
+
+
+def renamed_error(exc: ValueError, field: str, user_name: str) -> ValueError:
+    """``exc`` re-worded to name the argument the user passed instead of the internal field.
+
+    Validation messages start with the field name (``"horizon must be ..."``); the result
+    starts with ``user_name`` instead (``"mpc_config.horizon must be ..."``). Messages that do
+    not start with the field name get ``"<user_name>: "`` in front.
+    """
+    msg = str(exc)
+    if msg.startswith(field) and msg[len(field) : len(field) + 1] in (" ", "/", ":", ""):
+        return ValueError(user_name + msg[len(field) :])
+    return ValueError(f"{user_name}: {msg}")

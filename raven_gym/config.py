@@ -4,11 +4,19 @@ Units are SI throughout (m, s, rad, m/s, rad/s). Each dataclass validates its fi
 ``__post_init__`` and raises ``ValueError`` naming the field, the value and what is allowed.
 The same types drive the environment keyword arguments and the command-line scripts.
 
-Sections (one per layer, see DESIGN.md §1):
+Sections (one per layer, top to bottom):
     planning   PlannerConfig, ReferenceConfig, MpcConfig
     robot      LocomotionConfig
     estimation DelayNoiseConfig
-    task       TaskConfig, ScenarioConfig, RavenRewardConfig, DirectNavRewardConfig
+    task       TaskConfig, ScenarioConfig, ObservationConfig, RavenActionConfig,
+               DirectNavActionConfig, RavenRewardConfig, DirectNavRewardConfig
+
+These dataclasses are the one home of every default. The environments' flat keyword arguments
+(``mpc_solver``, ``obstacle_radius``, ``delay``, ...) are shortcuts for single fields; their
+defaults are ``None`` ("take the config's value"). :func:`resolve_config` implements the rule:
+a config given as an instance or a dict of its fields is used as given, a flat argument that
+contradicts it raises ``ValueError`` naming both, and validation errors name the argument the
+user passed (``mpc_config.horizon``, ``mpc_solver``).
 """
 
 from __future__ import annotations
@@ -16,8 +24,11 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
+from typing import Any, TypeVar
 
 from raven_gym._validation import (
+    renamed_error,
+    require_bool,
     require_choice,
     require_finite_scalar,
     require_int,
@@ -25,6 +36,36 @@ from raven_gym._validation import (
     require_positive,
     require_range,
 )
+
+#: Largest ``PlannerConfig.sides``: the polygon visibility graph grows with K * sides nodes and
+#: (K * sides)^2 candidate edges; 64 sides approximate a disc to 0.12 % of its radius.
+MAX_POLYGON_SIDES = 64
+
+#: Largest |x|, |y| [m] of a start, goal or obstacle centre given at reset. Far beyond any arena
+#: (the default one is 9 m x 6 m); it keeps positions where float64 physics stays accurate and
+#: far from the park position of unused obstacles (-100 m) and MuJoCo's own reset limit.
+MAX_COORDINATE = 1000.0
+
+#: Default ``render_width`` / ``render_height`` of ``render_mode="rgb_array"`` [pixels].
+RENDER_WIDTH = 640
+RENDER_HEIGHT = 480
+
+
+def _float_tuple(cfg: object, name: str, n: int, what: str) -> tuple[float, ...]:
+    """Field ``name`` of ``cfg`` as a tuple of ``n`` finite floats (stored back as a tuple)."""
+    value = getattr(cfg, name)
+    if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != n:
+        raise ValueError(f"{name} must have {n} entries ({what}), got {value!r}")
+    out = tuple(require_finite_scalar(name, v) for v in value)
+    object.__setattr__(cfg, name, out)
+    return out
+
+
+def _str_field(cfg: object, name: str) -> str:
+    value = getattr(cfg, name)
+    if not isinstance(value, str) or not value:
+        raise ValueError(f"{name} must be a non-empty string, got {value!r}")
+    return value
 
 # --------------------------------------------------------------------------------------------
 # planning
@@ -40,7 +81,7 @@ class PlannerConfig:
     Attributes:
         shape: ``"circle"`` (exact tangent graph of discs) or ``"polygon"`` (each disc replaced
             by its circumscribed regular polygon with ``sides`` sides).
-        sides: polygon sides (>= 3), used only with ``shape="polygon"``.
+        sides: polygon sides (3 .. ``MAX_POLYGON_SIDES``), used only with ``shape="polygon"``.
         turn_weight: w_turn [m/rad], cost = length + w_turn * total heading change.
         prune: DAVG active-obstacle pruning (never changes the answer).
     """
@@ -53,7 +94,13 @@ class PlannerConfig:
     def __post_init__(self) -> None:
         require_choice("shape", self.shape, PLANNER_SHAPES)
         require_int("sides", self.sides, minimum=3)
+        if self.sides > MAX_POLYGON_SIDES:
+            raise ValueError(
+                f"sides must be <= {MAX_POLYGON_SIDES} (the polygon graph has K * sides nodes "
+                f"and grows quadratically in memory), got {self.sides!r}"
+            )
         require_non_negative("turn_weight", self.turn_weight)
+        require_bool("prune", self.prune)
 
 
 @dataclass(frozen=True)
@@ -126,11 +173,7 @@ class MpcConfig:
         require_int("horizon", self.horizon, minimum=1)
         require_positive("dt", self.dt)
         for name in ("u_min", "u_max", "du_max", "r_u", "r_du"):
-            value = getattr(self, name)
-            if len(value) != 3:
-                raise ValueError(f"{name} must have 3 entries (vx, vy, wz), got {value!r}")
-            for v in value:
-                require_finite_scalar(name, v)
+            _float_tuple(self, name, 3, "vx, vy, wz")
         for lo, hi, axis in zip(self.u_min, self.u_max, ("vx", "vy", "wz")):
             if not lo <= 0.0 <= hi:
                 raise ValueError(
@@ -147,22 +190,17 @@ class MpcConfig:
         require_non_negative("q_terminal", self.q_terminal)
         require_non_negative("slack_linear", self.slack_linear)
         require_positive("slack_quadratic", self.slack_quadratic)
-        if not isinstance(self.solver, str) or not self.solver:
-            raise ValueError(f"solver must be a non-empty solver name, got {self.solver!r}")
+        _str_field(self, "solver")
         require_positive("eps_abs", self.eps_abs)
         require_positive("eps_rel", self.eps_rel)
         require_int("max_iter", self.max_iter, minimum=1)
-        if not isinstance(self.polishing, bool):
-            raise ValueError(f"polishing must be a bool, got {self.polishing!r}")
+        require_bool("polishing", self.polishing)
         require_non_negative("max_plan_age", self.max_plan_age)
 
 
 # --------------------------------------------------------------------------------------------
 # robot
 # --------------------------------------------------------------------------------------------
-
-LOCOMOTION_BACKENDS = ("base",)
-
 
 @dataclass(frozen=True)
 class LocomotionConfig:
@@ -188,7 +226,9 @@ class LocomotionConfig:
     at the defaults, because the slew output is held for one tick).
 
     Attributes:
-        backend: locomotion backend name (``"base"``; ``"legged"`` later).
+        backend: locomotion backend name, one of
+            ``raven_gym.robot.locomotion.registered_backends()`` (``"base"`` built in; add
+            your own with ``register_locomotion``). Checked when the backend is made.
         sim_dt: physics step [s].
         ctrl_dt: control tick [s]; ``ctrl_dt / sim_dt`` must be an integer.
         tau: first-order lag time constant per axis (vx, vy, wz) [s]; a command step smaller
@@ -221,7 +261,7 @@ class LocomotionConfig:
     obstacle_height: float = 1.6
 
     def __post_init__(self) -> None:
-        require_choice("backend", self.backend, LOCOMOTION_BACKENDS)
+        _str_field(self, "backend")
         require_positive("sim_dt", self.sim_dt)
         require_positive("ctrl_dt", self.ctrl_dt)
         ratio = self.ctrl_dt / self.sim_dt
@@ -231,14 +271,9 @@ class LocomotionConfig:
                 f"sim_dt={self.sim_dt} (ratio {ratio})"
             )
         for name in ("tau", "accel_max", "kv", "force_max"):
-            value = getattr(self, name)
-            if len(value) != 3:
-                raise ValueError(f"{name} must have 3 entries (x, y, yaw), got {value!r}")
-            for v in value:
+            for v in _float_tuple(self, name, 3, "x, y, yaw"):
                 require_positive(name, v)
-        if len(self.velocity_noise) != 3:
-            raise ValueError(f"velocity_noise must have 3 entries, got {self.velocity_noise!r}")
-        for v in self.velocity_noise:
+        for v in _float_tuple(self, "velocity_noise", 3, "vx, vy, wz"):
             require_non_negative("velocity_noise", v)
         require_non_negative("gait_frequency", self.gait_frequency)
         require_non_negative("sway_amplitude", self.sway_amplitude)
@@ -307,33 +342,58 @@ def _as_range(name: str, value: float | tuple[float, float]) -> float | tuple[fl
 
 @dataclass(frozen=True)
 class TaskConfig:
-    """Success/failure definitions shared by both environments.
+    """Episode definition shared by both environments: success, keep-out, horizon, rate.
 
     Attributes:
         eps_pos: success position tolerance epsilon_p [m].
         eps_psi: success heading tolerance epsilon_psi [rad].
         r_pen: keep-out radius around each obstacle centre [m].
-        max_episode_seconds: truncation horizon [s] (enforced by ``TimeLimit``).
+        max_episode_seconds: truncation horizon [s]; the environment truncates itself after
+            ``max_episode_seconds / ctrl_dt`` control ticks (a whole number), and it is the
+            only horizon (the ids are registered without a ``TimeLimit``).
+        decimation: control ticks per environment step (the action is held for them).
     """
 
     eps_pos: float = 0.2
     eps_psi: float = 0.2
     r_pen: float = 1.0
     max_episode_seconds: float = 20.0
+    decimation: int = 1
 
     def __post_init__(self) -> None:
         require_positive("eps_pos", self.eps_pos)
         require_positive("eps_psi", self.eps_psi)
         require_positive("r_pen", self.r_pen)
         require_positive("max_episode_seconds", self.max_episode_seconds)
+        require_int("decimation", self.decimation, minimum=1)
+
+    def max_ticks(self, ctrl_dt: float) -> int:
+        """The horizon in control ticks; ValueError unless it is a whole number >= decimation."""
+        ticks = self.max_episode_seconds / ctrl_dt
+        n = int(round(ticks))
+        if abs(ticks - n) > 1e-6 or n < 1:
+            raise ValueError(
+                f"max_episode_seconds must be a whole number of control ticks "
+                f"(ctrl_dt = {ctrl_dt} s), got {self.max_episode_seconds!r}"
+            )
+        if self.decimation > n:
+            raise ValueError(
+                f"decimation must be <= the horizon of {n} control ticks "
+                f"(max_episode_seconds / ctrl_dt), got {self.decimation!r}"
+            )
+        return n
 
 
 @dataclass(frozen=True)
 class ScenarioConfig:
-    """Random scenario distribution (DESIGN §3 "Episodes").
+    """Which scenario an episode uses, and the distribution of random scenarios.
 
     Attributes:
-        num_obstacles: K.
+        name: ``"random"`` (sampled from the fields below at every reset) or the name of a
+            fixed scenario in ``raven_gym.envs.scenarios.NAMED_SCENARIOS`` (``"paper"``,
+            ``"gap"``, ``"slalom"``; checked by the environment).
+        num_obstacles: K. With random scenarios the environment checks at construction that
+            K obstacles fit the arena with these margins and the task's ``r_pen``.
         arena: (length_x, length_y) of the arena [m], centred at ``arena_center``.
         arena_center: arena centre (x, y) [m].
         start_goal_distance: (min, max) straight-line start-goal distance [m].
@@ -344,6 +404,7 @@ class ScenarioConfig:
         start_goal_margin: start and goal keep this distance from the arena border [m].
     """
 
+    name: str = "random"
     num_obstacles: int = 3
     arena: tuple[float, float] = (9.0, 6.0)
     arena_center: tuple[float, float] = (4.5, 0.0)
@@ -354,10 +415,13 @@ class ScenarioConfig:
     start_goal_margin: float = 0.3
 
     def __post_init__(self) -> None:
+        _str_field(self, "name")
         require_int("num_obstacles", self.num_obstacles, minimum=0)
-        for v in self.arena:
+        for v in _float_tuple(self, "arena", 2, "length_x, length_y"):
             require_positive("arena", v)
-        require_range("start_goal_distance", self.start_goal_distance)
+        _float_tuple(self, "arena_center", 2, "x, y")
+        distance = require_range("start_goal_distance", self.start_goal_distance)
+        object.__setattr__(self, "start_goal_distance", distance)
         if not 0.0 <= require_finite_scalar("blocked_fraction", self.blocked_fraction) <= 1.0:
             raise ValueError(f"blocked_fraction must be in [0, 1], got {self.blocked_fraction!r}")
         require_non_negative("min_obstacle_gap", self.min_obstacle_gap)
@@ -368,6 +432,67 @@ class ScenarioConfig:
             raise ValueError(
                 f"start_goal_distance {self.start_goal_distance} cannot fit in the arena "
                 f"{self.arena} with start_goal_margin {self.start_goal_margin}"
+            )
+
+
+@dataclass(frozen=True)
+class ObservationConfig:
+    """Observation layout options.
+
+    Attributes:
+        privileged_obs: ``True``: ``Dict(actor=Box(d), critic=Box(2d))`` (asymmetric
+            actor-critic); ``False``: the actor ``Box(d)`` alone.
+    """
+
+    privileged_obs: bool = True
+
+    def __post_init__(self) -> None:
+        require_bool("privileged_obs", self.privileged_obs)
+
+
+@dataclass(frozen=True)
+class RavenActionConfig:
+    """RavenMeta action map: a_i in [-1, 1] -> r_i = (a_i + 1)(r_max - r_min)/2 + r_min [m].
+
+    Attributes:
+        r_min: smallest planning radius [m] (> 0).
+        r_max: largest planning radius [m] (>= r_min).
+    """
+
+    r_min: float = 0.8
+    r_max: float = 1.5
+
+    def __post_init__(self) -> None:
+        lo = require_positive("r_min", self.r_min)
+        hi = require_finite_scalar("r_max", self.r_max)
+        if hi < lo:
+            raise ValueError(
+                f"r_min/r_max must satisfy 0 < r_min <= r_max, got ({self.r_min}, {self.r_max})"
+            )
+
+
+@dataclass(frozen=True)
+class DirectNavActionConfig:
+    """DirectNav action map: a in [-1, 1]^3 -> body-velocity command (vx, vy, wz).
+
+    Defaults are the cf-MPC's input bounds (``MpcConfig.u_min`` / ``u_max``), so both methods
+    command the robot within the same limits.
+
+    Attributes:
+        u_min: command at a_i = -1 per axis (<= 0) (m/s, m/s, rad/s).
+        u_max: command at a_i = +1 per axis (>= 0) (m/s, m/s, rad/s).
+    """
+
+    u_min: tuple[float, float, float] = MpcConfig.u_min
+    u_max: tuple[float, float, float] = MpcConfig.u_max
+
+    def __post_init__(self) -> None:
+        lo = _float_tuple(self, "u_min", 3, "vx, vy, wz")
+        hi = _float_tuple(self, "u_max", 3, "vx, vy, wz")
+        if any(v > 0.0 for v in lo) or any(v < 0.0 for v in hi):
+            raise ValueError(
+                f"u_min/u_max must satisfy u_min <= 0 <= u_max per axis, got u_min={lo}, "
+                f"u_max={hi}"
             )
 
 
@@ -416,17 +541,101 @@ def replace(cfg, **changes):
     return dataclasses.replace(cfg, **changes)
 
 
+C = TypeVar("C")
+
+
+def resolve_config(
+    cls: type[C],
+    given: C | dict[str, Any] | None,
+    arg_name: str,
+    shortcuts: dict[str, tuple[str, Any]] | None = None,
+) -> C:
+    """The config of one layer from a config argument and its flat shortcut arguments.
+
+    Args:
+        cls: the config dataclass.
+        given: ``None`` (defaults), an instance of ``cls``, or a dict of some of its fields.
+        arg_name: the user-facing name of ``given`` (``"mpc_config"``), used in messages.
+        shortcuts: ``field -> (flat argument name, value)``; a value of ``None`` means "not
+            given".
+
+    Rules: with ``given`` omitted, the shortcuts set their fields on the defaults. With
+    ``given`` passed, it is used as is, and a shortcut whose value differs from the config's
+    field raises ``ValueError`` naming both (``mpc_solver='osqp' contradicts
+    mpc_config.solver='daqp-native'``); an equal value is accepted. Validation errors name the
+    argument the user passed (``mpc_config.horizon must be ...``, ``mpc_solver must be ...``).
+    """
+    fields = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    if given is None:
+        cfg = None
+    elif isinstance(given, cls):
+        cfg = given
+    elif isinstance(given, dict):
+        unknown = sorted(str(k) for k in set(given) - fields)
+        if unknown:
+            raise ValueError(
+                f"{arg_name} has no field(s) {unknown}; {cls.__name__} fields are "
+                f"{sorted(fields)}"
+            )
+        try:
+            cfg = cls(**given)
+        except ValueError as exc:
+            raise _prefixed(exc, given, arg_name) from None
+    else:
+        raise ValueError(
+            f"{arg_name} must be a {cls.__name__}, a dict of its fields or None, got {given!r}"
+        )
+    flat = {f: nv for f, nv in (shortcuts or {}).items() if nv[1] is not None}
+    if cfg is None:
+        try:
+            return cls(**{f: v for f, (_, v) in flat.items()})
+        except ValueError as exc:
+            raise _prefixed(exc, {f: n for f, (n, _) in flat.items()}, None) from None
+    for f, (name, value) in flat.items():
+        try:
+            normalised = getattr(dataclasses.replace(cfg, **{f: value}), f)
+        except ValueError as exc:
+            raise renamed_error(exc, f, name) from None
+        if normalised != getattr(cfg, f):
+            raise ValueError(
+                f"{name}={value!r} contradicts {arg_name}.{f}={getattr(cfg, f)!r}; pass one of "
+                f"them (or the same value in both)"
+            )
+    return cfg
+
+
+def _prefixed(exc: ValueError, names: dict[str, Any], arg_name: str | None) -> ValueError:
+    """Re-word a validation error to name the user's argument.
+
+    ``arg_name`` given: fields are shown as ``arg_name.field``; otherwise ``names`` maps each
+    field to the flat argument that set it.
+    """
+    msg = str(exc)
+    for field in sorted(names, key=len, reverse=True):
+        if msg.startswith(field) and msg[len(field) : len(field) + 1] in (" ", "/", ":"):
+            user = f"{arg_name}.{field}" if arg_name is not None else names[field]
+            return renamed_error(exc, field, user)
+    return ValueError(f"{arg_name}: {msg}") if arg_name is not None else exc
+
+
 __all__ = [
-    "LOCOMOTION_BACKENDS",
+    "MAX_COORDINATE",
+    "MAX_POLYGON_SIDES",
     "PLANNER_SHAPES",
+    "RENDER_HEIGHT",
+    "RENDER_WIDTH",
     "DelayNoiseConfig",
+    "DirectNavActionConfig",
     "DirectNavRewardConfig",
     "LocomotionConfig",
     "MpcConfig",
+    "ObservationConfig",
     "PlannerConfig",
+    "RavenActionConfig",
     "RavenRewardConfig",
     "ReferenceConfig",
     "ScenarioConfig",
     "TaskConfig",
     "replace",
+    "resolve_config",
 ]

@@ -270,8 +270,10 @@ def test_interface_is_forwarded() -> None:
     wrapped.reset(np.array([1.0, -2.0, 0.5]), np.random.default_rng(0))
     wrapped.set_obstacles(np.array([[5.0, 5.0], [6.0, 6.0], [7.0, 7.0]]))
     wrapped.set_goal(np.array([3.0, 0.0, 0.0]))
+    # No attribute forwarding: backend internals are reached through .locomotion only.
     for name in ("config", "model", "data", "sim_dt", "num_obstacles"):
-        assert getattr(wrapped, name) is getattr(inner, name)
+        assert not hasattr(wrapped, name)
+        assert getattr(wrapped.locomotion, name) is getattr(inner, name)
     assert wrapped.ctrl_dt == inner.ctrl_dt
     assert wrapped.locomotion is inner
     np.testing.assert_allclose(wrapped.base_pose(), inner.base_pose())

@@ -46,7 +46,8 @@ def test_spaces(env_id: str, d: int) -> None:
     assert env.observation_space["critic"].shape == (2 * d,)
     assert env.observation_space["actor"].dtype == np.float32
     assert env.action_space.shape == (3,)
-    assert env.spec.max_episode_steps == 1000
+    assert env.spec.max_episode_steps is None  # the env owns its horizon
+    assert env.unwrapped.max_episode_steps == 1000
     plain = gym.make(env_id, privileged_obs=False)
     assert isinstance(plain.observation_space, gym.spaces.Box)
     assert plain.observation_space.shape == (d,)

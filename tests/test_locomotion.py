@@ -134,7 +134,7 @@ def test_gait_animation_moves_limbs_like_the_standalone_joints(loco: BaseLocomot
 
 
 def test_only_robot_obstacle_contacts_exist() -> None:
-    scene = build_scene(2, "base")
+    scene = build_scene(2, "planar")
     m = scene.model
     assert m.geom_contype[scene.ids.floor_geom] == 0 == m.geom_conaffinity[scene.ids.floor_geom]
     robot = set(scene.ids.robot_geoms.tolist())
@@ -149,9 +149,9 @@ def test_only_robot_obstacle_contacts_exist() -> None:
 
 
 def test_scene_is_compiled_once_and_copied() -> None:
-    a = build_scene(3, "base")
+    a = build_scene(3, "planar")
     misses = scene_cache_info().misses
-    b = build_scene(3, "base")
+    b = build_scene(3, "planar")
     assert scene_cache_info().misses == misses
     assert a.model is not b.model
     a.model.actuator_gainprm[0, 0] = 1.0
@@ -377,8 +377,10 @@ def test_returned_arrays_are_fresh(loco: BaseLocomotion) -> None:
         ("ctrl_dt", 0.015, "integer"),
         ("velocity_noise", (0.0, -0.1, 0.0), ">= 0"),
         ("obstacle_radius", 0.0, "> 0"),
-        ("backend", "legged", "one of"),
+        ("backend", "", "non-empty"),
         ("tau", (0.15, float("nan"), 0.15), "finite"),
+        ("tau", (0.15, "0.15", 0.15), "finite"),
+        ("obstacle_radius", "0.5", "finite"),
     ],
 )
 def test_bad_config_raises(field: str, value: object, allowed: str) -> None:
@@ -388,6 +390,13 @@ def test_bad_config_raises(field: str, value: object, allowed: str) -> None:
     assert field in msg and allowed in msg
     shown = value if np.ndim(value) == 0 else [v for v in value if v not in (0.15, 1.0e4, 600.0)]
     assert any(repr(v) in msg or str(v) in msg for v in np.atleast_1d(shown))
+
+
+def test_backend_is_checked_against_the_registry_only() -> None:
+    # The config accepts any name (the registry may grow later); make_locomotion checks it.
+    cfg = LocomotionConfig(backend="legged")
+    with pytest.raises(ValueError, match=r"registered locomotion backends.*'legged'"):
+        make_locomotion(cfg, 3)
 
 
 def test_unknown_backend_raises_in_make_locomotion() -> None:
@@ -425,7 +434,7 @@ def test_bad_reset_arguments_raise(loco: BaseLocomotion) -> None:
         loco.reset(np.zeros(3), 0)  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="num_obstacles"):
         build_scene(-1)
-    with pytest.raises(ValueError, match="backend"):
+    with pytest.raises(ValueError, match="mount"):
         build_scene(1, "wheels")
 
 

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import raven_gym.robot as robot
-from raven_gym.robot import T1_XML
+from raven_gym.robot import T1_XML, legged
 from raven_gym.robot import constants as c
 from raven_gym.robot.scene import build_scene
 
@@ -136,7 +136,8 @@ def test_inertials_are_the_published_principal_moments(model: mujoco.MjModel) ->
 def test_joint_names_order_axes_ranges_and_force_limits(model: mujoco.MjModel) -> None:
     names = tuple(model.joint(j).name for j in range(1, model.njnt))
     assert names == tuple(j[0] for j in JOINTS) == c.JOINT_NAMES
-    assert c.LEG_JOINT_NAMES == names[11:]
+    assert legged.LEG_JOINT_NAMES == names[11:]
+    assert legged.LEG_JOINT_NAMES == c.JOINT_NAMES[legged.LEG_JOINT_SLICE]
     for j, (name, axis, rng, force) in enumerate(JOINTS, start=1):
         jnt = model.joint(j)
         assert jnt.type[0] == mujoco.mjtJoint.mjJNT_HINGE, name
@@ -215,7 +216,7 @@ def test_collision_primitives_never_self_collide_and_feet_touch_floor(
     mujoco.mj_forward(model, data)
     assert data.ncon == 0  # no self-collision, no floor in the standalone model
     # The legged scene adds a colliding floor: in the home key the feet are 0.85 mm into it.
-    scene = build_scene(0, "legged")
+    scene = build_scene(0, "free")
     m = scene.model
     d = mujoco.MjData(m)
     mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)

@@ -1,13 +1,13 @@
 """Shared core of the RAVEN navigation environments.
 
-:class:`NavigationEnv` owns everything the two environments have in common (DESIGN §1): the
-MuJoCo scene and locomotion backend, the command delay and the state estimate (noise, delay),
-scenario sampling, success/fall detection, the per-episode metrics and the observation layout.
-Subclasses only define how an action becomes a velocity command and their reward table:
+:class:`NavigationEnv` owns everything the two environments have in common: the MuJoCo scene
+and locomotion backend, the command delay and the state estimate (noise, delay), scenario
+sampling, success/fall detection, the per-episode metrics, the horizon and the observation
+layout. Subclasses only define how an action becomes a velocity command and their reward table:
 
-* :class:`raven_gym.envs.raven_meta.RavenMetaEnv` — action = per-obstacle planning radii; the
+* :class:`raven_gym.envs.raven_meta.RavenMetaEnv` -- action = per-obstacle planning radii; the
   DAVG planner + cf-MPC produce the command.
-* :class:`raven_gym.envs.direct_nav.DirectNavEnv` — action = the velocity command itself.
+* :class:`raven_gym.envs.direct_nav.DirectNavEnv` -- action = the velocity command itself.
 
 One control tick (ctrl_dt = 0.02 s, 50 Hz):
 
@@ -17,34 +17,98 @@ One control tick (ctrl_dt = 0.02 s, 50 Hz):
 The estimate of the latest tick is both what the actor observes and what the MPC uses at the
 next tick, so both see exactly the same noisy/delayed state. Rewards, success, fall and
 metrics use the true state.
+
+Configuration: every default lives in the dataclasses of :mod:`raven_gym.config`; the flat
+keyword arguments are shortcuts for single fields (default ``None`` = the config's value), and a
+shortcut that contradicts an explicitly passed config raises ``ValueError`` naming both
+(:func:`raven_gym.config.resolve_config`).
 """
 
 from __future__ import annotations
 
 import math
+import os
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
 from raven_gym._angles import wrap_scalar
-from raven_gym._validation import require_choice, require_int, require_positive
+from raven_gym._validation import renamed_error, require_choice, require_int
 from raven_gym.config import (
-    LOCOMOTION_BACKENDS,
+    RENDER_HEIGHT,
+    RENDER_WIDTH,
     DelayNoiseConfig,
     LocomotionConfig,
+    ObservationConfig,
     ScenarioConfig,
     TaskConfig,
-    replace,
+    resolve_config,
 )
 from raven_gym.envs.delay_noise import CommandDelay, make_estimator
 from raven_gym.envs.observations import nav_features, nav_obs_dim
 from raven_gym.envs.rewards import StepAccumulator
-from raven_gym.envs.scenarios import NAMED_SCENARIOS, Scenario, named_scenario, sample_scenario
+from raven_gym.envs.scenarios import (
+    NAMED_SCENARIOS,
+    Scenario,
+    check_random_scenarios,
+    named_scenario,
+    sample_scenario,
+)
 from raven_gym.metrics import EpisodeMetrics, MetricsTracker
-from raven_gym.robot.locomotion import Locomotion, make_locomotion
+from raven_gym.robot.locomotion import Locomotion, make_locomotion, require_backend
 
 _SEED_HIGH = 2**63 - 1
+
+#: The arguments shared by both environments, as rows of their docstring tables.
+COMMON_ARGUMENTS = """\
+    =========================  ==========================================================
+    argument (default)         meaning
+    =========================  ==========================================================
+    ``num_obstacles`` (3)      K; ``scenario_config.num_obstacles``. With random
+                               scenarios at most the count that fits the arena with its
+                               margins (9 at the defaults; checked at construction).
+    ``scenario`` ("random")    ``"random"`` or a named scenario (``"paper"``, ``"gap"``,
+                               ``"slalom"``); ``scenario_config.name``.
+    ``delay`` ((0, 0.08))      command delay [s], fixed or a ``(low, high)`` range sampled
+                               per episode, <= ``max_episode_seconds``;
+                               ``delay_noise_config.command_delay``.
+    ``state_delay`` (0)        state-estimate delay [s], same form and limit;
+                               ``delay_noise_config.state_delay``.
+    ``sigma_pos`` (0.02)       std of robot position noise [m]; ``delay_noise_config``.
+    ``sigma_psi`` (0.02)       std of robot heading noise [rad]; ``delay_noise_config``.
+    ``sigma_obs`` (0.02)       std of obstacle position noise [m]; ``delay_noise_config``.
+    ``locomotion`` ("base")    locomotion backend, any name registered with
+                               ``raven_gym.robot.register_locomotion``;
+                               ``locomotion_config.backend``.
+    ``obstacle_radius`` (0.5)  physical cylinder radius [m], < ``r_pen``;
+                               ``locomotion_config.obstacle_radius``.
+    ``r_pen`` (1.0)            keep-out radius [m]; ``task_config.r_pen``.
+    ``eps_pos`` (0.2)          success position tolerance [m]; ``task_config``.
+    ``eps_psi`` (0.2)          success heading tolerance [rad]; ``task_config``.
+    ``max_episode_seconds``    horizon [s] (20 s = 1000 ticks), a whole number of ticks;
+    (20.0)                     the env truncates itself (no ``TimeLimit``);
+                               ``task_config.max_episode_seconds``.
+    ``decimation`` (1)         control ticks per env step, <= the horizon in ticks; the
+                               last step of an episode stops at the horizon;
+                               ``task_config.decimation``.
+    ``privileged_obs`` (True)  ``Dict(actor, critic)`` observation, else the actor Box;
+                               ``observation_config.privileged_obs``.
+    ``locomotion_config``      :class:`~raven_gym.config.LocomotionConfig` or dict (rates,
+                               lag, slew, servo gains, sway, velocity noise, obstacles).
+    ``scenario_config``        :class:`~raven_gym.config.ScenarioConfig` or dict (arena,
+                               distances, margins of random scenarios).
+    ``task_config``            :class:`~raven_gym.config.TaskConfig` or dict.
+    ``delay_noise_config``     :class:`~raven_gym.config.DelayNoiseConfig` or dict.
+    ``observation_config``     :class:`~raven_gym.config.ObservationConfig` or dict.
+    ``render_mode`` (None)     ``None`` or ``"rgb_array"`` (headless: ``MUJOCO_GL=egl``).
+    ``render_width`` (640)     image width [px], ``render_height`` (480) its height.
+    =========================  ==========================================================
+
+    A flat argument left at ``None`` takes the config's value; one that contradicts an
+    explicitly passed config object raises ``ValueError`` naming both. Config objects may be
+    given as dicts of their fields. Errors name the argument passed (``mpc_config.horizon``).
+"""
 
 
 class NavigationEnv(gym.Env):
@@ -61,76 +125,154 @@ class NavigationEnv(gym.Env):
     def __init__(
         self,
         *,
-        num_obstacles: int = 3,
-        delay: float | tuple[float, float] = (0.0, 0.08),
-        state_delay: float | tuple[float, float] = 0.0,
-        sigma_pos: float = 0.02,
-        sigma_psi: float = 0.02,
-        sigma_obs: float = 0.02,
-        locomotion: str = "base",
-        privileged_obs: bool = True,
-        max_episode_seconds: float = 20.0,
-        decimation: int = 1,
-        scenario: str = "random",
-        obstacle_radius: float = 0.5,
-        r_pen: float = 1.0,
-        eps_pos: float = 0.2,
-        eps_psi: float = 0.2,
-        locomotion_config: LocomotionConfig | None = None,
-        scenario_config: ScenarioConfig | None = None,
+        num_obstacles: int | None = None,
+        delay: float | tuple[float, float] | None = None,
+        state_delay: float | tuple[float, float] | None = None,
+        sigma_pos: float | None = None,
+        sigma_psi: float | None = None,
+        sigma_obs: float | None = None,
+        locomotion: str | None = None,
+        privileged_obs: bool | None = None,
+        max_episode_seconds: float | None = None,
+        decimation: int | None = None,
+        scenario: str | None = None,
+        obstacle_radius: float | None = None,
+        r_pen: float | None = None,
+        eps_pos: float | None = None,
+        eps_psi: float | None = None,
+        locomotion_config: LocomotionConfig | dict | None = None,
+        scenario_config: ScenarioConfig | dict | None = None,
+        task_config: TaskConfig | dict | None = None,
+        delay_noise_config: DelayNoiseConfig | dict | None = None,
+        observation_config: ObservationConfig | dict | None = None,
         render_mode: str | None = None,
-        render_width: int = 640,
-        render_height: int = 480,
+        render_width: int | None = None,
+        render_height: int | None = None,
     ) -> None:
         super().__init__()
-        k = require_int("num_obstacles", num_obstacles, minimum=0)
+        # -- configs: flat shortcuts over the dataclasses ----------------------------------
+        self.task = resolve_config(
+            TaskConfig,
+            task_config,
+            "task_config",
+            {
+                "eps_pos": ("eps_pos", eps_pos),
+                "eps_psi": ("eps_psi", eps_psi),
+                "r_pen": ("r_pen", r_pen),
+                "max_episode_seconds": ("max_episode_seconds", max_episode_seconds),
+                "decimation": ("decimation", decimation),
+            },
+        )
+        self.scenario_config = resolve_config(
+            ScenarioConfig,
+            scenario_config,
+            "scenario_config",
+            {"num_obstacles": ("num_obstacles", num_obstacles), "name": ("scenario", scenario)},
+        )
+        self.locomotion_config = resolve_config(
+            LocomotionConfig,
+            locomotion_config,
+            "locomotion_config",
+            {
+                "backend": ("locomotion", locomotion),
+                "obstacle_radius": ("obstacle_radius", obstacle_radius),
+            },
+        )
+        self.delay_noise = resolve_config(
+            DelayNoiseConfig,
+            delay_noise_config,
+            "delay_noise_config",
+            {
+                "command_delay": ("delay", delay),
+                "state_delay": ("state_delay", state_delay),
+                "sigma_pos": ("sigma_pos", sigma_pos),
+                "sigma_psi": ("sigma_psi", sigma_psi),
+                "sigma_obs": ("sigma_obs", sigma_obs),
+            },
+        )
+        self.observation_config = resolve_config(
+            ObservationConfig,
+            observation_config,
+            "observation_config",
+            {"privileged_obs": ("privileged_obs", privileged_obs)},
+        )
+
+        # -- cross-config checks (each names the argument the user passed) -----------------
+        def arg(flat_value: Any, flat: str, config_given: Any, field: str) -> str:
+            return flat if flat_value is not None or config_given is None else field
+
+        task, sc, loco = self.task, self.scenario_config, self.locomotion_config
+        k = sc.num_obstacles
         self.num_obstacles = k
-        self.decimation = require_int("decimation", decimation, minimum=1)
-        if not isinstance(privileged_obs, bool):
-            raise ValueError(f"privileged_obs must be True or False, got {privileged_obs!r}")
-        self.privileged_obs = privileged_obs
+        require_backend(
+            arg(locomotion, "locomotion", locomotion_config, "locomotion_config.backend"),
+            loco.backend,
+        )
+        self.ctrl_dt = loco.ctrl_dt
+        try:
+            self._max_ticks = task.max_ticks(self.ctrl_dt)
+        except ValueError as exc:
+            field = "decimation" if str(exc).startswith("decimation") else "max_episode_seconds"
+            flat_value = decimation if field == "decimation" else max_episode_seconds
+            raise renamed_error(
+                exc, field, arg(flat_value, field, task_config, f"task_config.{field}")
+            ) from None
+        self.decimation = task.decimation
+        self.dt = self.ctrl_dt * self.decimation  # seconds per env step
+        if loco.obstacle_radius >= task.r_pen:
+            name = arg(
+                obstacle_radius, "obstacle_radius", locomotion_config,
+                "locomotion_config.obstacle_radius",
+            )
+            raise ValueError(
+                f"{name} must be < r_pen = {task.r_pen} m (the keep-out circle must contain the "
+                f"physical obstacle, or episodes start inside a cylinder), got "
+                f"{loco.obstacle_radius!r}"
+            )
+        horizon = task.max_episode_seconds
+        for field, flat, flat_value in (
+            ("command_delay", "delay", delay),
+            ("state_delay", "state_delay", state_delay),
+        ):
+            value = getattr(self.delay_noise, field)
+            high = value[1] if isinstance(value, tuple) else value
+            if high > horizon:
+                name = arg(flat_value, flat, delay_noise_config, f"delay_noise_config.{field}")
+                raise ValueError(
+                    f"{name} must be <= max_episode_seconds = {horizon} s (a longer delay is "
+                    f"never seen within an episode and its buffer grows with it), got {value!r}"
+                )
+        if sc.name != "random":
+            require_choice(
+                arg(scenario, "scenario", scenario_config, "scenario_config.name"),
+                sc.name,
+                ("random", *NAMED_SCENARIOS),
+            )
+            named_scenario(sc.name, k)  # validates the obstacle count now, not at reset
+        else:
+            check_random_scenarios(
+                sc, task, arg(num_obstacles, "num_obstacles", scenario_config,
+                              "scenario_config.num_obstacles")
+            )
+        self.scenario_name = sc.name
+        self.privileged_obs = self.observation_config.privileged_obs
+
         if render_mode not in (None, "rgb_array"):
             raise ValueError(
                 f"render_mode must be None or 'rgb_array' (for recordings use "
                 f"raven_gym.viz / eval.py --render rerun), got {render_mode!r}"
             )
         self.render_mode = render_mode
-        self.render_width = require_int("render_width", render_width, minimum=16)
-        self.render_height = require_int("render_height", render_height, minimum=16)
+        self.render_width = require_int(
+            "render_width", RENDER_WIDTH if render_width is None else render_width, minimum=16
+        )
+        self.render_height = require_int(
+            "render_height", RENDER_HEIGHT if render_height is None else render_height, minimum=16
+        )
         self._renderer = None
 
-        self.task = TaskConfig(
-            eps_pos=eps_pos, eps_psi=eps_psi, r_pen=r_pen, max_episode_seconds=max_episode_seconds
-        )
-        if scenario_config is None:
-            scenario_config = ScenarioConfig(num_obstacles=k)
-        elif scenario_config.num_obstacles != k:
-            scenario_config = replace(scenario_config, num_obstacles=k)
-        self.scenario_config = scenario_config
-        if scenario != "random":
-            require_choice("scenario", scenario, ("random", *NAMED_SCENARIOS))
-            named_scenario(scenario, k)  # validates the obstacle count now, not at reset
-        self.scenario_name = scenario
-
-        if locomotion_config is None:
-            require_choice("locomotion", locomotion, LOCOMOTION_BACKENDS)
-            locomotion_config = LocomotionConfig(
-                backend=locomotion,
-                obstacle_radius=require_positive("obstacle_radius", obstacle_radius),
-            )
-        self.locomotion_config = locomotion_config
-        self.delay_noise = DelayNoiseConfig(
-            command_delay=delay,
-            state_delay=state_delay,
-            sigma_pos=sigma_pos,
-            sigma_psi=sigma_psi,
-            sigma_obs=sigma_obs,
-        )
-        self.ctrl_dt = locomotion_config.ctrl_dt
-        self.dt = self.ctrl_dt * self.decimation  # seconds per env step
-        self._max_ticks = int(round(max_episode_seconds / self.ctrl_dt))
-
-        self.robot: Locomotion = make_locomotion(locomotion_config, k)
+        # -- layers ----------------------------------------------------------------------
+        self.robot: Locomotion = make_locomotion(loco, k)
         self.locomotion: CommandDelay = CommandDelay(
             self.robot, self.delay_noise.command_delay, self.ctrl_dt
         )
@@ -140,7 +282,7 @@ class NavigationEnv(gym.Env):
         d = nav_obs_dim(k, self._meta_obs)
         self.obs_dim = d
         actor = gym.spaces.Box(-np.inf, np.inf, shape=(d,), dtype=np.float32)
-        if privileged_obs:
+        if self.privileged_obs:
             critic = gym.spaces.Box(-np.inf, np.inf, shape=(2 * d,), dtype=np.float32)
             self.observation_space = gym.spaces.Dict({"actor": actor, "critic": critic})
         else:
@@ -160,6 +302,25 @@ class NavigationEnv(gym.Env):
         self._fell = False
         self._success = False
         self._episode_metrics: EpisodeMetrics | None = None
+        self._spec_checked = False
+
+    @property
+    def max_episode_steps(self) -> int:
+        """The horizon in environment steps: ceil(horizon ticks / decimation)."""
+        return -(-self._max_ticks // self.decimation)
+
+    @property
+    def max_episode_ticks(self) -> int:
+        """The horizon in control ticks (``max_episode_seconds / ctrl_dt``)."""
+        return self._max_ticks
+
+    def __reduce_ex__(self, protocol):  # copy.copy, copy.deepcopy and pickle all use it
+        raise TypeError(
+            f"{type(self).__name__} cannot be copied or pickled: it holds MuJoCo buffers (and "
+            f"RavenMeta a compiled QP solver) that a copy would not share correctly. Make a "
+            f"new env with gymnasium.make(env.spec.id, **env.spec.kwargs) and reset it with "
+            f"the same seed to get the same episode."
+        )
 
     # ------------------------------------------------------------------ subclass hooks
     def _decode_action(self, action: np.ndarray) -> None:
@@ -196,13 +357,9 @@ class NavigationEnv(gym.Env):
                     "reset options 'start', 'goal' and 'obstacles' must be given together, "
                     f"got only {sorted(custom)}"
                 )
-            sc = Scenario.from_values(opts["start"], opts["goal"], opts["obstacles"])
-            if sc.num_obstacles != self.num_obstacles:
-                raise ValueError(
-                    f"obstacles must have {self.num_obstacles} rows (num_obstacles), "
-                    f"got {sc.num_obstacles}"
-                )
-            return sc
+            return Scenario.from_values(
+                opts["start"], opts["goal"], opts["obstacles"], num_obstacles=self.num_obstacles
+            )
         name = opts.get("scenario", self.scenario_name)
         if name == "random":
             return sample_scenario(self.np_random, self.scenario_config, self.task)
@@ -215,6 +372,8 @@ class NavigationEnv(gym.Env):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[Any, dict[str, Any]]:
         super().reset(seed=seed)
+        if not self._spec_checked:
+            self._check_spec()
         sc = self._choose_scenario(options)
         self.scenario = sc
         # Independent child streams, drawn in a fixed order so that every method sees the same
@@ -260,7 +419,8 @@ class NavigationEnv(gym.Env):
         self._acc.clear()
         self._prev_command = self._command
         terminated = False
-        for _ in range(self.decimation):
+        # The last step of an episode stops at the horizon (decimation need not divide it).
+        for _ in range(min(self.decimation, self._max_ticks - self._ticks)):
             command = self._tick_command()
             self._command = command
             self.locomotion.set_command(command)
@@ -290,6 +450,18 @@ class NavigationEnv(gym.Env):
         return self._observation(), reward, terminated, truncated, info
 
     # ------------------------------------------------------------------ helpers
+    def _check_spec(self) -> None:
+        """The env owns its horizon: refuse a registered/passed TimeLimit that disagrees."""
+        self._spec_checked = True
+        limit = getattr(self.spec, "max_episode_steps", None)
+        if limit is not None and limit != self.max_episode_steps:
+            raise ValueError(
+                f"max_episode_steps={limit} disagrees with the env's own horizon of "
+                f"{self.max_episode_steps} steps (max_episode_seconds="
+                f"{self.task.max_episode_seconds} s, decimation={self.decimation}); the env "
+                f"truncates itself, so set max_episode_seconds instead of max_episode_steps"
+            )
+
     def _measure(self) -> None:
         est = self.estimator.measure(self._pose, self.scenario.centers)
         self._estimate_pose = est.pose
@@ -334,6 +506,7 @@ class NavigationEnv(gym.Env):
             "time": self._ticks * self.ctrl_dt,
             "command_delay_ticks": int(self.locomotion.delay_ticks),
             "scenario": self.scenario.name,
+            "physics_warnings": self.robot.physics_warnings(),
         }
         info.update(self._method_info())
         if self._episode_metrics is not None:
@@ -343,8 +516,12 @@ class NavigationEnv(gym.Env):
     # ------------------------------------------------------------------ rendering
     def render(self) -> np.ndarray | None:
         """``render_mode="rgb_array"``: an (H, W, 3) uint8 image from a camera that follows the
-        robot from behind and above. Headless machines need ``MUJOCO_GL=egl`` (or ``osmesa``)
-        set before MuJoCo is imported."""
+        robot from behind and above.
+
+        Rendering needs an OpenGL context. Importing ``raven_gym`` on Linux without a display
+        sets ``MUJOCO_GL=egl`` unless it is already set (before MuJoCo is imported); if no
+        context can be made, a ``RuntimeError`` says what to set (``MUJOCO_GL=egl`` or
+        ``osmesa``, before the first ``import mujoco``)."""
         if self.render_mode != "rgb_array":
             return None
         import mujoco
@@ -353,9 +530,17 @@ class NavigationEnv(gym.Env):
             vis = self.robot.model.vis.global_
             vis.offwidth = max(vis.offwidth, self.render_width)
             vis.offheight = max(vis.offheight, self.render_height)
-            self._renderer = mujoco.Renderer(
-                self.robot.model, height=self.render_height, width=self.render_width
-            )
+            try:
+                self._renderer = mujoco.Renderer(
+                    self.robot.model, height=self.render_height, width=self.render_width
+                )
+            except Exception as exc:  # GL start-up fails in backend-specific ways
+                raise RuntimeError(
+                    f"could not create an OpenGL context for render() (MUJOCO_GL="
+                    f"{os.environ.get('MUJOCO_GL', '<unset>')!r}): {exc}. On a machine "
+                    f"without a display set MUJOCO_GL=egl (GPU/EGL) or MUJOCO_GL=osmesa "
+                    f"(software) in the environment before mujoco is first imported"
+                ) from exc
             self._camera = mujoco.MjvCamera()
             self._camera.type = mujoco.mjtCamera.mjCAMERA_FREE
             self._camera.distance = 5.0
@@ -391,20 +576,4 @@ class NavigationEnv(gym.Env):
         return self.scenario.centers.copy()
 
 
-def as_config(cls, value, name: str):
-    """Accept a config instance, a dict of its fields, or None (defaults)."""
-    if value is None:
-        return cls()
-    if isinstance(value, cls):
-        return value
-    if isinstance(value, dict):
-        try:
-            return cls(**value)
-        except TypeError as exc:
-            raise ValueError(f"{name}: {exc}") from None
-    raise ValueError(
-        f"{name} must be a {cls.__name__}, a dict of its fields or None, got {value!r}"
-    )
-
-
-__all__ = ["NavigationEnv", "as_config"]
+__all__ = ["COMMON_ARGUMENTS", "NavigationEnv"]

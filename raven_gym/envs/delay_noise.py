@@ -1,7 +1,7 @@
-"""Delay and noise between the layers (DESIGN.md §1, §3 "Delay and noise").
+"""Delay and noise between the layers: the command delay and the state estimate.
 
 Two places in the loop carry the imperfections of a real robot, and both are composed here as
-wrappers with one effect each, identical for every method (MPC, RL, RAVEN):
+layers with one effect each, identical for every method (MPC, RL, RAVEN):
 
 * **Command path** — :class:`CommandDelay` wraps a locomotion object (the ``Locomotion``
   interface of ``raven_gym.robot.locomotion``) and delays the body-velocity command
@@ -22,7 +22,7 @@ i.e. the nearest whole tick, ties rounded up (towards the longer delay). Roundin
 exactly 29. The tolerance makes ties consistent despite float error: ``0.03 / 0.02``
 (= 1.4999999999999998) gives 2 like ``0.05 / 0.02`` (= 2.5000000000000004) gives 3.
 
-Randomness and determinism. Every stochastic wrapper draws from the ``np.random.Generator``
+Randomness and determinism. Every stochastic layer draws from the ``np.random.Generator``
 passed to its ``reset`` (the environment derives it from ``self.np_random``) and consumes a
 *fixed* amount of it: one uniform per delay at ``reset`` (even when the delay is fixed) and
 exactly ``3 + 2K`` standard normals per :meth:`StateNoise.measure` call (even when a sigma is
@@ -200,10 +200,10 @@ class CommandDelay(_DelayInfo):
     held is delayed like one that is re-sent every tick. ``d = 0`` passes the command through
     in the same tick.
 
-    Every other attribute of the ``Locomotion`` interface (``config``, ``model``, ``data``,
-    ``sim_dt``, ``num_obstacles``, ``set_obstacles``, ``set_goal``, ``base_pose``,
-    ``base_velocity``, ``time``, ``fallen``, ``obstacle_contact``, ...) is forwarded to the
-    inner locomotion.
+    The rest of the ``Locomotion`` interface that the environments use is passed through
+    explicitly: :meth:`set_obstacles`, :meth:`set_goal`, :meth:`base_pose`,
+    :meth:`base_velocity`, :attr:`time`, :attr:`fallen`, :attr:`obstacle_contact`. Anything
+    else (``model``, ``data``, backend extras) is reached through :attr:`locomotion`.
 
     Args:
         locomotion: the inner locomotion object.
@@ -290,11 +290,38 @@ class CommandDelay(_DelayInfo):
         self._inner.set_command(out.copy())
         self._inner.step()
 
-    def __getattr__(self, name: str) -> Any:
-        # Only called for attributes not found on the wrapper: forward to the inner object.
-        if name.startswith("__") or name == "_inner":
-            raise AttributeError(name)
-        return getattr(self._inner, name)
+    # -- pass-through of the rest of the interface ---------------------------------------
+
+    def set_obstacles(self, centers: np.ndarray) -> None:
+        """Inner ``set_obstacles``: obstacle centres (K, 2) world [m]."""
+        self._inner.set_obstacles(centers)
+
+    def set_goal(self, pose: np.ndarray) -> None:
+        """Inner ``set_goal``: goal pose (3,) (x [m], y [m], psi [rad])."""
+        self._inner.set_goal(pose)
+
+    def base_pose(self) -> np.ndarray:
+        """Inner ``base_pose()``: (3,) x [m], y [m], psi [rad] (fresh array)."""
+        return self._inner.base_pose()
+
+    def base_velocity(self) -> np.ndarray:
+        """Inner ``base_velocity()``: (3,) body-frame vx, vy, wz (fresh array)."""
+        return self._inner.base_velocity()
+
+    @property
+    def time(self) -> float:
+        """Inner simulation time since reset [s]."""
+        return self._inner.time
+
+    @property
+    def fallen(self) -> bool:
+        """Inner fall latch."""
+        return self._inner.fallen
+
+    @property
+    def obstacle_contact(self) -> bool:
+        """Inner robot-obstacle contact after the last tick."""
+        return self._inner.obstacle_contact
 
     def __repr__(self) -> str:
         return (

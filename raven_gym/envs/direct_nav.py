@@ -8,12 +8,9 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from raven_gym._validation import require_array
-from raven_gym.config import DirectNavRewardConfig, MpcConfig
-from raven_gym.envs.core import NavigationEnv, as_config
+from raven_gym.config import DirectNavActionConfig, DirectNavRewardConfig, resolve_config
+from raven_gym.envs.core import COMMON_ARGUMENTS, NavigationEnv
 from raven_gym.envs.rewards import direct_nav_reward
-
-_DEFAULT_LIMITS = MpcConfig()
 
 
 def command_from_action(
@@ -53,10 +50,28 @@ class DirectNavEnv(NavigationEnv):
     fall −50000; each weighted term in ``info["reward_<name>"]``.
 
     ## Starting State / Episode End
-    As ``RavenMeta-v0``.
+    As ``RavenMeta-v0``: random or named scenario; terminates on success or fall; the env
+    truncates itself after ``max_episode_seconds`` (no ``TimeLimit``), and the last step
+    carries ``info["episode_metrics"]``. Copying or pickling raises ``TypeError``.
 
     ## Version History
     v0: initial release (``base`` locomotion backend).
+
+    ## Arguments
+    Keyword arguments of ``gymnasium.make("DirectNav-v0", ...)``:
+
+    =========================  ==========================================================
+    argument (default)         meaning
+    =========================  ==========================================================
+    ``u_min``                  command at a = -1 per axis (<= 0), (vx, vy, wz);
+    ((-0.5, -0.5, -1.0))       ``action_config.u_min`` (default: ``MpcConfig.u_min``).
+    ``u_max`` ((1, 0.5, 1))    command at a = +1 per axis (>= 0); ``action_config.u_max``.
+    ``action_config``          :class:`~raven_gym.config.DirectNavActionConfig` or dict.
+    ``reward_weights``         :class:`~raven_gym.config.DirectNavRewardConfig` or dict.
+    =========================  ==========================================================
+
+    Shared with ``RavenMeta-v0``:
+
     """
 
     _meta_obs = False
@@ -64,22 +79,30 @@ class DirectNavEnv(NavigationEnv):
     def __init__(
         self,
         *,
-        u_min: tuple[float, float, float] = _DEFAULT_LIMITS.u_min,
-        u_max: tuple[float, float, float] = _DEFAULT_LIMITS.u_max,
+        u_min: tuple[float, float, float] | None = None,
+        u_max: tuple[float, float, float] | None = None,
+        action_config: DirectNavActionConfig | dict | None = None,
         reward_weights: DirectNavRewardConfig | dict | None = None,
         **kwargs: Any,
     ) -> None:
+        if u_min is not None and not isinstance(u_min, tuple):
+            u_min = tuple(u_min) if isinstance(u_min, (list, np.ndarray)) else u_min
+        if u_max is not None and not isinstance(u_max, tuple):
+            u_max = tuple(u_max) if isinstance(u_max, (list, np.ndarray)) else u_max
+        self.action_config = resolve_config(
+            DirectNavActionConfig,
+            action_config,
+            "action_config",
+            {"u_min": ("u_min", u_min), "u_max": ("u_max", u_max)},
+        )
+        self.reward_weights = resolve_config(
+            DirectNavRewardConfig, reward_weights, "reward_weights"
+        )
         super().__init__(**kwargs)
-        self.u_min = require_array("u_min", u_min, (3,))
-        self.u_max = require_array("u_max", u_max, (3,))
-        if np.any(self.u_min > 0.0) or np.any(self.u_max < 0.0):
-            raise ValueError(
-                f"u_min must be <= 0 and u_max >= 0 per axis, got u_min={tuple(u_min)}, "
-                f"u_max={tuple(u_max)}"
-            )
-        self._u_min_list = self.u_min.tolist()
-        self._u_max_list = self.u_max.tolist()
-        self.reward_weights = as_config(DirectNavRewardConfig, reward_weights, "reward_weights")
+        self.u_min = np.array(self.action_config.u_min)
+        self.u_max = np.array(self.action_config.u_max)
+        self._u_min_list = list(self.action_config.u_min)
+        self._u_max_list = list(self.action_config.u_max)
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
         self._pending = np.zeros(3)
 
@@ -104,3 +127,6 @@ class DirectNavEnv(NavigationEnv):
             self._success,
             self._fell,
         )
+
+
+DirectNavEnv.__doc__ = (DirectNavEnv.__doc__ or "") + COMMON_ARGUMENTS

@@ -7,16 +7,15 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from raven_gym._validation import require_choice, require_finite_scalar, require_int
 from raven_gym.config import (
-    PLANNER_SHAPES,
     MpcConfig,
     PlannerConfig,
+    RavenActionConfig,
     RavenRewardConfig,
     ReferenceConfig,
-    replace,
+    resolve_config,
 )
-from raven_gym.envs.core import NavigationEnv, as_config
+from raven_gym.envs.core import COMMON_ARGUMENTS, NavigationEnv
 from raven_gym.envs.rewards import raven_reward
 from raven_gym.planning.controller import DavgCfMpcController
 from raven_gym.planning.mpc import CfMpc
@@ -24,7 +23,7 @@ from raven_gym.planning.visibility_graph import VisibilityGraphPlanner
 
 
 def radii_from_action(action: np.ndarray, r_min: float, r_max: float) -> np.ndarray:
-    """r_i = 1/2 (a_i + 1)(r_max - r_min) + r_min (paper §III-B "Action Space")."""
+    """r_i = 1/2 (a_i + 1)(r_max - r_min) + r_min (the paper's meta-policy action space)."""
     return 0.5 * (np.asarray(action, dtype=np.float64) + 1.0) * (r_max - r_min) + r_min
 
 
@@ -63,13 +62,42 @@ class RavenMetaEnv(NavigationEnv):
     Random scenario (``ScenarioConfig``) or a named one (``scenario="paper"``, or
     ``reset(options={"scenario": "paper"})``, or explicit ``start``/``goal``/``obstacles``).
     Terminates on success (||p − g|| < 0.2 m and |ψ − ψ_g| < 0.2 rad) or fall (robot–obstacle
-    contact); truncates after ``max_episode_seconds`` (20 s = 1000 steps).
+    contact); truncates after ``max_episode_seconds`` (20 s = 1000 steps). The env owns the
+    horizon (registered without a ``TimeLimit``), so the last step always carries
+    ``info["episode_metrics"]``. ``info["physics_warnings"]`` lists MuJoCo instability warnings
+    (empty normally).
 
-    ## Arguments
-    See the README table; all are keyword arguments of ``gymnasium.make("RavenMeta-v0", ...)``.
+    Copying or pickling the env raises ``TypeError`` (MuJoCo buffers, compiled QP solver); make
+    a new one with ``gymnasium.make(env.spec.id, **env.spec.kwargs)`` and the same seed.
 
     ## Version History
     v0: initial release (``base`` locomotion backend).
+
+    ## Arguments
+    Keyword arguments of ``gymnasium.make("RavenMeta-v0", ...)``:
+
+    =========================  ==========================================================
+    argument (default)         meaning
+    =========================  ==========================================================
+    ``r_min`` (0.8)            radius at a_i = -1 [m]; ``action_config.r_min``.
+    ``r_max`` (1.5)            radius at a_i = +1 [m], >= r_min; ``action_config.r_max``.
+    ``planner_shape``          ``"circle"`` (exact tangent graph) or ``"polygon"``;
+    ("circle")                 ``planner_config.shape``.
+    ``planner_sides`` (6)      polygon sides, 3..64; ``planner_config.sides``.
+    ``turn_weight`` (0.3)      w_turn [m/rad] of the path cost; ``planner_config``.
+    ``prune`` (False)          DAVG active-obstacle pruning; ``planner_config.prune``.
+    ``mpc_solver`` ("osqp")    ``"osqp"``, ``"daqp-native"`` or a qpsolvers name;
+                               ``mpc_config.solver``.
+    ``action_config``          :class:`~raven_gym.config.RavenActionConfig` or dict.
+    ``planner_config``         :class:`~raven_gym.config.PlannerConfig` or dict.
+    ``mpc_config``             :class:`~raven_gym.config.MpcConfig` or dict (horizon, dt,
+                               bounds, weights, solver, tolerances).
+    ``reference_config``       :class:`~raven_gym.config.ReferenceConfig` or dict.
+    ``reward_weights``         :class:`~raven_gym.config.RavenRewardConfig` or dict.
+    =========================  ==========================================================
+
+    Shared with ``DirectNav-v0``:
+
     """
 
     _meta_obs = True
@@ -77,40 +105,63 @@ class RavenMetaEnv(NavigationEnv):
     def __init__(
         self,
         *,
-        r_min: float = 0.8,
-        r_max: float = 1.5,
-        planner_shape: str = "circle",
-        planner_sides: int = 6,
-        turn_weight: float = 0.3,
-        prune: bool = False,
-        mpc_solver: str = "osqp",
+        r_min: float | None = None,
+        r_max: float | None = None,
+        planner_shape: str | None = None,
+        planner_sides: int | None = None,
+        turn_weight: float | None = None,
+        prune: bool | None = None,
+        mpc_solver: str | None = None,
+        action_config: RavenActionConfig | dict | None = None,
+        planner_config: PlannerConfig | dict | None = None,
         mpc_config: MpcConfig | dict | None = None,
         reference_config: ReferenceConfig | dict | None = None,
         reward_weights: RavenRewardConfig | dict | None = None,
         **kwargs: Any,
     ) -> None:
-        super().__init__(**kwargs)
-        self.r_min = require_finite_scalar("r_min", r_min)
-        self.r_max = require_finite_scalar("r_max", r_max)
-        if not 0.0 < self.r_min <= self.r_max:
-            raise ValueError(
-                f"r_min and r_max must satisfy 0 < r_min <= r_max, got ({r_min}, {r_max})"
-            )
-        require_choice("planner_shape", planner_shape, PLANNER_SHAPES)
-        require_int("planner_sides", planner_sides, minimum=3)
-        self.planner_config = PlannerConfig(
-            shape=planner_shape, sides=planner_sides, turn_weight=turn_weight, prune=prune
+        # Own configs first: they are cheap to check, the scene is not.
+        self.action_config = resolve_config(
+            RavenActionConfig,
+            action_config,
+            "action_config",
+            {"r_min": ("r_min", r_min), "r_max": ("r_max", r_max)},
         )
-        mpc_cfg = as_config(MpcConfig, mpc_config, "mpc_config")
-        if mpc_solver != mpc_cfg.solver:
-            mpc_cfg = replace(mpc_cfg, solver=mpc_solver)
-        self.mpc_config = mpc_cfg
-        self.reference_config = as_config(ReferenceConfig, reference_config, "reference_config")
-        self.reward_weights = as_config(RavenRewardConfig, reward_weights, "reward_weights")
+        self.planner_config = resolve_config(
+            PlannerConfig,
+            planner_config,
+            "planner_config",
+            {
+                "shape": ("planner_shape", planner_shape),
+                "sides": ("planner_sides", planner_sides),
+                "turn_weight": ("turn_weight", turn_weight),
+                "prune": ("prune", prune),
+            },
+        )
+        self.mpc_config = resolve_config(
+            MpcConfig, mpc_config, "mpc_config", {"solver": ("mpc_solver", mpc_solver)}
+        )
+        self.reference_config = resolve_config(
+            ReferenceConfig, reference_config, "reference_config"
+        )
+        self.reward_weights = resolve_config(RavenRewardConfig, reward_weights, "reward_weights")
+        super().__init__(**kwargs)
+        self.r_min = self.action_config.r_min
+        self.r_max = self.action_config.r_max
         k = self.num_obstacles
+        try:
+            mpc = CfMpc(self.mpc_config, num_obstacles=k, ctrl_dt=self.ctrl_dt)
+        except ValueError as exc:
+            name = "mpc_solver" if mpc_solver is not None or mpc_config is None else (
+                "mpc_config.solver"
+            )
+            msg = str(exc)
+            internal = "config.solver (MpcConfig.solver)"
+            if msg.startswith(internal):
+                raise ValueError(name + msg[len(internal) :]) from None
+            raise ValueError(f"mpc_config: {msg}") from None
         self.controller = DavgCfMpcController(
             planner=VisibilityGraphPlanner.from_config(self.planner_config),
-            mpc=CfMpc(self.mpc_config, num_obstacles=k, ctrl_dt=self.ctrl_dt),
+            mpc=mpc,
             reference=self.reference_config,
             num_obstacles=k,
             ctrl_dt=self.ctrl_dt,
@@ -167,3 +218,6 @@ class RavenMetaEnv(NavigationEnv):
             "mpc_status": self._mpc_status,
             "mpc_slack": np.array(self._slack, dtype=np.float64),
         }
+
+
+RavenMetaEnv.__doc__ = (RavenMetaEnv.__doc__ or "") + COMMON_ARGUMENTS

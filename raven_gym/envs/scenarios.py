@@ -1,7 +1,7 @@
 """Navigation scenarios: start pose, goal pose and obstacle centres.
 
-A :class:`Scenario` is what an episode is made of. Random scenarios follow DESIGN §3: start and
-goal headings uniform, start–goal distance in ``ScenarioConfig.start_goal_distance``, K
+A :class:`Scenario` is what an episode is made of. Random scenarios: start and goal headings
+uniform, start–goal distance in ``ScenarioConfig.start_goal_distance``, K
 obstacles placed so that the straight start–goal line is usually blocked, start and goal clear of
 every keep-out circle, everything inside the arena. Named fixed scenarios (``"paper"`` is the
 paper's §V example) are selected by name.
@@ -15,7 +15,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from raven_gym._validation import require_array
-from raven_gym.config import ScenarioConfig, TaskConfig
+from raven_gym.config import MAX_COORDINATE, ScenarioConfig, TaskConfig, replace
+
+
+def _has_rows(value) -> bool:
+    """Whether ``value`` has a non-empty first axis (``[[]]`` has one row of length 0)."""
+    return np.ndim(value) >= 2 and np.shape(value)[0] > 0
 
 
 @dataclass(frozen=True)
@@ -39,11 +44,26 @@ class Scenario:
         return int(self.centers.shape[0])
 
     @classmethod
-    def from_values(cls, start, goal, centers, name: str = "custom") -> Scenario:
-        """Validated constructor from array-likes (raises ValueError naming the field)."""
+    def from_values(
+        cls, start, goal, centers, name: str = "custom", num_obstacles: int | None = None
+    ) -> Scenario:
+        """Validated constructor from array-likes (raises ValueError naming the field).
+
+        ``start`` and ``goal`` must have shape (3,), ``centers`` shape (K, 2) with K =
+        ``num_obstacles`` when given (an empty list is accepted for K = 0); nothing is
+        reshaped. Every coordinate must satisfy |x|, |y| <= ``MAX_COORDINATE``.
+        """
         start_a = require_array("start", start, (3,))
         goal_a = require_array("goal", goal, (3,))
-        centers_a = require_array("obstacles", np.reshape(centers, (-1, 2)), (None, 2))
+        if num_obstacles == 0 and np.size(centers) == 0 and not _has_rows(centers):
+            centers = np.zeros((0, 2))
+        centers_a = require_array("obstacles", centers, (num_obstacles, 2))
+        for label, xy in (("start", start_a[:2]), ("goal", goal_a[:2]), ("obstacles", centers_a)):
+            if np.any(np.abs(xy) > MAX_COORDINATE):
+                raise ValueError(
+                    f"{label} coordinates must satisfy |x|, |y| <= {MAX_COORDINATE:g} m (far "
+                    f"beyond any arena; keeps the physics accurate), got {xy.tolist()!r}"
+                )
         return cls(start_a, goal_a, centers_a, name)
 
 
@@ -93,7 +113,7 @@ def sample_scenario(
     task: TaskConfig,
     max_tries: int = 100,
 ) -> Scenario:
-    """Sample a random scenario (DESIGN §3 "Episodes").
+    """Sample a random scenario.
 
     Start and goal: the distance d ~ U(start_goal_distance) and the direction are drawn first
     (directions that cannot fit d inside the arena shrunk by ``start_goal_margin`` are redrawn),
@@ -163,6 +183,58 @@ def sample_scenario(
         return Scenario(start, goal, centers, "random")
     raise RuntimeError(  # pragma: no cover - the defaults succeed within a few tries
         f"could not sample a scenario in {max_tries} batches with {config!r}"
+    )
+
+
+#: A random scenario configuration must sample in one batch at least this often (estimated
+#: over ``FEASIBILITY_TRIALS`` seeded batches); then a reset fails to find a scenario in all
+#: ``max_tries = 100`` batches with probability below (1 - 0.2)^100 = 2e-10.
+MIN_BATCH_SUCCESS = 0.2
+FEASIBILITY_TRIALS = 200
+
+
+def batch_success_rate(config: ScenarioConfig, task: TaskConfig) -> float:
+    """Estimated probability that one batch of :func:`sample_scenario` finds a scenario.
+
+    Deterministic (a private generator seeded 0) and stops early once the rate is certain to
+    reach ``MIN_BATCH_SUCCESS``.
+    """
+    rng = np.random.default_rng(0)
+    need = math.ceil(MIN_BATCH_SUCCESS * FEASIBILITY_TRIALS)
+    ok = 0
+    for i in range(FEASIBILITY_TRIALS):
+        try:
+            sample_scenario(rng, config, task, max_tries=1)
+            ok += 1
+        except RuntimeError:
+            pass
+        if ok >= need and i < FEASIBILITY_TRIALS - 1:
+            return max(ok / (i + 1), MIN_BATCH_SUCCESS)
+    return ok / FEASIBILITY_TRIALS
+
+
+def check_random_scenarios(config: ScenarioConfig, task: TaskConfig, name: str) -> None:
+    """Raise ValueError unless random scenarios of ``config`` can be sampled reliably.
+
+    The obstacle centres must lie in the arena, keep ``min_obstacle_gap`` from each other and
+    ``task.r_pen + clearance`` from start and goal, near the start-goal corridor; too many
+    obstacles (or a large ``r_pen``) make that impossible or rare. The message gives the largest
+    obstacle count that fits with these margins. ``name`` is the argument the user passed.
+    """
+    if batch_success_rate(config, task) >= MIN_BATCH_SUCCESS:
+        return
+    fit = config.num_obstacles - 1
+    while fit > 0 and batch_success_rate(replace(config, num_obstacles=fit), task) < (
+        MIN_BATCH_SUCCESS
+    ):
+        fit -= 1
+    raise ValueError(
+        f"{name}={config.num_obstacles} obstacles do not fit random scenarios reliably: at most "
+        f"{fit} obstacles fit the arena {config.arena} m with these margins (min_obstacle_gap "
+        f"{config.min_obstacle_gap} m between centres, r_pen + clearance = "
+        f"{task.r_pen + config.clearance} m from start and goal, start_goal_distance "
+        f"{config.start_goal_distance} m); use fewer obstacles, a larger arena, smaller "
+        f"margins or a named scenario"
     )
 
 

@@ -3,13 +3,15 @@
 Public names:
     T1_XML            path of the standalone T1 MJCF (free joint on Trunk, no floor)
     constants         the robot's names and default poses (``raven_gym.robot.constants``)
-    build_scene       compiled (cached) scene with K obstacles for a backend
+    legged            what the future ``legged`` backend builds on (``raven_gym.robot.legged``)
+    build_scene       compiled (cached) scene with K obstacles for a mount
     Locomotion        the locomotion interface every backend implements
     make_locomotion   backend registry by ``LocomotionConfig.backend``
+    register_locomotion, registered_backends   the one list of backends
     BaseLocomotion    the ``base`` backend (planar mount + body-velocity servos)
 """
 
-from raven_gym.robot import constants
+from raven_gym.robot import constants, legged
 from raven_gym.robot.base import BaseLocomotion
 from raven_gym.robot.constants import T1_XML
 from raven_gym.robot.locomotion import (
@@ -30,6 +32,7 @@ __all__ = [
     "SceneLocomotion",
     "build_scene",
     "constants",
+    "legged",
     "make_locomotion",
     "register_locomotion",
     "registered_backends",

@@ -111,7 +111,7 @@ class BaseLocomotion(SceneLocomotion):
     """
 
     def __init__(self, config: LocomotionConfig, num_obstacles: int) -> None:
-        super().__init__(config, num_obstacles, backend="base")
+        super().__init__(config, num_obstacles, mount="planar")
         m, ids = self.model, self.ids
         # Write this config's servo parameters into our private model copy.
         for i, act in enumerate(ids.base_actuators):

@@ -1,10 +1,11 @@
 """Names and constants of the Booster T1 model, in one place.
 
 Everything a backend needs to address the robot: the MJCF path, body / joint / site / sensor
-names, the 23-DoF joint order (Menagerie = Playground = Booster Gym serial), the Booster Gym
-12-DoF leg order, default poses, and the names that ``scene.py`` adds to the world. Numbers come
-from ``shared/reference/t1_facts.md``; names are resolved to integer ids once, at scene build
-time, never inside a tick.
+names, the 23-DoF joint order (Menagerie = Playground = Booster Gym serial), joint ranges and
+force limits, the home pose, and the names that ``scene.py`` adds to the world. What only the
+free-floating ``legged`` backend needs (Booster Gym's leg order, default pose, PD gains) lives
+in :mod:`raven_gym.robot.legged`. Names are resolved to integer ids once, at scene build time,
+never inside a tick.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ T1_XML: Path = ROBOT_DIR / "t1.xml"
 # ---------------------------------------------------------------------------------------------
 
 ROOT_BODY = "Trunk"
-ROOT_JOINT = "root"  # the free joint of the standalone model (``legged`` backend)
+ROOT_JOINT = "root"  # the free joint of the standalone model (``"free"`` mount)
 BODY_NAMES: tuple[str, ...] = (
     "Trunk",
     "H1",
@@ -50,7 +51,7 @@ BODY_NAMES: tuple[str, ...] = (
 )
 FEET_BODIES: tuple[str, str] = ("left_foot_link", "right_foot_link")
 
-# 23 hinge joints; index i -> qpos 7+i, dof 6+i in the free-floating model (fact sheet §1.1).
+# 23 hinge joints; index i -> qpos 7+i, dof 6+i in the free-floating model.
 JOINT_NAMES: tuple[str, ...] = (
     "AAHead_yaw",
     "Head_pitch",
@@ -76,7 +77,7 @@ JOINT_NAMES: tuple[str, ...] = (
     "Right_Ankle_Pitch",
     "Right_Ankle_Roll",
 )
-# Body that each joint moves (its child body), in JOINT_NAMES order (fact sheet §3.1).
+# Body that each joint moves (its child body), in JOINT_NAMES order.
 JOINT_BODIES: tuple[str, ...] = (
     "H1", "H2",
     "AL1", "AL2", "AL3", "left_hand_link",
@@ -98,14 +99,6 @@ JOINT_AXES: tuple[int, ...] = (
 )  # fmt: skip
 # Actuators of t1.xml carry the joint names, in the same order.
 ACTUATOR_NAMES: tuple[str, ...] = JOINT_NAMES
-
-# Booster Gym 12-DoF policy order (= JOINT_NAMES[11:], deploy slices ``[11:]``).
-LEG_JOINT_NAMES: tuple[str, ...] = JOINT_NAMES[11:]
-LEG_JOINT_SLICE = slice(11, 23)
-HEAD_JOINT_NAMES: tuple[str, ...] = JOINT_NAMES[0:2]
-LEFT_ARM_JOINT_NAMES: tuple[str, ...] = JOINT_NAMES[2:6]
-RIGHT_ARM_JOINT_NAMES: tuple[str, ...] = JOINT_NAMES[6:10]
-WAIST_JOINT_NAME = "Waist"
 
 # Joint ranges [rad] as written in t1.xml (Menagerie; hip-roll inner limit 0.2 rad).
 JOINT_RANGES: tuple[tuple[float, float], ...] = (
@@ -130,7 +123,6 @@ JOINT_FORCE_LIMITS: tuple[float, ...] = (
 # Sites and sensors.
 IMU_SITE = "imu"
 FEET_SITES: tuple[str, str] = ("left_foot", "right_foot")
-HAND_SITES: tuple[str, str] = ("left_hand", "right_hand")
 ORIENTATION_SENSOR = "orientation"  # framequat of the imu site (w, x, y, z)
 GYRO_SENSOR = "angular-velocity"  # gyro at the imu site [rad/s], imu frame
 ACCELEROMETER_SENSOR = "linear-acceleration"  # accelerometer at the imu site [m/s^2]
@@ -142,7 +134,6 @@ HOME_KEYFRAME = "home"
 # ---------------------------------------------------------------------------------------------
 
 # Menagerie / Playground ``home``: arms down, knees bent, feet flat (hip + knee + ankle = 0).
-HOME_QPOS_BASE: tuple[float, ...] = (0.0, 0.0, 0.665, 1.0, 0.0, 0.0, 0.0)
 HOME_JOINT_POSE: tuple[float, ...] = (
     0.0, 0.0,
     0.0, -1.4, 0.0, -0.4,
@@ -151,26 +142,6 @@ HOME_JOINT_POSE: tuple[float, ...] = (
     -0.2, 0.0, 0.0, 0.4, -0.2, 0.0,
     -0.2, 0.0, 0.0, 0.4, -0.2, 0.0,
 )  # fmt: skip
-
-# Booster Gym deploy ``common.default_qpos`` (the RL-gait pose; ankle -0.25 lifts the toes).
-BOOSTER_DEFAULT_JOINT_POSE: tuple[float, ...] = (
-    0.0, 0.0,
-    0.2, -1.35, 0.0, -0.5,
-    0.2, 1.35, 0.0, 0.5,
-    0.0,
-    -0.2, 0.0, 0.0, 0.4, -0.25, 0.0,
-    -0.2, 0.0, 0.0, 0.4, -0.25, 0.0,
-)  # fmt: skip
-
-# Booster Gym 12-DoF training default (``default_dof_pos``) and PD gains (envs/T1.yaml),
-# in LEG_JOINT_NAMES order: hip pitch, hip roll, hip yaw, knee, ankle pitch, ankle roll (x2).
-BOOSTER_LEG_DEFAULT_POSE: tuple[float, ...] = BOOSTER_DEFAULT_JOINT_POSE[11:]
-BOOSTER_LEG_KP: tuple[float, ...] = (200.0, 200.0, 200.0, 200.0, 50.0, 50.0) * 2  # N m/rad
-BOOSTER_LEG_KD: tuple[float, ...] = (5.0, 5.0, 5.0, 5.0, 1.0, 1.0) * 2  # N m s/rad
-BOOSTER_INIT_HEIGHT = 0.72  # m, Booster Gym init_state.pos z
-
-# Trunk-origin height in the home keyframe [m] (feet 0.85 mm into the floor, fact sheet §4).
-STANDING_HEIGHT = 0.665
 
 # ---------------------------------------------------------------------------------------------
 # Scene additions (scene.py)
@@ -212,41 +183,27 @@ __all__ = [
     "BASE_ACTUATOR_NAMES",
     "BASE_JOINT_NAMES",
     "BODY_NAMES",
-    "BOOSTER_DEFAULT_JOINT_POSE",
-    "BOOSTER_INIT_HEIGHT",
-    "BOOSTER_LEG_DEFAULT_POSE",
-    "BOOSTER_LEG_KD",
-    "BOOSTER_LEG_KP",
     "FEET_BODIES",
     "FEET_SITES",
     "FLOOR_GEOM",
     "GOAL_BODY",
     "GYRO_SENSOR",
-    "HAND_SITES",
-    "HEAD_JOINT_NAMES",
     "HOME_JOINT_POSE",
     "HOME_KEYFRAME",
-    "HOME_QPOS_BASE",
     "IMU_SITE",
     "JOINT_AXES",
     "JOINT_BODIES",
     "JOINT_FORCE_LIMITS",
     "JOINT_NAMES",
     "JOINT_RANGES",
-    "LEFT_ARM_JOINT_NAMES",
-    "LEG_JOINT_NAMES",
-    "LEG_JOINT_SLICE",
     "OBSTACLE_BODY_PREFIX",
     "OBSTACLE_GEOM_PREFIX",
     "ORIENTATION_SENSOR",
-    "RIGHT_ARM_JOINT_NAMES",
     "ROBOT_CONAFFINITY",
     "ROBOT_CONTYPE",
     "ROOT_BODY",
     "ROOT_JOINT",
-    "STANDING_HEIGHT",
     "T1_XML",
-    "WAIST_JOINT_NAME",
     "WORLD_CONAFFINITY",
     "WORLD_CONTYPE",
     "home_joint_pose",

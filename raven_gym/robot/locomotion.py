@@ -1,8 +1,8 @@
 """The locomotion interface: body-velocity command -> motion of the T1 in MuJoCo.
 
 Every backend (``base`` now: planar mount + velocity servos; ``legged`` later: the free-floating
-23-DoF T1 driven by a Booster Gym TorchScript policy, fact sheet §6) implements
-:class:`Locomotion`. The environment core only talks to this interface:
+23-DoF T1 driven by a Booster Gym TorchScript policy, see :mod:`raven_gym.robot.legged`)
+implements :class:`Locomotion`. The environment core only talks to this interface:
 
     loco = make_locomotion(LocomotionConfig(), num_obstacles=3)
     loco.set_obstacles(centers)            # (K, 2) world [m]
@@ -20,6 +20,14 @@ All randomness comes from the generator given to :meth:`Locomotion.reset`.
 :class:`SceneLocomotion` is the shared partial implementation over the MuJoCo scene of
 ``scene.py`` (obstacle / goal placement, contact-based fall detection, input validation); a
 backend adds its command handling and its ``step``.
+
+Backends are found by name in one registry: :func:`register_locomotion` adds one (from any
+package), :func:`registered_backends` lists them, and ``LocomotionConfig(backend=name)`` or the
+environments' ``locomotion=name`` argument selects one::
+
+    class SlowBase(BaseLocomotion): ...
+    register_locomotion("slow", SlowBase)        # factory(config, num_obstacles)
+    env = gymnasium.make("DirectNav-v0", locomotion="slow")
 """
 
 from __future__ import annotations
@@ -38,6 +46,11 @@ from raven_gym.robot import constants as c
 from raven_gym.robot.scene import Scene, build_scene
 
 TWO_PI = 2.0 * np.pi
+
+# MuJoCo warnings that mean the physics state was unstable (and reset by MuJoCo).
+_WARNING_NAMES = tuple(
+    (int(getattr(mujoco.mjtWarning, f"mjWARN_{n}")), n) for n in ("BADQPOS", "BADQVEL", "BADQACC")
+)
 
 
 class Locomotion(abc.ABC):
@@ -112,16 +125,25 @@ class Locomotion(abc.ABC):
     def obstacle_contact(self) -> bool:
         """True if a robot geom touches an obstacle geom after the last tick."""
 
+    def physics_warnings(self) -> tuple[str, ...]:
+        """Names of simulator warnings since the last reset (none by default)."""
+        return ()
+
 
 class SceneLocomotion(Locomotion):
     """Shared implementation over the ``scene.py`` world: obstacles, goal, contacts, validation.
 
     Subclasses implement :meth:`reset`, :meth:`set_command`, :meth:`step`, :meth:`base_pose`,
     :meth:`base_velocity`; they call :meth:`_update_contacts` after the physics of a tick and
-    :meth:`_reset_common` inside ``reset``.
+    :meth:`_reset_common` inside ``reset``. ``mount`` is the scene's mount (``"planar"`` or
+    ``"free"``, see ``raven_gym.robot.scene``).
+
+    Instances hold MuJoCo buffers and views into them; they cannot be copied or pickled (a
+    copy would step its own data while the views still pointed at the original's). Build a new
+    backend instead.
     """
 
-    def __init__(self, config: LocomotionConfig, num_obstacles: int, backend: str) -> None:
+    def __init__(self, config: LocomotionConfig, num_obstacles: int, mount: str) -> None:
         if not isinstance(config, LocomotionConfig):
             raise ValueError(f"config must be a LocomotionConfig, got {type(config).__name__}")
         k = require_int("num_obstacles", num_obstacles, minimum=0)
@@ -129,7 +151,7 @@ class SceneLocomotion(Locomotion):
         self.num_obstacles = k
         self.scene: Scene = build_scene(
             k,
-            backend,
+            mount,
             obstacle_radius=config.obstacle_radius,
             obstacle_height=config.obstacle_height,
             standing_height=config.standing_height,
@@ -207,6 +229,22 @@ class SceneLocomotion(Locomotion):
     def time(self) -> float:
         return float(self.data.time)
 
+    def physics_warnings(self) -> tuple[str, ...]:
+        """Names of the MuJoCo warnings raised since the last reset (``"BADQACC"``, ...).
+
+        MuJoCo resets the simulation state itself on an unstable or non-finite state
+        (``BADQPOS``, ``BADQVEL``, ``BADQACC``); the environments report these in ``info``.
+        """
+        return tuple(
+            name for i, name in _WARNING_NAMES if self.data.warning[i].number > 0
+        )
+
+    def __reduce_ex__(self, protocol):  # copy.copy, copy.deepcopy and pickle all use it
+        raise TypeError(
+            f"{type(self).__name__} cannot be copied or pickled (it holds MuJoCo buffers and "
+            f"views into them); build a new one with make_locomotion(config, num_obstacles)"
+        )
+
     @property
     def fallen(self) -> bool:
         return self._fallen
@@ -235,10 +273,30 @@ _REGISTRY: dict[str, LocomotionFactory | str] = {
 
 
 def register_locomotion(name: str, factory: LocomotionFactory | str) -> None:
-    """Register a backend ``name`` -> ``factory(config, num_obstacles)`` (or "module:attr")."""
+    """Register a backend ``name`` -> ``factory(config, num_obstacles)`` (or "module:attr").
+
+    ``factory`` returns a :class:`Locomotion` (a class such as a ``BaseLocomotion`` subclass
+    is a factory). Registering an existing name replaces it. The name is then accepted by
+    ``LocomotionConfig(backend=name)`` and by the environments' ``locomotion`` argument.
+    """
     if not isinstance(name, str) or not name:
         raise ValueError(f"name must be a non-empty string, got {name!r}")
+    if not (callable(factory) or (isinstance(factory, str) and factory.count(":") == 1)):
+        raise ValueError(
+            f"factory must be a callable (config, num_obstacles) -> Locomotion or a "
+            f"'module:attribute' string, got {factory!r}"
+        )
     _REGISTRY[name] = factory
+
+
+def require_backend(name: str, backend: str) -> str:
+    """``backend`` if it is registered; else ValueError naming ``name`` and listing them all."""
+    if backend not in _REGISTRY:
+        raise ValueError(
+            f"{name} must be one of the registered locomotion backends {registered_backends()} "
+            f"(add one with raven_gym.robot.register_locomotion), got {backend!r}"
+        )
+    return backend
 
 
 def registered_backends() -> tuple[str, ...]:
@@ -256,16 +314,19 @@ def make_locomotion(config: LocomotionConfig, num_obstacles: int) -> Locomotion:
     if not isinstance(config, LocomotionConfig):
         raise ValueError(f"config must be a LocomotionConfig, got {type(config).__name__}")
     require_int("num_obstacles", num_obstacles, minimum=0)
-    entry = _REGISTRY.get(config.backend)
-    if entry is None:
-        raise ValueError(
-            f"config.backend must be one of {registered_backends()}, got {config.backend!r}"
-        )
+    require_backend("config.backend", config.backend)
+    entry = _REGISTRY[config.backend]
     if isinstance(entry, str):
         module, attr = entry.split(":")
         entry = getattr(importlib.import_module(module), attr)
         _REGISTRY[config.backend] = entry
-    return entry(config, num_obstacles)
+    loco = entry(config, num_obstacles)
+    if not isinstance(loco, Locomotion):
+        raise ValueError(
+            f"locomotion backend {config.backend!r} must return a Locomotion, got "
+            f"{type(loco).__name__}"
+        )
+    return loco
 
 
 __all__ = [
@@ -275,5 +336,6 @@ __all__ = [
     "make_locomotion",
     "register_locomotion",
     "registered_backends",
+    "require_backend",
     "wrap_angle",
 ]

@@ -1,7 +1,7 @@
 """Scene assembly: the T1 of ``t1.xml`` + floor + K obstacle cylinders + goal marker.
 
 The scene is built programmatically with :class:`mujoco.MjSpec` from the same ``t1.xml`` that
-the standalone model uses, compiled once per ``(num_obstacles, backend, obstacle geometry,
+the standalone model uses, compiled once per ``(num_obstacles, mount, obstacle geometry,
 standing height)`` and cached; every caller gets its own copy of the compiled ``MjModel`` (so a
 backend may write run-time parameters such as actuator gains without affecting others).
 
@@ -11,14 +11,15 @@ touched), and MuJoCo's collision detection uses it at the next ``mj_forward``/``
 goal marker is a mocap body as well (visual geoms only). Obstacles are parked far away
 (``PARK_XY``) until ``set_obstacles`` places them, so unused ones never touch the robot.
 
-Backends:
+Mounts (how the robot is attached to the world; a locomotion backend picks one):
 
-* ``"base"``: the T1's free joint is replaced by a planar mount at standing height -- slide
-  ``base_x`` (world x), slide ``base_y`` (world y), hinge ``base_yaw`` (world z through the Trunk
-  origin) -- and three body-frame velocity servos ``base_vx``, ``base_vy``, ``base_wz`` act on
-  the ``imu`` site (site transmission, gear along the site's x, y and z-rotation axes). The site
-  transmission's moment arms on the slide joints are (cos psi, sin psi) and (-sin psi, cos psi),
-  i.e. MuJoCo rotates the body-frame velocity command into world x/y inside every physics
+* ``"planar"`` (the ``base`` backend): the T1's free joint is replaced by a planar mount at
+  standing height -- slide ``base_x`` (world x), slide ``base_y`` (world y), hinge
+  ``base_yaw`` (world z through the Trunk origin) -- and three body-frame velocity servos
+  ``base_vx``, ``base_vy``, ``base_wz`` act on the ``imu`` site (site transmission, gear along
+  the site's x, y and z-rotation axes). The site transmission's moment arms on the slide joints
+  are (cos psi, sin psi) and (-sin psi, cos psi), i.e. MuJoCo rotates the body-frame velocity
+  command into world x/y inside every physics
   substep. Each servo is ``general`` with ``dyntype=filterexact`` (the first-order lag, time
   constant tau), fixed gain kv and affine bias -kv * velocity:
 
@@ -33,7 +34,8 @@ Backends:
   planar joints are horizontal and the yaw axis is vertical, so gravity does no work on the
   base), as are frictionloss and limits (no joint has them) and sensors (pose and velocity are
   read from qpos/qvel).
-* ``"legged"``: the free-floating 23-DoF T1 (free joint kept), trunk at the home height, and a
+* ``"free"`` (the future ``legged`` backend, see ``raven_gym.robot.legged``): the free-floating
+  23-DoF T1 (free joint kept), trunk at the home height, and a
   floor that collides with the robot; all physics flags at their defaults.
 """
 
@@ -47,20 +49,18 @@ import mujoco
 import numpy as np
 
 from raven_gym._validation import require_choice, require_int, require_positive
+from raven_gym.config import LocomotionConfig
 from raven_gym.robot import constants as c
 
-SCENE_BACKENDS = ("base", "legged")
+#: How the robot is attached to the world: ``"planar"`` (slide x, slide y, hinge yaw at
+#: standing height) or ``"free"`` (the free joint of ``t1.xml``, colliding floor).
+SCENE_MOUNTS = ("planar", "free")
 
-OBSTACLE_HEIGHT = 1.6  # m; taller than the T1 (about 1.16 m), so it hits trunk, head and legs
+_DEFAULTS = LocomotionConfig()
 PARK_XY = (-100.0, 0.0)  # m; parked obstacle k sits at PARK_XY + (0, 3 k)
 GOAL_DISC_RADIUS = 0.2  # m
 GOAL_ARROW_LENGTH = 0.35  # m
 
-# Defaults of the base servos written into the compiled model; BaseLocomotion overwrites them
-# from its LocomotionConfig on its own copy of the model.
-_DEFAULT_TAU = 0.15  # s
-_DEFAULT_KV = (1.0e4, 1.0e4, 150.0)  # N s/m, N s/m, N m s/rad
-_DEFAULT_FORCE_MAX = (600.0, 600.0, 100.0)  # N, N, N m
 
 
 @dataclasses.dataclass(frozen=True)
@@ -115,7 +115,7 @@ class Scene:
         model: the compiled model (a private copy; safe to modify run-time parameters).
         ids: resolved ids and addresses.
         num_obstacles: K.
-        backend: ``"base"`` or ``"legged"``.
+        mount: ``"planar"`` or ``"free"``.
         obstacle_radius: cylinder radius [m].
         obstacle_height: cylinder height [m].
         standing_height: Trunk-origin height [m] (planar mount height, or initial height).
@@ -124,7 +124,7 @@ class Scene:
     model: mujoco.MjModel
     ids: SceneIds
     num_obstacles: int
-    backend: str
+    mount: str
     obstacle_radius: float
     obstacle_height: float
     standing_height: float
@@ -132,14 +132,14 @@ class Scene:
 
 def _check_scene_args(
     num_obstacles: int,
-    backend: str,
+    mount: str,
     obstacle_radius: float,
     obstacle_height: float,
     standing_height: float,
 ) -> tuple[int, float, float, float]:
     """Validated ``(K, radius, height, standing height)`` of :func:`build_scene` arguments."""
     k = require_int("num_obstacles", num_obstacles, minimum=0)
-    require_choice("backend", backend, SCENE_BACKENDS)
+    require_choice("mount", mount, SCENE_MOUNTS)
     return (
         k,
         require_positive("obstacle_radius", obstacle_radius),
@@ -150,17 +150,19 @@ def _check_scene_args(
 
 def build_scene(
     num_obstacles: int,
-    backend: str = "base",
+    mount: str = "planar",
     *,
-    obstacle_radius: float = 0.5,
-    obstacle_height: float = OBSTACLE_HEIGHT,
-    standing_height: float = c.STANDING_HEIGHT,
+    obstacle_radius: float = _DEFAULTS.obstacle_radius,
+    obstacle_height: float = _DEFAULTS.obstacle_height,
+    standing_height: float = _DEFAULTS.standing_height,
 ) -> Scene:
-    """Return the scene for ``num_obstacles`` obstacles and ``backend`` (compiled once, cached).
+    """Return the scene for ``num_obstacles`` obstacles and ``mount`` (compiled once, cached).
+
+    Defaults are those of :class:`~raven_gym.config.LocomotionConfig`.
 
     Args:
         num_obstacles: K >= 0 obstacle cylinders.
-        backend: ``"base"`` (planar mount) or ``"legged"`` (free joint + colliding floor).
+        mount: ``"planar"`` (planar mount) or ``"free"`` (free joint + colliding floor).
         obstacle_radius: physical cylinder radius [m] (> 0).
         obstacle_height: cylinder height [m] (> 0).
         standing_height: Trunk-origin height above the floor [m] (> 0).
@@ -172,15 +174,15 @@ def build_scene(
         ValueError: on a bad argument (the message names it and shows the value).
     """
     k, radius, height, z0 = _check_scene_args(
-        num_obstacles, backend, obstacle_radius, obstacle_height, standing_height
+        num_obstacles, mount, obstacle_radius, obstacle_height, standing_height
     )
-    cached = _compiled(k, backend, radius, height, z0)
+    cached = _compiled(k, mount, radius, height, z0)
     model = copy.deepcopy(cached)
     return Scene(
         model=model,
         ids=resolve_ids(model, k),
         num_obstacles=k,
-        backend=backend,
+        mount=mount,
         obstacle_radius=radius,
         obstacle_height=height,
         standing_height=z0,
@@ -199,23 +201,23 @@ def scene_cache_info() -> functools._CacheInfo:
 
 def scene_spec(
     num_obstacles: int,
-    backend: str = "base",
+    mount: str = "planar",
     *,
-    obstacle_radius: float = 0.5,
-    obstacle_height: float = OBSTACLE_HEIGHT,
-    standing_height: float = c.STANDING_HEIGHT,
+    obstacle_radius: float = _DEFAULTS.obstacle_radius,
+    obstacle_height: float = _DEFAULTS.obstacle_height,
+    standing_height: float = _DEFAULTS.standing_height,
 ) -> mujoco.MjSpec:
     """Build (without compiling) the ``MjSpec`` of the scene; arguments as :func:`build_scene`."""
     k, radius, height, z0 = _check_scene_args(
-        num_obstacles, backend, obstacle_radius, obstacle_height, standing_height
+        num_obstacles, mount, obstacle_radius, obstacle_height, standing_height
     )
 
     spec = mujoco.MjSpec.from_file(str(c.T1_XML))
-    spec.modelname = f"t1_scene_{backend}_k{k}"
-    _add_world(spec, backend)
+    spec.modelname = f"t1_scene_{mount}_k{k}"
+    _add_world(spec, mount)
     _add_obstacles(spec, k, radius, height)
     _add_goal(spec)
-    if backend == "base":
+    if mount == "planar":
         _mount_planar(spec, z0)
     else:
         trunk = spec.body(c.ROOT_BODY)
@@ -229,11 +231,11 @@ def scene_spec(
 
 @functools.lru_cache(maxsize=32)
 def _compiled(
-    num_obstacles: int, backend: str, radius: float, height: float, z0: float
+    num_obstacles: int, mount: str, radius: float, height: float, z0: float
 ) -> mujoco.MjModel:
     return scene_spec(
         num_obstacles,
-        backend,
+        mount,
         obstacle_radius=radius,
         obstacle_height=height,
         standing_height=z0,
@@ -245,7 +247,7 @@ def _compiled(
 # ---------------------------------------------------------------------------------------------
 
 
-def _add_world(spec: mujoco.MjSpec, backend: str) -> None:
+def _add_world(spec: mujoco.MjSpec, mount: str) -> None:
     """Floor with a checker texture, two lights, a soft headlight; no skybox."""
     spec.visual.headlight.ambient = [0.35, 0.35, 0.38]
     spec.visual.headlight.diffuse = [0.55, 0.55, 0.55]
@@ -269,13 +271,13 @@ def _add_world(spec: mujoco.MjSpec, backend: str) -> None:
     spec.add_material(name="goal", rgba=[0.15, 0.75, 0.35, 0.7], emission=0.2)
 
     world = spec.worldbody
-    collide = backend == "legged"
+    collide = mount == "free"
     world.add_geom(
         name=c.FLOOR_GEOM,
         type=mujoco.mjtGeom.mjGEOM_PLANE,
         size=[0.0, 0.0, 0.05],  # infinite plane; 0.05 m is the rendering grid spacing
         material="floor",
-        # base: the floor touches nothing (feet must not be pushed); legged: collides with robot
+        # planar: the floor touches nothing (feet must not be pushed); free: collides with robot
         contype=c.WORLD_CONTYPE if collide else 0,
         conaffinity=c.WORLD_CONAFFINITY if collide else 0,
         condim=3,
@@ -379,7 +381,9 @@ def _mount_planar(spec: mujoco.MjSpec, z0: float) -> None:
         spec.delete(spec.joint(name))
 
     gears = ([1, 0, 0, 0, 0, 0], [0, 1, 0, 0, 0, 0], [0, 0, 0, 0, 0, 1])
-    for name, gear, kv, fmax in zip(c.BASE_ACTUATOR_NAMES, gears, _DEFAULT_KV, _DEFAULT_FORCE_MAX):
+    # Defaults of LocomotionConfig; BaseLocomotion writes its own config into its model copy.
+    servos = zip(c.BASE_ACTUATOR_NAMES, gears, _DEFAULTS.tau, _DEFAULTS.kv, _DEFAULTS.force_max)
+    for name, gear, tau, kv, fmax in servos:
         act = spec.add_actuator(
             name=name,
             trntype=mujoco.mjtTrn.mjTRN_SITE,
@@ -387,7 +391,7 @@ def _mount_planar(spec: mujoco.MjSpec, z0: float) -> None:
             gear=[float(g) for g in gear],
         )
         act.dyntype = mujoco.mjtDyn.mjDYN_FILTEREXACT
-        act.dynprm = _prm(_DEFAULT_TAU)
+        act.dynprm = _prm(tau)
         act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
         act.gainprm = _prm(kv)
         act.biastype = mujoco.mjtBias.mjBIAS_AFFINE
@@ -504,9 +508,8 @@ def resolve_ids(model: mujoco.MjModel, num_obstacles: int) -> SceneIds:
 
 
 __all__ = [
-    "OBSTACLE_HEIGHT",
     "PARK_XY",
-    "SCENE_BACKENDS",
+    "SCENE_MOUNTS",
     "Scene",
     "SceneIds",
     "build_scene",
