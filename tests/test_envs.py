@@ -12,8 +12,6 @@ import pytest
 from gymnasium.utils.env_checker import check_env as gym_check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
-import raven_gym  # noqa: F401
-
 ENV_IDS = ("RavenMeta-v0", "DirectNav-v0")
 CLEAN = {"delay": 0.0, "sigma_pos": 0.0, "sigma_psi": 0.0, "sigma_obs": 0.0}
 
@@ -428,3 +426,490 @@ def test_determinism_across_processes() -> None:
         for _ in range(2)
     ]
     assert len(out[0]) == 64 and out[0] == out[1]
+
+
+# ------------------------------------------------------------------------------------------
+# configuration: one path, flat shortcuts, dicts, user-facing names
+# ------------------------------------------------------------------------------------------
+
+import dataclasses  # noqa: E402
+
+from raven_gym.config import (  # noqa: E402
+    DelayNoiseConfig,
+    LocomotionConfig,
+    MpcConfig,
+    PlannerConfig,
+    ScenarioConfig,
+    TaskConfig,
+)
+from raven_gym.robot import BaseLocomotion  # noqa: E402
+
+
+def test_mpc_config_dict_selects_its_solver() -> None:
+    env = gym.make("RavenMeta-v0", mpc_config={"solver": "daqp-native"})
+    assert env.unwrapped.controller.mpc.config.solver == "daqp-native"
+    env.reset(seed=0)
+    *_, info = env.step(np.zeros(3, dtype=np.float32))
+    assert info["mpc_status"] != "none"
+    flat = gym.make("RavenMeta-v0", mpc_solver="daqp-native")
+    assert flat.unwrapped.controller.mpc.config.solver == "daqp-native"
+    assert gym.make("RavenMeta-v0").unwrapped.controller.mpc.config.solver == "osqp"
+
+
+@pytest.mark.parametrize(
+    "env_id,kwargs,names",
+    [
+        ("RavenMeta-v0", {"mpc_solver": "osqp", "mpc_config": {"solver": "daqp-native"}},
+         ("mpc_solver", "mpc_config.solver")),
+        ("RavenMeta-v0", {"mpc_solver": "osqp", "mpc_config": MpcConfig(solver="daqp-native")},
+         ("mpc_solver", "mpc_config.solver")),
+        ("DirectNav-v0", {"obstacle_radius": 0.3, "locomotion_config": LocomotionConfig()},
+         ("obstacle_radius", "locomotion_config.obstacle_radius")),
+        ("DirectNav-v0", {"num_obstacles": 4, "scenario_config": ScenarioConfig()},
+         ("num_obstacles", "scenario_config.num_obstacles")),
+        ("DirectNav-v0", {"scenario": "paper", "scenario_config": {"name": "gap"}},
+         ("scenario", "scenario_config.name")),
+        ("DirectNav-v0", {"delay": 0.06, "delay_noise_config": DelayNoiseConfig.clean()},
+         ("delay", "delay_noise_config.command_delay")),
+        ("DirectNav-v0", {"r_pen": 1.2, "task_config": TaskConfig()},
+         ("r_pen", "task_config.r_pen")),
+        ("DirectNav-v0", {"decimation": 2, "task_config": {"decimation": 3}},
+         ("decimation", "task_config.decimation")),
+        ("DirectNav-v0", {"privileged_obs": False, "observation_config": {}},
+         ("privileged_obs", "observation_config.privileged_obs")),
+        ("DirectNav-v0", {"locomotion": "base", "locomotion_config": {"backend": "other"}},
+         ("locomotion", "locomotion_config.backend")),
+        ("DirectNav-v0", {"u_min": (-0.2, -0.2, -0.2), "action_config": {}},
+         ("u_min", "action_config.u_min")),
+        ("RavenMeta-v0", {"r_min": 0.5, "action_config": {"r_min": 0.6}},
+         ("r_min", "action_config.r_min")),
+        ("RavenMeta-v0", {"planner_sides": 8, "planner_config": PlannerConfig()},
+         ("planner_sides", "planner_config.sides")),
+    ],
+)
+def test_flat_argument_contradicting_a_config_raises(env_id: str, kwargs: dict, names) -> None:
+    with pytest.raises(ValueError) as err:
+        gym.make(env_id, **kwargs)
+    msg = str(err.value)
+    assert all(n in msg for n in names), msg
+
+
+def test_flat_argument_agreeing_with_a_config_is_accepted() -> None:
+    env = gym.make("RavenMeta-v0", mpc_solver="daqp-native", mpc_config={"solver": "daqp-native"},
+                   delay=0.0, delay_noise_config=DelayNoiseConfig.clean(),
+                   obstacle_radius=0.5, locomotion_config=LocomotionConfig())
+    assert env.unwrapped.mpc_config.solver == "daqp-native"
+
+
+def _cylinder_radii(env) -> np.ndarray:
+    """Radii of the obstacle cylinders as MuJoCo holds them (independent of the config)."""
+    import mujoco
+
+    m = env.unwrapped.robot.model
+    return np.array([
+        m.geom_size[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"obstacle_geom_{i}"), 0]
+        for i in range(env.unwrapped.num_obstacles)
+    ])
+
+
+def test_flat_argument_is_used_without_a_config() -> None:
+    np.testing.assert_allclose(_cylinder_radii(gym.make("DirectNav-v0", obstacle_radius=0.3)), 0.3)
+    cfg = gym.make("DirectNav-v0", locomotion_config={"obstacle_radius": 0.35})
+    np.testing.assert_allclose(_cylinder_radii(cfg), 0.35)
+
+
+def test_configs_as_dicts_everywhere() -> None:
+    env = gym.make(
+        "RavenMeta-v0",
+        locomotion_config={"tau": [0.2, 0.2, 0.2]},
+        scenario_config={"num_obstacles": 2, "clearance": 0.3},
+        task_config={"eps_pos": 0.25},
+        delay_noise_config={"command_delay": 0.04, "sigma_pos": 0.0},
+        observation_config={"privileged_obs": False},
+        mpc_config={"horizon": 15},
+        planner_config={"shape": "polygon", "sides": 8},
+        reference_config={"v_max": 0.7},
+        reward_weights={"time": -4.0},
+        action_config={"r_min": 0.9, "r_max": 1.4},
+    )
+    u = env.unwrapped
+    assert u.locomotion_config.tau == (0.2, 0.2, 0.2)  # lists become tuples
+    assert u.num_obstacles == 2 and u.action_space.shape == (2,)
+    assert u.task.eps_pos == 0.25 and u.delay_noise.command_delay == 0.04
+    assert isinstance(u.observation_space, gym.spaces.Box)
+    assert u.mpc_config.horizon == 15 and u.planner_config.sides == 8
+    assert u.reference_config.v_max == 0.7 and u.reward_weights.time == -4.0
+    # Behaviour, not just storage: the action map uses the dict's radius range.
+    env.reset(seed=0)
+    *_, info = env.step(np.array([-1.0, 1.0], dtype=np.float32))
+    np.testing.assert_allclose(info["radii"], [0.9, 1.4])
+    assert info["command_delay_ticks"] == 2
+    # The MuJoCo servo holds the dict's lag (filter time constant in dynprm[0]).
+    np.testing.assert_allclose(u.robot.model.actuator_dynprm[:3, 0], 0.2)
+
+
+@pytest.mark.parametrize(
+    "env_id,kwargs,name",
+    [
+        ("DirectNav-v0", {"r_pen": "1.0"}, "r_pen"),
+        ("DirectNav-v0", {"delay": "0.06"}, "delay"),
+        ("DirectNav-v0", {"delay": ("0.0", "0.08")}, "delay"),
+        ("DirectNav-v0", {"num_obstacles": "3"}, "num_obstacles"),
+        ("DirectNav-v0", {"sigma_pos": "0.02"}, "sigma_pos"),
+        ("DirectNav-v0", {"u_max": ("1", "0.5", "1")}, "u_max"),
+        ("DirectNav-v0", {"locomotion_config": {"tau": ["0.1", "0.1", "0.1"]}},
+         "locomotion_config.tau"),
+        ("DirectNav-v0", {"privileged_obs": "yes"}, "privileged_obs"),
+        ("RavenMeta-v0", {"mpc_config": {"dt": "0.1"}}, "mpc_config.dt"),
+        ("RavenMeta-v0", {"reward_weights": {"time": "-5"}}, "reward_weights.time"),
+        ("RavenMeta-v0", {"r_max": "1.5"}, "r_max"),
+        ("RavenMeta-v0", {"turn_weight": "0.3"}, "turn_weight"),
+    ],
+)
+def test_numeric_strings_are_rejected(env_id: str, kwargs: dict, name: str) -> None:
+    with pytest.raises(ValueError) as err:
+        gym.make(env_id, **kwargs)
+    assert str(err.value).startswith(name), str(err.value)
+
+
+@pytest.mark.parametrize(
+    "env_id,kwargs,prefix",
+    [
+        ("RavenMeta-v0", {"mpc_config": {"horizon": 0}}, "mpc_config.horizon"),
+        ("RavenMeta-v0", {"mpc_config": MpcConfig(), "mpc_solver": "nope"}, "mpc_solver"),
+        ("RavenMeta-v0", {"mpc_solver": "nope"}, "mpc_solver"),
+        ("RavenMeta-v0", {"mpc_config": {"solver": "nope"}}, "mpc_config.solver"),
+        ("RavenMeta-v0", {"reward_weights": {"time": float("nan")}}, "reward_weights.time"),
+        ("RavenMeta-v0", {"planner_sides": 2}, "planner_sides"),
+        ("RavenMeta-v0", {"planner_shape": "square"}, "planner_shape"),
+        ("RavenMeta-v0", {"r_min": 1.5, "r_max": 0.8}, "r_min"),
+        ("DirectNav-v0", {"locomotion_config": {"tau": (0.0, 0.1, 0.1)}}, "locomotion_config.tau"),
+        ("DirectNav-v0", {"locomotion_config": {"taus": 1}}, "locomotion_config"),
+        ("DirectNav-v0", {"locomotion": "wheels"}, "locomotion"),
+        ("DirectNav-v0", {"locomotion_config": {"backend": "wheels"}}, "locomotion_config.backend"),
+        ("DirectNav-v0", {"task_config": {"r_pen": -1.0}}, "task_config.r_pen"),
+        ("DirectNav-v0", {"decimation": 0}, "decimation"),
+        ("DirectNav-v0", {"scenario_config": {"name": "nowhere"}}, "scenario_config.name"),
+    ],
+)
+def test_errors_name_the_argument_passed(env_id: str, kwargs: dict, prefix: str) -> None:
+    with pytest.raises(ValueError) as err:
+        gym.make(env_id, **kwargs)
+    assert str(err.value).startswith(prefix), str(err.value)
+
+
+# ------------------------------------------------------------------------------------------
+# horizon
+# ------------------------------------------------------------------------------------------
+
+
+def _run_to_end(env, seed: int = 0) -> tuple[int, dict, list[bool]]:
+    env.reset(seed=seed, options={"start": [1.0, 0.0, 0.0], "goal": [8.0, 0.0, 0.0],
+                                  "obstacles": [[4.0, 2.5], [5.0, -2.5], [7.0, 2.5]]})
+    n, truncs = 0, []
+    while True:
+        *_, term, trunc, info = env.step(np.zeros(env.action_space.shape, dtype=np.float32))
+        n += 1
+        truncs.append(trunc)
+        if term or trunc:
+            return n, info, truncs
+
+
+def test_max_episode_seconds_is_the_one_horizon() -> None:
+    env = gym.make("DirectNav-v0", max_episode_seconds=40, **CLEAN)
+    assert env.unwrapped.max_episode_steps == 2000
+    n, info, truncs = _run_to_end(env)
+    assert n == 2000 and truncs[-1] and not any(truncs[:-1])
+    m = info["episode_metrics"]
+    assert m.n_steps == 2000 and m.duration == pytest.approx(40.0)
+    assert not m.success and not m.fell
+
+
+def test_decimation_stops_at_the_horizon() -> None:
+    env = gym.make("DirectNav-v0", max_episode_seconds=1.0, decimation=3, **CLEAN)
+    assert env.unwrapped.max_episode_steps == 17  # ceil(50 / 3)
+    n, info, _ = _run_to_end(env)
+    assert n == 17
+    assert info["time"] == pytest.approx(1.0)  # 16 * 3 + 2 ticks, not 51
+    assert info["episode_metrics"].n_steps == 50
+    assert info["reward_time"] == pytest.approx(-5.0 * 2)  # the last step had 2 ticks
+
+
+@pytest.mark.parametrize(
+    "kwargs,match",
+    [
+        ({"max_episode_seconds": 20.01}, "max_episode_seconds.*whole number"),
+        ({"decimation": 1001}, "decimation.*1000"),
+        ({"max_episode_seconds": 1.0, "decimation": 51}, "decimation.*50"),
+        ({"task_config": {"decimation": 2000}}, "task_config.decimation"),
+    ],
+)
+def test_horizon_arguments_checked(kwargs: dict, match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        gym.make("DirectNav-v0", **kwargs)
+
+
+def test_no_time_limit_wrapper_by_default() -> None:
+    env = gym.make("RavenMeta-v0", max_episode_seconds=40)
+    w = env
+    while isinstance(w, gym.Wrapper):
+        assert not isinstance(w, gym.wrappers.TimeLimit)
+        w = w.env
+    assert env.unwrapped.max_episode_steps == 2000
+
+
+# ------------------------------------------------------------------------------------------
+# argument limits at construction and at reset
+# ------------------------------------------------------------------------------------------
+
+
+def test_obstacle_count_limit_says_how_many_fit_and_that_many_do() -> None:
+    from raven_gym.envs.scenarios import sample_scenario
+
+    with pytest.raises(ValueError, match=r"at most (\d+) obstacles fit") as err:
+        gym.make("DirectNav-v0", num_obstacles=10)
+    import re
+
+    fit = int(re.search(r"at most (\d+) obstacles", str(err.value)).group(1))
+    assert 3 <= fit < 10
+    # Oracle: the sampler itself. The stated count samples at every one of many seeds...
+    cfg, task = ScenarioConfig(num_obstacles=fit), TaskConfig()
+    for s in range(300):
+        sample_scenario(np.random.default_rng(s), cfg, task)
+    # ... and one more is refused at construction (not at some later reset).
+    with pytest.raises(ValueError, match="at most"):
+        gym.make("DirectNav-v0", num_obstacles=fit + 1)
+    gym.make("DirectNav-v0", num_obstacles=fit)
+
+
+def test_large_r_pen_refused_unless_no_obstacles() -> None:
+    with pytest.raises(ValueError, match="r_pen"):
+        gym.make("DirectNav-v0", r_pen=4.0)
+    env = gym.make("DirectNav-v0", r_pen=4.0, num_obstacles=0)
+    env.reset(seed=0)
+
+
+@pytest.mark.parametrize(
+    "kwargs,match",
+    [
+        ({"delay": 25.0}, "delay must be <= max_episode_seconds"),
+        ({"delay": (0.0, 1e9)}, "delay must be <= max_episode_seconds"),
+        ({"state_delay": 21.0}, "state_delay must be <= max_episode_seconds"),
+        ({"delay_noise_config": {"state_delay": 30.0}}, "delay_noise_config.state_delay"),
+        ({"obstacle_radius": 1.0}, "obstacle_radius must be < r_pen"),
+        ({"obstacle_radius": 0.9, "r_pen": 0.8}, "obstacle_radius must be < r_pen"),
+        ({"locomotion_config": {"obstacle_radius": 1.2}}, "locomotion_config.obstacle_radius"),
+    ],
+)
+def test_delay_and_radius_limits(kwargs: dict, match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        gym.make("DirectNav-v0", **kwargs)
+
+
+def test_delay_equal_to_the_horizon_is_allowed() -> None:
+    env = gym.make("DirectNav-v0", delay=1.0, max_episode_seconds=1.0)
+    env.reset(seed=0)
+    assert env.unwrapped.locomotion.delay_ticks == 50
+
+
+def test_planner_sides_bounded() -> None:
+    from raven_gym.config import MAX_POLYGON_SIDES
+
+    with pytest.raises(ValueError, match=rf"planner_sides must be <= {MAX_POLYGON_SIDES}"):
+        gym.make("RavenMeta-v0", planner_shape="polygon", planner_sides=10**6)
+    with pytest.raises(ValueError, match=r"planner_config\.sides"):
+        gym.make("RavenMeta-v0", planner_config={"sides": MAX_POLYGON_SIDES + 1})
+    gym.make("RavenMeta-v0", planner_shape="polygon", planner_sides=MAX_POLYGON_SIDES)
+
+
+@pytest.mark.parametrize(
+    "obstacles",
+    [
+        [1.0, 1.0, 2.0, 2.0, 3.0, 3.0],  # flat (6,): was silently reshaped
+        [[1.0, 1.0, 2.0], [2.0, 3.0, 3.0]],  # (2, 3)
+        [[1.0, 1.0], [2.0, 2.0]],  # K = 2 rows for K = 3
+        [[[1.0, 1.0], [2.0, 2.0], [3.0, 3.0]]],  # (1, 3, 2)
+    ],
+)
+def test_reset_obstacles_of_the_wrong_shape_raise(obstacles) -> None:
+    env = gym.make("DirectNav-v0")
+    with pytest.raises(ValueError, match=r"obstacles must have shape \(3, 2\)"):
+        env.reset(options={"start": [0, 0, 0], "goal": [5, 0, 0], "obstacles": obstacles})
+
+
+def test_reset_start_goal_of_the_wrong_shape_raise() -> None:
+    env = gym.make("DirectNav-v0")
+    obs3 = [[1, 1], [2, 2], [3, 3]]
+    with pytest.raises(ValueError, match=r"start must have shape \(3,\)"):
+        env.reset(options={"start": [0, 0], "goal": [5, 0, 0], "obstacles": obs3})
+    with pytest.raises(ValueError, match=r"goal must have shape \(3,\)"):
+        env.reset(options={"start": [0, 0, 0], "goal": [[5, 0, 0]], "obstacles": obs3})
+    k0 = gym.make("DirectNav-v0", num_obstacles=0)
+    k0.reset(options={"start": [0, 0, 0], "goal": [5, 0, 0], "obstacles": []})
+
+
+@pytest.mark.parametrize("where", ["start", "goal", "obstacles"])
+def test_reset_huge_coordinates_raise(where: str) -> None:
+    from raven_gym.config import MAX_COORDINATE
+
+    opts = {"start": [0.0, 0.0, 0.0], "goal": [5.0, 0.0, 0.0],
+            "obstacles": [[1.0, 3.0], [2.0, 3.0], [3.0, 3.0]]}
+    if where == "obstacles":
+        opts[where] = [[1.0, 3.0], [2.0, 3.0], [1e12, 3.0]]
+    else:
+        opts[where] = [0.0, -1e12, 0.0]
+    env = gym.make("DirectNav-v0")
+    with pytest.raises(ValueError, match=rf"{where} coordinates must satisfy.*{MAX_COORDINATE:g}"):
+        env.reset(options=opts)
+    opts[where] = ([[1.0, 3.0], [2.0, 3.0], [MAX_COORDINATE, 3.0]] if where == "obstacles"
+                   else [0.0, -MAX_COORDINATE, 0.0])
+    env.reset(options=opts)  # at the limit: accepted
+
+
+def test_mujoco_instability_is_reported_in_info() -> None:
+    env = gym.make("DirectNav-v0", **CLEAN)
+    _, info = env.reset(seed=0)
+    assert info["physics_warnings"] == ()
+    *_, info = env.step(np.zeros(3, dtype=np.float32))
+    assert info["physics_warnings"] == ()
+    # Fault injection: a non-finite velocity makes MuJoCo reset its state with a warning.
+    env.unwrapped.robot.data.qvel[0] = np.inf
+    *_, info = env.step(np.zeros(3, dtype=np.float32))
+    assert "BADQVEL" in info["physics_warnings"]
+    _, info = env.reset(seed=0)
+    assert info["physics_warnings"] == ()
+
+
+# ------------------------------------------------------------------------------------------
+# custom locomotion backends registered from outside the package
+# ------------------------------------------------------------------------------------------
+
+
+class _SluggishBase(BaseLocomotion):
+    """A user's backend: the base servos with a 4x slower first-order lag."""
+
+    def __init__(self, config, num_obstacles: int) -> None:
+        slow = dataclasses.replace(config, tau=tuple(4.0 * t for t in config.tau))
+        super().__init__(slow, num_obstacles)
+
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_custom_backend_selectable_through_gym_make(env_id: str) -> None:
+    from raven_gym.robot import register_locomotion, registered_backends
+
+    register_locomotion("test-sluggish", _SluggishBase)
+    assert "test-sluggish" in registered_backends()
+    opts = {"start": [1.0, 0.0, 0.0], "goal": [8.0, 0.0, 0.0],
+            "obstacles": [[4.0, 2.5], [5.0, -2.5], [7.0, 2.5]]}
+    xs = {}
+    for backend in ("base", "test-sluggish"):
+        env = gym.make(env_id, locomotion=backend, **CLEAN)
+        assert type(env.unwrapped.robot) is (_SluggishBase if backend != "base"
+                                              else BaseLocomotion)
+        env.reset(seed=0, options=opts)
+        a = (np.array([1.0, 0.0, 0.0]) if env_id == "DirectNav-v0" else np.zeros(3))
+        for _ in range(10):
+            *_, info = env.step(a.astype(np.float32))
+        xs[backend] = info["pose"][0] - 1.0
+    # Oracle: a slower lag moves less in the same time (both move forward).
+    assert 0.0 < xs["test-sluggish"] < 0.8 * xs["base"]
+    env = gym.make(env_id, locomotion_config={"backend": "test-sluggish"})
+    assert type(env.unwrapped.robot) is _SluggishBase
+    with pytest.raises(ValueError, match="test-sluggish"):  # listed among the choices
+        gym.make(env_id, locomotion="unregistered-name")
+
+
+# ------------------------------------------------------------------------------------------
+# copy / pickle: refused with a clear error
+# ------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_copy_and_pickle_are_refused_clearly(env_id: str) -> None:
+    import copy
+    import pickle
+
+    env = gym.make(env_id)
+    env.reset(seed=0)
+    # (copy.copy of a wrapper shares the inner env, so it copies nothing that could break.)
+    for target, fns in ((env, (copy.deepcopy, pickle.dumps)),
+                        (env.unwrapped, (copy.copy, copy.deepcopy, pickle.dumps))):
+        for fn in fns:
+            with pytest.raises(TypeError, match=r"cannot be copied or pickled.*gymnasium\.make"):
+                fn(target)
+    with pytest.raises(TypeError, match="cannot be copied"):
+        copy.deepcopy(env.unwrapped.robot)
+    # The env is unharmed and the advertised recipe gives the same episode.
+    again = gym.make(env.spec.id, **env.spec.kwargs)
+    o1, _ = env.reset(seed=5)
+    o2, _ = again.reset(seed=5)
+    np.testing.assert_array_equal(o1["critic"], o2["critic"])
+
+
+# ------------------------------------------------------------------------------------------
+# headless rendering: MUJOCO_GL default and a clear error
+# ------------------------------------------------------------------------------------------
+
+_GL_SCRIPT = """
+import os, sys
+import raven_gym
+print(os.environ.get("MUJOCO_GL", "<unset>"))
+"""
+
+
+def _headless_env(**extra: str) -> dict:
+    import os
+
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("MUJOCO_GL", "DISPLAY", "WAYLAND_DISPLAY", "PYOPENGL_PLATFORM")}
+    env.update(extra)
+    return env
+
+
+def test_mujoco_gl_default_on_headless_linux() -> None:
+    import subprocess
+    import sys
+
+    def run(env: dict) -> str:
+        return subprocess.run([sys.executable, "-c", _GL_SCRIPT], env=env, capture_output=True,
+                              text=True, timeout=120, check=True).stdout.strip()
+
+    if sys.platform.startswith("linux"):
+        assert run(_headless_env()) == "egl"
+    assert run(_headless_env(MUJOCO_GL="osmesa")) == "osmesa"  # the user's choice wins
+    assert run(_headless_env(DISPLAY=":0")) == "<unset>"  # a display: MuJoCo's own default
+
+
+_RENDER_FAIL_SCRIPT = """
+import gymnasium as gym, raven_gym
+env = gym.make("DirectNav-v0", render_mode="rgb_array", render_width=32, render_height=32)
+env.reset(seed=0)
+try:
+    env.render()
+    print("rendered")
+except RuntimeError as exc:
+    print("ERROR", exc)
+"""
+
+
+def test_render_without_gl_says_what_to_set() -> None:
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-c", _RENDER_FAIL_SCRIPT],
+                         env=_headless_env(MUJOCO_GL="glfw"), capture_output=True, text=True,
+                         timeout=120, check=True).stdout
+    if "rendered" in out:
+        pytest.skip("glfw found a display here")
+    assert "ERROR" in out and "MUJOCO_GL=egl" in out and "osmesa" in out
+
+
+@pytest.mark.skipif(not _gl_available(), reason="no OpenGL context (set MUJOCO_GL=egl)")
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_gymnasium_check_env_with_render_check(env_id: str) -> None:
+    env = gym.make(env_id, render_mode="rgb_array", render_width=64, render_height=48)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        gym_check_env(env.unwrapped)
+    env.close()

@@ -67,7 +67,7 @@ COMMON_ARGUMENTS = """\
     =========================  ==========================================================
     ``num_obstacles`` (3)      K; ``scenario_config.num_obstacles``. With random
                                scenarios at most the count that fits the arena with its
-                               margins (9 at the defaults; checked at construction).
+                               margins (8 at the defaults; checked at construction).
     ``scenario`` ("random")    ``"random"`` or a named scenario (``"paper"``, ``"gap"``,
                                ``"slalom"``); ``scenario_config.name``.
     ``delay`` ((0, 0.08))      command delay [s], fixed or a ``(low, high)`` range sampled
@@ -302,7 +302,6 @@ class NavigationEnv(gym.Env):
         self._fell = False
         self._success = False
         self._episode_metrics: EpisodeMetrics | None = None
-        self._spec_checked = False
 
     @property
     def max_episode_steps(self) -> int:
@@ -372,8 +371,6 @@ class NavigationEnv(gym.Env):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[Any, dict[str, Any]]:
         super().reset(seed=seed)
-        if not self._spec_checked:
-            self._check_spec()
         sc = self._choose_scenario(options)
         self.scenario = sc
         # Independent child streams, drawn in a fixed order so that every method sees the same
@@ -450,18 +447,6 @@ class NavigationEnv(gym.Env):
         return self._observation(), reward, terminated, truncated, info
 
     # ------------------------------------------------------------------ helpers
-    def _check_spec(self) -> None:
-        """The env owns its horizon: refuse a registered/passed TimeLimit that disagrees."""
-        self._spec_checked = True
-        limit = getattr(self.spec, "max_episode_steps", None)
-        if limit is not None and limit != self.max_episode_steps:
-            raise ValueError(
-                f"max_episode_steps={limit} disagrees with the env's own horizon of "
-                f"{self.max_episode_steps} steps (max_episode_seconds="
-                f"{self.task.max_episode_seconds} s, decimation={self.decimation}); the env "
-                f"truncates itself, so set max_episode_seconds instead of max_episode_steps"
-            )
-
     def _measure(self) -> None:
         est = self.estimator.measure(self._pose, self.scenario.centers)
         self._estimate_pose = est.pose
