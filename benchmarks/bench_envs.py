@@ -1,28 +1,43 @@
 #!/usr/bin/env python
-"""Environment throughput: steps per second of RavenMeta-v0 and DirectNav-v0, single process,
-one core, with gymnasium's Humanoid-v5 measured in the same run as the reference.
+"""Environment throughput of RavenMeta-v0 and DirectNav-v0 against gymnasium's Humanoid-v5,
+measured in the same run, plus where the time of a RavenMeta-v0 step goes.
 
-    python benchmarks/bench_envs.py [--steps 3000]
+    python benchmarks/bench_envs.py [--steps 3000] [--rounds 3]
 
-Actions are random (seeded); episodes are reset when they end (reset time included). Prints a
-markdown table with the steps/s and the ratio to Humanoid-v5.
+One process pinned to one core. Actions are random (seeded); episodes are reset when they end
+(reset time included). Every case is measured ``--rounds`` times, interleaved with the
+Humanoid-v5 reference, and the ratio of the summed times is reported (the machine's load then
+hits both alike). The second table splits a RavenMeta-v0 step (random actions, training
+defaults) into planner, reference, cf-MPC (fill + solve + fallbacks), physics (``mj_step``) and
+env (everything else: action decoding, delay FIFO, locomotion bookkeeping and gait, estimator,
+observation, reward, info, metrics).
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import sys
 import time
+import types
+from collections import defaultdict
+from collections.abc import Callable
+from typing import Any
 
 import gymnasium as gym
+import mujoco
 
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # this checkout
 import raven_gym  # noqa: F401
 
+if "imageio" not in sys.modules:
+    try:
+        import imageio  # noqa: F401
+    except ImportError:  # gymnasium's MuJoCo renderer imports it; nothing here renders
+        sys.modules["imageio"] = types.ModuleType("imageio")
 
-def steps_per_second(
-    env_id: str, steps: int, seed: int = 0, constant: bool = False, **kwargs: object
-) -> float:
-    """Steps/s with seeded random actions (``constant``: the zero action every step)."""
+
+def _episode_runner(env_id: str, steps: int, seed: int, constant: bool, kwargs: dict):
     env = gym.make(env_id, **kwargs)
     env.action_space.seed(seed)
     env.reset(seed=seed)
@@ -33,40 +48,113 @@ def steps_per_second(
         *_, term, trunc, _ = env.step(a)
         if term or trunc:
             env.reset()
-    t0 = time.perf_counter()
-    for a in actions:
-        *_, term, trunc, _ = env.step(a)
-        if term or trunc:
-            env.reset()
-    dt = time.perf_counter() - t0
+
+    def run() -> float:
+        t0 = time.perf_counter()
+        for a in actions:
+            *_, term, trunc, _ = env.step(a)
+            if term or trunc:
+                env.reset()
+        return time.perf_counter() - t0
+
+    return env, run
+
+
+def _timed(fn: Callable, totals: dict, key: str) -> Callable:
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        t0 = time.perf_counter()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            totals[key] += time.perf_counter() - t0
+
+    return wrapper
+
+
+def raven_breakdown(steps: int, seed: int = 0) -> dict[str, float]:
+    """Mean microseconds per RavenMeta-v0 step in each phase (random actions, defaults)."""
+    import raven_gym.planning.controller as controller_module
+    import raven_gym.robot.base as base_module
+
+    totals: dict[str, float] = defaultdict(float)
+    env, run = _episode_runner("RavenMeta-v0", steps, seed, False, {})
+    ctrl = env.unwrapped.controller
+    saved_reference = getattr(controller_module, "build_reference", None)
+    ctrl.planner.plan = _timed(ctrl.planner.plan, totals, "planner")
+    if hasattr(controller_module, "build_reference"):
+        controller_module.build_reference = _timed(
+            controller_module.build_reference, totals, "reference"
+        )
+    ctrl.command = _timed(ctrl.command, totals, "controller")
+
+    class _Mujoco:  # the base backend's view of mujoco, with mj_step timed
+        def __getattr__(self, name: str) -> Any:
+            return getattr(mujoco, name)
+
+        mj_step = staticmethod(_timed(mujoco.mj_step, totals, "physics"))
+
+    saved = base_module.mujoco
+    base_module.mujoco = _Mujoco()
+    try:
+        totals.clear()
+        total = run()
+    finally:
+        base_module.mujoco = saved
+        if saved_reference is not None:
+            controller_module.build_reference = saved_reference
     env.close()
-    return steps / dt
+    us = 1e6 / steps
+    out = {
+        "planner": totals["planner"] * us,
+        "reference": totals["reference"] * us,
+        "cf-MPC": (totals["controller"] - totals["planner"] - totals["reference"]) * us,
+        "physics (mj_step)": totals["physics"] * us,
+        "env (rest)": (total - totals["controller"] - totals["physics"]) * us,
+    }
+    out["total"] = total * us
+    return out
 
 
 def main() -> None:
     p = argparse.ArgumentParser()
     p.add_argument("--steps", type=int, default=3000)
+    p.add_argument("--rounds", type=int, default=3)
     args = p.parse_args()
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
-    rows = []
-    ref = steps_per_second("Humanoid-v5", args.steps)
-    rows.append(("Humanoid-v5 (gymnasium, reference)", ref, None))
     clean = {"delay": 0.0, "sigma_pos": 0.0, "sigma_psi": 0.0, "sigma_obs": 0.0}
     cases = (
-        ("RavenMeta-v0, random actions, training defaults", "RavenMeta-v0", 1500, False, {}),
-        ("RavenMeta-v0, random actions, no delay/noise", "RavenMeta-v0", 1500, False, clean),
-        ("RavenMeta-v0, constant radii 1.15 m, training defaults", "RavenMeta-v0", 1500, True, {}),
-        ("DirectNav-v0, random actions, training defaults", "DirectNav-v0", 4000, False, {}),
+        ("RavenMeta-v0, random actions, training defaults", "RavenMeta-v0", 0.6, False, {}),
+        ("RavenMeta-v0, random actions, no delay/noise", "RavenMeta-v0", 0.6, False, clean),
+        ("RavenMeta-v0, constant radii 1.15 m, training defaults", "RavenMeta-v0", 0.8, True, {}),
+        ("DirectNav-v0, random actions, training defaults", "DirectNav-v0", 2.5, False, {}),
     )
-    for label, env_id, target, constant, kwargs in cases:
-        sps = steps_per_second(env_id, args.steps, constant=constant, **kwargs)
-        rows.append((label, sps, target))
-    print(f"| environment | steps/s | × Humanoid-v5 | target |  (one core, {args.steps} steps)")
+    _, ref_run = _episode_runner("Humanoid-v5", args.steps, 0, False, {})
+    runners = [(label, target, _episode_runner(env_id, args.steps, 0, constant, kw)[1])
+               for label, env_id, target, constant, kw in cases]
+    ref_time = 0.0
+    times = [0.0] * len(runners)
+    for _ in range(args.rounds):
+        for i, (_, _, run) in enumerate(runners):
+            ref_time += ref_run()
+            times[i] += run()
+    n = args.steps * args.rounds
+    ref_sps = n * len(runners) / ref_time  # the reference ran once before every case
+    print(f"| environment | steps/s | × Humanoid-v5 | target |  (one core, {args.steps} steps "
+          f"x {args.rounds} rounds)")
     print("|---|---:|---:|---:|")
-    for label, sps, target in rows:
-        tgt = f"≥ {target:,}" if target else "—"
-        print(f"| {label} | {sps:,.0f} | {sps / ref:.2f} | {tgt} |")
+    print(f"| Humanoid-v5 (gymnasium, reference) | {ref_sps:,.0f} | 1.00 | — |")
+    for (label, target, _), t in zip(runners, times):
+        sps = n / t
+        print(f"| {label} | {sps:,.0f} | {sps / ref_sps:.2f} | ≥ {target:.1f}× |")
+    print()
+    phases = raven_breakdown(args.steps)
+    total = phases.pop("total")
+    print(f"| RavenMeta-v0 step phase | µs/step | share |  (random actions, {args.steps} steps)")
+    print("|---|---:|---:|")
+    for name, us in phases.items():
+        print(f"| {name} | {us:.0f} | {100 * us / total:.0f} % |")
+    print(f"| total | {total:.0f} | 100 % |")
 
 
 if __name__ == "__main__":

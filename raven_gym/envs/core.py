@@ -273,10 +273,12 @@ class NavigationEnv(gym.Env):
 
         # -- layers ----------------------------------------------------------------------
         self.robot: Locomotion = make_locomotion(loco, k)
+        # The env validates actions at step and builds every command and state array itself, so
+        # the layers below trust their inputs (one check per step, at the boundary).
         self.locomotion: CommandDelay = CommandDelay(
-            self.robot, self.delay_noise.command_delay, self.ctrl_dt
+            self.robot, self.delay_noise.command_delay, self.ctrl_dt, validate=False
         )
-        self.estimator = make_estimator(self.delay_noise, self.ctrl_dt)
+        self.estimator = make_estimator(self.delay_noise, self.ctrl_dt, validate=False)
         self._tracker = MetricsTracker(self.task.r_pen)
 
         d = nav_obs_dim(k, self._meta_obs)

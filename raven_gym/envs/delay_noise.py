@@ -211,10 +211,19 @@ class CommandDelay(_DelayInfo):
             every :meth:`reset` from the generator passed to it.
         ctrl_dt: control tick [s]; defaults to ``locomotion.ctrl_dt`` (if both are given they
             must agree).
+        validate: check every command (shape (3,), finite) in :meth:`set_command` and store
+            a copy. ``False`` is for a caller that only passes fresh, checked (3,) float64
+            arrays it never modifies afterwards (the environments, which validate actions at
+            ``step``); the command is then held as given.
     """
 
     def __init__(
-        self, locomotion: LocomotionLike, delay: DelaySpec, ctrl_dt: float | None = None
+        self,
+        locomotion: LocomotionLike,
+        delay: DelaySpec,
+        ctrl_dt: float | None = None,
+        *,
+        validate: bool = True,
     ) -> None:
         for method in ("reset", "set_command", "step"):
             if not callable(getattr(locomotion, method, None)):
@@ -232,6 +241,7 @@ class CommandDelay(_DelayInfo):
             raise ValueError(f"ctrl_dt must equal locomotion.ctrl_dt={inner_dt}, got {ctrl_dt}")
         self._inner = locomotion
         self._ctrl_dt = ctrl_dt
+        self._validate = bool(validate)
         self._delay = _DelaySampler("delay", delay, ctrl_dt)
         self._held = np.zeros(3)
         self._fifo: deque[np.ndarray] = deque()
@@ -277,7 +287,7 @@ class CommandDelay(_DelayInfo):
     def set_command(self, command: np.ndarray) -> None:
         """Hold ``command`` (3,) = (vx [m/s], vy [m/s], wz [rad/s]) body frame; it reaches the
         inner locomotion ``delay_ticks`` steps later."""
-        self._held = _checked_array("command", command, (3,))
+        self._held = _checked_array("command", command, (3,)) if self._validate else command
 
     def step(self) -> None:
         """One control tick: push the held command, hand the ``d``-ticks-old one to the inner
@@ -377,19 +387,30 @@ class Estimator(ABC):
 
 
 class TrueState(Estimator):
-    """The truth: returns copies of the inputs (validated: pose (3,), centers (K, 2), finite)."""
+    """The truth: returns copies of the inputs (validated: pose (3,), centers (K, 2), finite).
+
+    Args:
+        validate: check shapes and finiteness on every call. ``False`` only copies, for a
+            caller that passes float64 arrays it has checked already (the environments: the
+            pose comes from the simulator, the centres were checked at reset).
+    """
+
+    def __init__(self, validate: bool = True) -> None:
+        self.validate = bool(validate)
 
     def reset(self, rng: np.random.Generator) -> None:
         _require_generator(rng)
 
     def measure(self, pose: np.ndarray, centers: np.ndarray) -> Estimate:
+        if not self.validate:
+            return Estimate(pose=pose.copy(), centers=centers.copy())
         return Estimate(
             pose=_checked_array("pose", pose, (3,)),
             centers=_checked_array("centers", centers, (None, 2)),
         )
 
     def __repr__(self) -> str:
-        return "TrueState()"
+        return "TrueState()" if self.validate else "TrueState(validate=False)"
 
 
 class EstimatorWrapper(Estimator):
@@ -518,7 +539,9 @@ class StateDelay(_DelayInfo, EstimatorWrapper):
         )
 
 
-def make_estimator(config: DelayNoiseConfig, ctrl_dt: float) -> StateDelay:
+def make_estimator(
+    config: DelayNoiseConfig, ctrl_dt: float, *, validate: bool = True
+) -> StateDelay:
     """The estimator of ``config``: ``StateDelay(StateNoise(TrueState()))``.
 
     Order: noise is added to the measurement when it is taken, then the noisy measurement
@@ -533,9 +556,10 @@ def make_estimator(config: DelayNoiseConfig, ctrl_dt: float) -> StateDelay:
         config: delay/noise configuration (``state_delay``, ``sigma_pos``, ``sigma_psi``,
             ``sigma_obs``).
         ctrl_dt: control tick [s].
+        validate: passed to :class:`TrueState` (``False``: inputs are trusted).
     """
     noisy = StateNoise(
-        TrueState(),
+        TrueState(validate=validate),
         sigma_pos=config.sigma_pos,
         sigma_psi=config.sigma_psi,
         sigma_obs=config.sigma_obs,

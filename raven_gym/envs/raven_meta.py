@@ -195,7 +195,7 @@ class RavenMetaEnv(NavigationEnv):
         self._mpc_status = info["mpc_status"]
         self._slack = info["mpc"].slack
         self.last_control = info
-        return np.asarray(command, dtype=np.float64)
+        return np.array(command, dtype=np.float64)  # own copy: the delay FIFO holds it
 
     def _prev_action(self) -> np.ndarray:
         # Observation "previous meta action": the action that produced the current state.

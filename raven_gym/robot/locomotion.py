@@ -175,6 +175,8 @@ class SceneLocomotion(Locomotion):
         self._goal_quat = np.array([1.0, 0.0, 0.0, 0.0])
         self._fallen = False
         self._contact = False
+        # Warning counters of self.data, fetched once (each lookup builds a wrapper object).
+        self._warning_stats = tuple((self.data.warning[i], name) for i, name in _WARNING_NAMES)
 
     # -- obstacles and goal ---------------------------------------------------------------
 
@@ -235,9 +237,10 @@ class SceneLocomotion(Locomotion):
         MuJoCo resets the simulation state itself on an unstable or non-finite state
         (``BADQPOS``, ``BADQVEL``, ``BADQACC``); the environments report these in ``info``.
         """
-        return tuple(
-            name for i, name in _WARNING_NAMES if self.data.warning[i].number > 0
-        )
+        stats = self._warning_stats
+        if not (stats[0][0].number or stats[1][0].number or stats[2][0].number):
+            return ()
+        return tuple(name for stat, name in stats if stat.number > 0)
 
     def __reduce_ex__(self, protocol):  # copy.copy, copy.deepcopy and pickle all use it
         raise TypeError(
