@@ -1,7 +1,7 @@
-"""Delay and noise between the layers (DESIGN.md §1, §3 "Delay and noise").
+"""Delay and noise between the layers: the command delay and the state estimate.
 
 Two places in the loop carry the imperfections of a real robot, and both are composed here as
-wrappers with one effect each, identical for every method (MPC, RL, RAVEN):
+layers with one effect each, identical for every method (MPC, RL, RAVEN):
 
 * **Command path** — :class:`CommandDelay` wraps a locomotion object (the ``Locomotion``
   interface of ``raven_gym.robot.locomotion``) and delays the body-velocity command
@@ -22,7 +22,7 @@ i.e. the nearest whole tick, ties rounded up (towards the longer delay). Roundin
 exactly 29. The tolerance makes ties consistent despite float error: ``0.03 / 0.02``
 (= 1.4999999999999998) gives 2 like ``0.05 / 0.02`` (= 2.5000000000000004) gives 3.
 
-Randomness and determinism. Every stochastic wrapper draws from the ``np.random.Generator``
+Randomness and determinism. Every stochastic layer draws from the ``np.random.Generator``
 passed to its ``reset`` (the environment derives it from ``self.np_random``) and consumes a
 *fixed* amount of it: one uniform per delay at ``reset`` (even when the delay is fixed) and
 exactly ``3 + 2K`` standard normals per :meth:`StateNoise.measure` call (even when a sigma is
@@ -200,10 +200,10 @@ class CommandDelay(_DelayInfo):
     held is delayed like one that is re-sent every tick. ``d = 0`` passes the command through
     in the same tick.
 
-    Every other attribute of the ``Locomotion`` interface (``config``, ``model``, ``data``,
-    ``sim_dt``, ``num_obstacles``, ``set_obstacles``, ``set_goal``, ``base_pose``,
-    ``base_velocity``, ``time``, ``fallen``, ``obstacle_contact``, ...) is forwarded to the
-    inner locomotion.
+    The rest of the ``Locomotion`` interface that the environments use is passed through
+    explicitly: :meth:`set_obstacles`, :meth:`set_goal`, :meth:`base_pose`,
+    :meth:`base_velocity`, :attr:`time`, :attr:`fallen`, :attr:`obstacle_contact`. Anything
+    else (``model``, ``data``, backend extras) is reached through :attr:`locomotion`.
 
     Args:
         locomotion: the inner locomotion object.
@@ -211,10 +211,19 @@ class CommandDelay(_DelayInfo):
             every :meth:`reset` from the generator passed to it.
         ctrl_dt: control tick [s]; defaults to ``locomotion.ctrl_dt`` (if both are given they
             must agree).
+        validate: check every command (shape (3,), finite) in :meth:`set_command` and store
+            a copy. ``False`` is for a caller that only passes fresh, checked (3,) float64
+            arrays it never modifies afterwards (the environments, which validate actions at
+            ``step``); the command is then held as given.
     """
 
     def __init__(
-        self, locomotion: LocomotionLike, delay: DelaySpec, ctrl_dt: float | None = None
+        self,
+        locomotion: LocomotionLike,
+        delay: DelaySpec,
+        ctrl_dt: float | None = None,
+        *,
+        validate: bool = True,
     ) -> None:
         for method in ("reset", "set_command", "step"):
             if not callable(getattr(locomotion, method, None)):
@@ -232,6 +241,7 @@ class CommandDelay(_DelayInfo):
             raise ValueError(f"ctrl_dt must equal locomotion.ctrl_dt={inner_dt}, got {ctrl_dt}")
         self._inner = locomotion
         self._ctrl_dt = ctrl_dt
+        self._validate = bool(validate)
         self._delay = _DelaySampler("delay", delay, ctrl_dt)
         self._held = np.zeros(3)
         self._fifo: deque[np.ndarray] = deque()
@@ -277,7 +287,7 @@ class CommandDelay(_DelayInfo):
     def set_command(self, command: np.ndarray) -> None:
         """Hold ``command`` (3,) = (vx [m/s], vy [m/s], wz [rad/s]) body frame; it reaches the
         inner locomotion ``delay_ticks`` steps later."""
-        self._held = _checked_array("command", command, (3,))
+        self._held = _checked_array("command", command, (3,)) if self._validate else command
 
     def step(self) -> None:
         """One control tick: push the held command, hand the ``d``-ticks-old one to the inner
@@ -290,11 +300,38 @@ class CommandDelay(_DelayInfo):
         self._inner.set_command(out.copy())
         self._inner.step()
 
-    def __getattr__(self, name: str) -> Any:
-        # Only called for attributes not found on the wrapper: forward to the inner object.
-        if name.startswith("__") or name == "_inner":
-            raise AttributeError(name)
-        return getattr(self._inner, name)
+    # -- pass-through of the rest of the interface ---------------------------------------
+
+    def set_obstacles(self, centers: np.ndarray) -> None:
+        """Inner ``set_obstacles``: obstacle centres (K, 2) world [m]."""
+        self._inner.set_obstacles(centers)
+
+    def set_goal(self, pose: np.ndarray) -> None:
+        """Inner ``set_goal``: goal pose (3,) (x [m], y [m], psi [rad])."""
+        self._inner.set_goal(pose)
+
+    def base_pose(self) -> np.ndarray:
+        """Inner ``base_pose()``: (3,) x [m], y [m], psi [rad] (fresh array)."""
+        return self._inner.base_pose()
+
+    def base_velocity(self) -> np.ndarray:
+        """Inner ``base_velocity()``: (3,) body-frame vx, vy, wz (fresh array)."""
+        return self._inner.base_velocity()
+
+    @property
+    def time(self) -> float:
+        """Inner simulation time since reset [s]."""
+        return self._inner.time
+
+    @property
+    def fallen(self) -> bool:
+        """Inner fall latch."""
+        return self._inner.fallen
+
+    @property
+    def obstacle_contact(self) -> bool:
+        """Inner robot-obstacle contact after the last tick."""
+        return self._inner.obstacle_contact
 
     def __repr__(self) -> str:
         return (
@@ -350,19 +387,30 @@ class Estimator(ABC):
 
 
 class TrueState(Estimator):
-    """The truth: returns copies of the inputs (validated: pose (3,), centers (K, 2), finite)."""
+    """The truth: returns copies of the inputs (validated: pose (3,), centers (K, 2), finite).
+
+    Args:
+        validate: check shapes and finiteness on every call. ``False`` only copies, for a
+            caller that passes float64 arrays it has checked already (the environments: the
+            pose comes from the simulator, the centres were checked at reset).
+    """
+
+    def __init__(self, validate: bool = True) -> None:
+        self.validate = bool(validate)
 
     def reset(self, rng: np.random.Generator) -> None:
         _require_generator(rng)
 
     def measure(self, pose: np.ndarray, centers: np.ndarray) -> Estimate:
+        if not self.validate:
+            return Estimate(pose=pose.copy(), centers=centers.copy())
         return Estimate(
             pose=_checked_array("pose", pose, (3,)),
             centers=_checked_array("centers", centers, (None, 2)),
         )
 
     def __repr__(self) -> str:
-        return "TrueState()"
+        return "TrueState()" if self.validate else "TrueState(validate=False)"
 
 
 class EstimatorWrapper(Estimator):
@@ -491,7 +539,9 @@ class StateDelay(_DelayInfo, EstimatorWrapper):
         )
 
 
-def make_estimator(config: DelayNoiseConfig, ctrl_dt: float) -> StateDelay:
+def make_estimator(
+    config: DelayNoiseConfig, ctrl_dt: float, *, validate: bool = True
+) -> StateDelay:
     """The estimator of ``config``: ``StateDelay(StateNoise(TrueState()))``.
 
     Order: noise is added to the measurement when it is taken, then the noisy measurement
@@ -506,9 +556,10 @@ def make_estimator(config: DelayNoiseConfig, ctrl_dt: float) -> StateDelay:
         config: delay/noise configuration (``state_delay``, ``sigma_pos``, ``sigma_psi``,
             ``sigma_obs``).
         ctrl_dt: control tick [s].
+        validate: passed to :class:`TrueState` (``False``: inputs are trusted).
     """
     noisy = StateNoise(
-        TrueState(),
+        TrueState(validate=validate),
         sigma_pos=config.sigma_pos,
         sigma_psi=config.sigma_psi,
         sigma_obs=config.sigma_obs,
