@@ -37,9 +37,11 @@ from raven_gym._validation import (
     require_range,
 )
 
-#: Largest ``PlannerConfig.sides``: the polygon visibility graph grows with K * sides nodes and
-#: (K * sides)^2 candidate edges; 64 sides approximate a disc to 0.12 % of its radius.
-MAX_POLYGON_SIDES = 64
+#: Largest ``PlannerConfig.sides``. The polygon graph's memory and time grow as about
+#: ``(K·sides)³`` (9 obstacles at 32 sides: ~2 s and ~300 MB per plan; at 48 sides ~1 GB);
+#: at 32 sides the circumscribed polygon exceeds its disc by ``1/cos(π/32) - 1`` = 0.48 % of
+#: the radius, so more sides buy nothing that the exact ``shape="circle"`` does not give.
+MAX_POLYGON_SIDES = 32
 
 #: Largest |x|, |y| [m] of a start, goal or obstacle centre given at reset. Far beyond any arena
 #: (the default one is 9 m x 6 m); it keeps positions where float64 physics stays accurate and
@@ -96,8 +98,9 @@ class PlannerConfig:
         require_int("sides", self.sides, minimum=3)
         if self.sides > MAX_POLYGON_SIDES:
             raise ValueError(
-                f"sides must be <= {MAX_POLYGON_SIDES} (the polygon graph has K * sides nodes "
-                f"and grows quadratically in memory), got {self.sides!r}"
+                f"sides must be <= {MAX_POLYGON_SIDES} (the polygon graph's memory grows as "
+                f"(K·sides)³; at {MAX_POLYGON_SIDES} sides the polygon is within 0.5 % of the "
+                f"disc, use shape='circle' for the exact disc), got {self.sides!r}"
             )
         require_non_negative("turn_weight", self.turn_weight)
         require_bool("prune", self.prune)

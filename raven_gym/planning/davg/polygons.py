@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from raven_gym.config import MAX_POLYGON_SIDES
 from raven_gym.planning.davg.path import MIN_SEGMENT, LineSegment, Segment
 from raven_gym.planning.geometry import (
     GEOM_TOL,
@@ -34,11 +35,6 @@ from raven_gym.planning.geometry import (
 
 __all__ = ["MAX_POLYGON_SIDES", "PolygonSolver"]
 
-#: Largest ``sides`` the planner accepts. The graph's memory and time grow as about
-#: ``(K·sides)³`` (9 obstacles at 32 sides: ~2 s and ~300 MB per plan; at 48 sides ~1 GB);
-#: at 32 sides the circumscribed polygon exceeds its disc by ``1/cos(π/32) - 1`` = 0.48 % of
-#: the radius, so more sides buy nothing that the exact ``shape="circle"`` does not give.
-MAX_POLYGON_SIDES = 32
 
 
 @dataclass
