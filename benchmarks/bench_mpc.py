@@ -34,7 +34,7 @@ import qpsolvers
 
 from raven_gym.config import MpcConfig
 from raven_gym.planning.controller import DavgCfMpcController
-from raven_gym.planning.mpc import CfMpc
+from raven_gym.planning.cfmpc import CfMpc
 
 CTRL_DT = 0.02
 PAPER_START = (3.0, -1.0, -1.57)

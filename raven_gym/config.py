@@ -115,7 +115,7 @@ class MpcConfig:
     r_du: tuple[float, float, float] = (1.0, 1.0, 0.5)
     slack_linear: float = 1.0e3
     slack_quadratic: float = 1.0e4
-    solver: str = "osqp"
+    solver: str = "daqp-native"
     eps_abs: float = 1.0e-4
     eps_rel: float = 1.0e-4
     max_iter: int = 4000

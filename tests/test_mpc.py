@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import daqp
 import numpy as np
 import pytest
 import qpsolvers
 
 from raven_gym.config import MpcConfig
-from raven_gym.planning.mpc import MPC_STATUSES, CfMpc
+from raven_gym.planning.cfmpc import MPC_STATUSES, BackendSolution, CfMpc
 
 N = 20
 DT = 0.1
@@ -97,8 +98,8 @@ def test_collision_halfplanes_hold_or_slack_equals_violation(solver: str, tol: f
 
 def test_native_osqp_agrees_with_daqp_on_the_built_qp() -> None:
     rng = np.random.default_rng(2)
-    tight = MpcConfig(eps_abs=1e-7, eps_rel=1e-7, max_iter=50000)
-    for cfg, tol in ((tight, 1e-3), (MpcConfig(), 2e-2)):
+    tight = MpcConfig(solver="osqp", eps_abs=1e-7, eps_rel=1e-7, max_iter=50000)
+    for cfg, tol in ((tight, 1e-3), (MpcConfig(solver="osqp"), 2e-2)):
         mpc = CfMpc(cfg, num_obstacles=3, ctrl_dt=CTRL_DT)
         for _ in range(15):
             state, ref, centers, radii, u_prev = random_case(rng)
@@ -116,7 +117,7 @@ def test_native_osqp_agrees_with_daqp_on_the_built_qp() -> None:
 
 def test_qpsolvers_backend_matches_native() -> None:
     rng = np.random.default_rng(3)
-    native = CfMpc(MpcConfig(eps_abs=1e-7, eps_rel=1e-7, max_iter=50000))
+    native = CfMpc(MpcConfig(solver="osqp", eps_abs=1e-7, eps_rel=1e-7, max_iter=50000))
     daqp = CfMpc(MpcConfig(solver="daqp"))
     via_qpsolvers = CfMpc(MpcConfig(solver="qpsolvers:osqp", eps_abs=1e-7, eps_rel=1e-7,
                                     max_iter=50000))
@@ -170,7 +171,7 @@ def test_from_rest_accelerates_at_the_rate_limit_along_heading() -> None:
 
 
 def test_solver_failure_brakes_within_rate_bounds() -> None:
-    mpc = CfMpc(MpcConfig(max_iter=1), num_obstacles=3)
+    mpc = CfMpc(MpcConfig(solver="osqp", max_iter=1), num_obstacles=3)
     rng = np.random.default_rng(4)
     state, ref, centers, radii, _ = random_case(rng)
     u_prev = np.array([0.8, -0.3, 0.6])
@@ -191,7 +192,8 @@ def test_solver_failure_reuses_shifted_plan_until_stale(monkeypatch: pytest.Monk
     good = mpc.solve(state, ref, centers, radii, u_prev)
     assert good.ok
     # Simulate the solver failing from now on (the backend returns no solution).
-    monkeypatch.setattr(mpc, "_solve_native", lambda tick: (None, "", "simulated", 0))
+    monkeypatch.setattr(mpc.backend, "solve",
+                        lambda tick: BackendSolution(None, "", "simulated", 0))
     u = good.command
     statuses = []
     for tick in range(1, 15):
@@ -210,10 +212,11 @@ def test_solver_failure_reuses_shifted_plan_until_stale(monkeypatch: pytest.Monk
     assert set(statuses[10:]) == {"fallback_brake"}
 
 
-def test_failure_then_recovery_and_reset_are_deterministic() -> None:
+@pytest.mark.parametrize("solver", ["daqp-native", "osqp"])
+def test_failure_then_recovery_and_reset_are_deterministic(solver: str) -> None:
     rng = np.random.default_rng(6)
     cases = [random_case(rng) for _ in range(8)]
-    a, b = CfMpc(), CfMpc()
+    a, b = CfMpc(MpcConfig(solver=solver)), CfMpc(MpcConfig(solver=solver))
     run_a = [a.solve(*c) for c in cases]
     run_b = [b.solve(*c) for c in cases]
     a.reset()
@@ -337,7 +340,7 @@ def test_daqp_native_agrees_with_qpsolvers_daqp_and_osqp() -> None:
     rng = np.random.default_rng(8)
     native = CfMpc(MpcConfig(solver="daqp-native"), num_obstacles=3, ctrl_dt=CTRL_DT)
     dense = CfMpc(MpcConfig(solver="daqp"), num_obstacles=3, ctrl_dt=CTRL_DT)
-    osqp_tight = CfMpc(MpcConfig(eps_abs=1e-7, eps_rel=1e-7, max_iter=50000), num_obstacles=3,
+    osqp_tight = CfMpc(MpcConfig(solver="osqp", eps_abs=1e-7, eps_rel=1e-7, max_iter=50000), num_obstacles=3,
                        ctrl_dt=CTRL_DT)
     assert native.solver == "daqp-native"
     cases = [random_case(rng) for _ in range(30)] + list(closed_loop_cases(rng))
@@ -358,12 +361,12 @@ def test_daqp_native_states_are_the_model_rollout() -> None:
     for _ in range(10):
         state, ref, centers, radii, u_prev = random_case(rng)
         res = mpc.solve(state, ref, centers, radii, u_prev)
-        tick = mpc._fill(*mpc._validate(state, ref, centers, radii, u_prev))
-        np.testing.assert_allclose(res.states, mpc._rollout(tick, res.inputs), atol=1e-9)
+        np.testing.assert_allclose(
+            res.states, mpc.rollout(state, ref, centers, radii, u_prev, res.inputs), atol=1e-9)
         np.testing.assert_allclose(res.states[0], state)
 
 
-def test_daqp_native_failure_falls_back_and_recovers() -> None:
+def test_daqp_native_failure_falls_back_and_recovers(monkeypatch: pytest.MonkeyPatch) -> None:
     rng = np.random.default_rng(10)
     state, ref, centers, radii, _ = random_case(rng)
     u_prev = np.array([0.8, -0.3, 0.6])
@@ -379,16 +382,12 @@ def test_daqp_native_failure_falls_back_and_recovers() -> None:
     good = mpc.solve(state, ref, centers, radii, u_prev)
     assert good.ok
 
-    class Broken:
-        def update(self, **_: object) -> int:
-            return 0
+    def broken(*_: object, **__: object) -> None:
+        raise RuntimeError("simulated")
 
-        def solve(self) -> None:
-            raise RuntimeError("simulated")
-
-    assert mpc._daqp is not None and mpc._daqp.model is not None
-    mpc._daqp.model = Broken()  # type: ignore[assignment]
-    bad = mpc.solve(state, ref, centers, radii, good.command)
+    with monkeypatch.context() as patch:
+        patch.setattr(daqp, "solve", broken)
+        bad = mpc.solve(state, ref, centers, radii, good.command)
     assert bad.status == "fallback_shifted" and "simulated" in bad.solver_status
     assert_bounds(bad, good.command)
     again = mpc.solve(state, ref, centers, radii, good.command)

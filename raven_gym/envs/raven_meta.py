@@ -19,7 +19,7 @@ from raven_gym.config import (
 from raven_gym.envs.core import NavigationEnv, as_config
 from raven_gym.envs.rewards import raven_reward
 from raven_gym.planning.controller import DavgCfMpcController
-from raven_gym.planning.mpc import CfMpc
+from raven_gym.planning.cfmpc import CfMpc
 from raven_gym.planning.visibility_graph import VisibilityGraphPlanner
 
 
@@ -83,7 +83,7 @@ class RavenMetaEnv(NavigationEnv):
         planner_sides: int = 6,
         turn_weight: float = 0.3,
         prune: bool = False,
-        mpc_solver: str = "osqp",
+        mpc_solver: str = "daqp-native",
         mpc_config: MpcConfig | dict | None = None,
         reference_config: ReferenceConfig | dict | None = None,
         reward_weights: RavenRewardConfig | dict | None = None,

@@ -1,6 +1,6 @@
 """DAVG + cf-MPC navigation controller: pose, goal and obstacles in, body velocity out.
 
-Every control tick (DESIGN §1)::
+Every control tick::
 
     path      = planner.plan(state, goal, centers, radii)           # DAVG, radii R_j per obstacle
     reference = build_reference(path, state, goal, ref_cfg, N, dt)   # starts at the projection
@@ -11,8 +11,7 @@ Collision radii of the MPC (``collision_radii``, reported as ``info["mpc_radii"]
 
 * ``"requested"`` (default): the radii passed in, except for an obstacle whose circle contains
   the goal, which keeps the planner's shrunk radius (else the goal would be unreachable).
-* ``"planner"``: ``path.radii``, the radii the planner used after shrinking (DESIGN §3's
-  wording).
+* ``"planner"``: ``path.radii``, the radii the planner used after shrinking.
 
 Why the default differs from the planner's radii: when the robot slips slightly inside a circle
 (locomotion lag, delay, noise), the planner shrinks that obstacle to just exclude the robot;
@@ -36,8 +35,8 @@ import numpy as np
 
 from raven_gym._validation import require_array, require_choice, require_int, require_positive
 from raven_gym.config import MpcConfig, ReferenceConfig
-from raven_gym.planning.mpc import CfMpc, MpcResult
-from raven_gym.planning.reference import Reference, build_reference
+from raven_gym.planning.cfmpc import CfMpc, MpcResult
+from raven_gym.planning.reference import Reference, sample_reference
 from raven_gym.planning.visibility_graph import Path, VisibilityGraphPlanner
 
 __all__ = ["COLLISION_RADII", "DavgCfMpcController"]
@@ -139,36 +138,26 @@ class DavgCfMpcController:
             ``info`` with ``plan_status`` (str), ``mpc_status`` (str), ``path``
             (:class:`~raven_gym.planning.visibility_graph.Path`), ``reference``
             (:class:`~raven_gym.planning.reference.Reference`) and ``mpc``
-            (:class:`~raven_gym.planning.mpc.MpcResult`), ``mpc_radii`` (K,) the collision
+            (:class:`~raven_gym.planning.cfmpc.MpcResult`), ``mpc_radii`` (K,) the collision
             radii the MPC used. No timings (determinism).
 
         Raises:
             ValueError: wrong shape or non-finite input, or ``radii=None`` without
                 ``fixed_radius``.
         """
-        n_k = self.num_obstacles
-        checked = self._fast_inputs(state, goal, centers, radii)
-        if checked is None:  # the per-argument checks, which raise naming the argument
-            checked = self._checked_inputs(state, goal, centers, radii)
-        state, goal, centers, radii = checked
-
+        state, goal, centers, radii = self._checked_inputs(state, goal, centers, radii)
         path: Path = self.planner.plan(state, goal, centers, radii)
-        reference: Reference = build_reference(
+        reference: Reference = sample_reference(
             path, state, goal, self.reference_config, self.mpc.horizon, self.mpc.dt
         )
-        if self.collision_radii == "planner" or n_k == 0:
+        if self.collision_radii == "planner" or self.num_obstacles == 0:
             mpc_radii = np.array(path.radii, dtype=np.float64)
         else:
             goal_inside = np.hypot(centers[:, 0] - goal[0], centers[:, 1] - goal[1]) < radii
             mpc_radii = np.where(goal_inside, path.radii, radii)
-        mpc = self.mpc
-        if type(mpc).solve is CfMpc.solve:
-            # The inputs are checked above and the reference is built fresh for this MPC: skip
-            # the re-validation (CfMpc._solve_trusted still checks the reference's values).
-            result: MpcResult = mpc._solve_trusted(state, reference, centers, mpc_radii,
+        # Everything passed on is checked above or built here from checked arrays.
+        result: MpcResult = self.mpc.solve_trusted(state, reference.states, centers, mpc_radii,
                                                    self._u_prev)
-        else:
-            result = mpc.solve(state, reference, centers, mpc_radii, self._u_prev)
         command = result.command.copy()
         self._u_prev = command.copy()
         info = {
@@ -181,38 +170,10 @@ class DavgCfMpcController:
         }
         return command, info
 
-    def _fast_inputs(
-        self, state: Any, goal: Any, centers: Any, radii: Any
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
-        """Fresh float64 copies of the four inputs if all are well formed, else ``None``.
-
-        The per-tick path: shapes and one finiteness test on all values together (a
-        huge-but-finite sum gives ``None`` too, and the per-argument checks then accept it).
-        """
-        n_k = self.num_obstacles
-        if radii is None:
-            if self.fixed_radius is None:
-                return None
-            radii = np.full(n_k, self.fixed_radius)
-        try:
-            st = np.array(state, dtype=np.float64)
-            gl = np.array(goal, dtype=np.float64)
-            if n_k == 0 and np.size(centers) == 0:
-                c = np.zeros((0, 2))
-            else:
-                c = np.array(centers, dtype=np.float64)
-            r = np.array(radii, dtype=np.float64)
-        except (TypeError, ValueError):
-            return None
-        if (st.shape != (3,) or gl.shape != (3,) or c.shape != (n_k, 2) or r.shape != (n_k,)
-                or not math.isfinite(np.add.reduce(np.concatenate((st, gl, c.ravel(), r))))):
-            return None
-        return st, gl, c, r
-
     def _checked_inputs(
         self, state: Any, goal: Any, centers: Any, radii: Any
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """The four inputs checked one by one (raises ``ValueError`` naming the argument)."""
+        """The four inputs as fresh float64 arrays (``ValueError`` naming a bad argument)."""
         n_k = self.num_obstacles
         state = require_array("state", state, (3,))
         goal = require_array("goal", goal, (3,))
@@ -227,4 +188,6 @@ class DavgCfMpcController:
                 )
             radii = np.full(n_k, self.fixed_radius)
         radii = require_array("radii", radii, (n_k,))
+        if n_k and float(radii.min()) < 0.0:
+            raise ValueError(f"radii must be >= 0, got {radii.tolist()}")
         return state, goal, centers, radii

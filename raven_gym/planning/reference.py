@@ -39,7 +39,7 @@ from raven_gym.planning.geometry import wrap_angle
 if TYPE_CHECKING:  # the planner module is only needed for the type
     from raven_gym.planning.visibility_graph import Path
 
-__all__ = ["Reference", "build_reference"]
+__all__ = ["Reference", "build_reference", "sample_reference"]
 
 _TWO_PI = 2.0 * np.pi
 _STEPS: dict[int, np.ndarray] = {}  # horizon -> arange(horizon + 1)
@@ -93,16 +93,28 @@ def build_reference(
     Raises:
         ValueError: on a wrong shape, a non-finite value, ``horizon < 1`` or ``dt <= 0``.
     """
-    st = np.asarray(state, dtype=np.float64)
-    gl = np.asarray(goal, dtype=np.float64)
-    if st.shape != (3,) or gl.shape != (3,) or not all(map(math.isfinite, st.tolist()
-                                                          + gl.tolist())):
-        st = require_array("state", state, (3,))  # raises naming the argument
-        gl = require_array("goal", goal, (3,))
-    if type(horizon) is not int or horizon < 1:
-        horizon = require_int("horizon", horizon, minimum=1)
-    if type(dt) is not float or not 0.0 < dt < math.inf:
-        dt = require_positive("dt", dt)
+    st = require_array("state", state, (3,))
+    gl = require_array("goal", goal, (3,))
+    horizon = require_int("horizon", horizon, minimum=1)
+    dt = require_positive("dt", dt)
+    return sample_reference(path, st, gl, config, horizon, dt)
+
+
+def sample_reference(
+    path: Path,
+    state: np.ndarray,
+    goal: np.ndarray,
+    config: ReferenceConfig,
+    horizon: int,
+    dt: float,
+) -> Reference:
+    """:func:`build_reference` for a caller that has already checked its arguments.
+
+    ``state`` and ``goal`` must be finite float64 arrays of shape (3,), ``horizon >= 1`` an
+    ``int`` and ``dt > 0`` finite; nothing is checked here. Same result as
+    :func:`build_reference`.
+    """
+    st, gl = state, goal
     psi_goal = float(gl[2])
 
     length = float(path.length)
