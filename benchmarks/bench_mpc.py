@@ -1,21 +1,19 @@
 #!/usr/bin/env python
-"""cf-MPC speed: median µs of one ``CfMpc.solve`` (N = 20, K = 3) vs qpsolvers each tick.
+"""cf-MPC speed: µs of one ``CfMpc.solve`` (N = 20, K = 3) per backend, same run.
 
-    python benchmarks/bench_mpc.py [--passes 3]
+    python benchmarks/bench_mpc.py [--passes 3] [--backends] [--env] [--closed-loop]
 
-The ticks are recorded from a closed-loop run of the paper scenario (DAVG + cf-MPC driving a
-kinematic model of the T1's locomotion: slew 1 m/s^2, first-order lag 0.15 s, ctrl_dt = 0.02 s),
-so the warm starts are the realistic ones. Each pass replays the recorded ticks in order on a
-freshly reset solver and times every call; the median over all calls is reported.
+Default table: the paper scenario's closed-loop ticks (DAVG + cf-MPC driving a kinematic model
+of the T1's locomotion: slew 1 m/s^2, first-order lag 0.15 s, ctrl_dt = 0.02 s), median µs of
+the default backend (``"daqp-native"``, the whole ``CfMpc.solve`` including validation, data
+fill and result projection) against ``build_qp + qpsolvers.solve_qp`` each tick (osqp, daqp).
 
-Rows (same process, same ticks, same tolerances):
-
-* ours: native OSQP (set up once on the pre-equilibrated QP; per tick ``update`` + warm-started
-  ``solve``), the whole ``CfMpc.solve`` including validation, data fill and result projection;
-  the row also reports the median OSQP iteration count;
-* baseline ``qpsolvers osqp``: ``CfMpc.build_qp`` + ``qpsolvers.solve_qp(..., solver="osqp")``
-  every tick (OSQP set up from scratch each call, previous solution as ``initvals``);
-* baseline ``qpsolvers daqp``: the same QP, dense, through ``qpsolvers.solve_qp(solver="daqp")``.
+``--backends``: ticks recorded inside ``RavenMeta-v0`` (constant radii and random radii every
+step), replayed on every backend in turn per tick (so load changes hit all alike): median, mean,
+p99, max µs and iterations. ``--env``: ``RavenMeta-v0`` steps/s per backend with
+``Humanoid-v5`` in the same run. ``--closed-loop``: success, falls, mean max penetration and
+mean path length per backend on the same seeded episodes (``run_episodes``; the MPC baseline
+at 1.0 m and random radii).
 
 ``run()`` returns the rows for ``benchmarks/bench_planning.py``'s combined table.
 """
@@ -33,8 +31,8 @@ import numpy as np
 import qpsolvers
 
 from raven_gym.config import MpcConfig
-from raven_gym.planning.controller import DavgCfMpcController
 from raven_gym.planning.cfmpc import CfMpc
+from raven_gym.planning.controller import DavgCfMpcController
 
 CTRL_DT = 0.02
 PAPER_START = (3.0, -1.0, -1.57)
@@ -67,11 +65,6 @@ def record_ticks(t_max: float = 12.0) -> list[Tick]:
     return ticks
 
 
-def time_native(ticks: list[Tick], passes: int) -> tuple[list[float], list[int]]:
-    """Seconds of every ``CfMpc.solve`` and the OSQP iterations of the first pass."""
-    return time_replay(ticks, "osqp", passes)
-
-
 def time_qpsolvers(ticks: list[Tick], passes: int, solver: str) -> list[float]:
     cfg = MpcConfig()
     builder = CfMpc(cfg, num_obstacles=3, ctrl_dt=CTRL_DT)
@@ -101,28 +94,30 @@ def time_qpsolvers(ticks: list[Tick], passes: int, solver: str) -> list[float]:
 
 def record_env_ticks(steps: int = 1500, random_radii: bool = True, seed: int = 0
                      ) -> list[Tick | None]:
-    """``CfMpc.solve`` arguments of every control tick of ``RavenMeta-v0`` (``None`` = reset).
+    """``CfMpc.solve_trusted`` arguments of every control tick of ``RavenMeta-v0`` (``None`` =
+    reset).
 
     Random meta actions (``action_space.seed(seed)``) change every radius every step, the
-    early-training case; ``random_radii=False`` holds the action at 0 (constant radii).
+    early-training case; ``random_radii=False`` holds the action at 0 (constant radii). The env
+    runs with ``mpc_solver="osqp"`` so that the ticks do not depend on the backend under test.
     """
     import gymnasium as gym
 
     import raven_gym  # noqa: F401  (registers the envs)
 
-    env = gym.make("RavenMeta-v0")
+    env = gym.make("RavenMeta-v0", mpc_solver="osqp")
     env.action_space.seed(seed)
     env.reset(seed=seed)
     mpc = env.unwrapped.controller.mpc
     ticks: list[Tick | None] = []
-    inner = mpc.solve
+    inner = mpc.solve_trusted
 
     def recording(state, reference, centers, radii, u_prev):  # type: ignore[no-untyped-def]
-        ref = reference.states if hasattr(reference, "states") else reference
-        ticks.append(tuple(np.array(a, dtype=float) for a in (state, ref, centers, radii, u_prev)))
+        ticks.append(tuple(np.array(a, dtype=float) for a in (state, reference, centers, radii,
+                                                              u_prev)))
         return inner(state, reference, centers, radii, u_prev)
 
-    mpc.solve = recording
+    mpc.solve_trusted = recording  # the controller calls it through the instance
     zero = np.zeros(env.action_space.shape, dtype=np.float32)
     for _ in range(steps):
         a = env.action_space.sample() if random_radii else zero
@@ -131,31 +126,46 @@ def record_env_ticks(steps: int = 1500, random_radii: bool = True, seed: int = 0
             ticks.append(None)
             env.reset()
     env.close()
+    if not any(t is not None for t in ticks):
+        raise RuntimeError("no MPC tick was recorded")
     return ticks
 
 
-def time_replay(ticks: list[Tick | None], solver: str, passes: int
-                ) -> tuple[list[float], list[int]]:
-    """Seconds of every ``CfMpc.solve`` replaying ``ticks`` (reset at ``None``), iterations."""
-    mpc = CfMpc(MpcConfig(solver=solver), num_obstacles=3, ctrl_dt=CTRL_DT)
-    times, iters = [], []
+def time_replay(ticks: list[Tick | None], solvers: tuple[str, ...], passes: int
+                ) -> dict[str, tuple[list[float], list[int]]]:
+    """Seconds of every ``CfMpc.solve`` per solver, replaying ``ticks`` (reset at ``None``).
+
+    The solvers take turns on each tick (the order rotating), so that a change of machine load
+    during the run affects all of them alike. Times are this thread's CPU time
+    (``time.thread_time``), so that the process being preempted on a shared machine does not
+    show up as a solver tail. Returns ``{solver: (times, iterations)}``.
+    """
+    mpcs = {s: CfMpc(MpcConfig(solver=s), num_obstacles=3, ctrl_dt=CTRL_DT) for s in solvers}
+    out: dict[str, tuple[list[float], list[int]]] = {s: ([], []) for s in solvers}
+    turn = 0
     for p in range(passes):
-        mpc.reset()
+        for m in mpcs.values():
+            m.reset()
         for tick in ticks:
             if tick is None:
-                mpc.reset()
+                for m in mpcs.values():
+                    m.reset()
                 continue
-            t0 = time.perf_counter()
-            res = mpc.solve(*tick)
-            times.append(time.perf_counter() - t0)
-            if p == 0:
-                iters.append(res.iterations)
-    return times, iters
+            turn += 1
+            order = solvers[turn % len(solvers):] + solvers[: turn % len(solvers)]
+            for s in order:
+                t0 = time.thread_time()
+                res = mpcs[s].solve(*tick)
+                out[s][0].append(time.thread_time() - t0)
+                if p == 0:
+                    out[s][1].append(res.iterations)
+    return out
 
 
-def env_steps_per_second(solver: str, steps: int = 3000, random_radii: bool = True,
-                         seed: int = 0) -> float:
-    """``RavenMeta-v0`` steps/s with ``mpc_solver=solver`` (the bench_envs.py protocol)."""
+def env_steps_per_second(steps: int = 3000, random_radii: bool = True, seed: int = 0,
+                         solvers: tuple[str, ...] = ("osqp", "daqp-native")) -> dict[str, float]:
+    """``RavenMeta-v0`` steps/s per ``mpc_solver`` and of ``Humanoid-v5`` (the bench_envs.py
+    protocol, same run)."""
     import importlib.util
     from pathlib import Path
 
@@ -164,23 +174,25 @@ def env_steps_per_second(solver: str, steps: int = 3000, random_radii: bool = Tr
     )
     bench_envs = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(bench_envs)
-    return bench_envs.steps_per_second(
-        "RavenMeta-v0", steps, seed=seed, constant=not random_radii, mpc_solver=solver
-    )
+    out = {"Humanoid-v5": bench_envs.steps_per_second("Humanoid-v5", steps, seed=seed)}
+    for s in solvers:
+        out[s] = bench_envs.steps_per_second(
+            "RavenMeta-v0", steps, seed=seed, constant=not random_radii, mpc_solver=s)
+    return out
 
 
-def run_backends(passes: int = 2, env_steps: int = 1500) -> list[dict]:
-    """Native DAQP (condensed) vs native OSQP on the same recorded RavenMeta-v0 ticks.
+def run_backends(passes: int = 2, env_steps: int = 1500,
+                 solvers: tuple[str, ...] = ("osqp", "daqp-native")) -> list[dict]:
+    """Backends on the same recorded RavenMeta-v0 ticks (interleaved, same run).
 
-    Rows: ``name``, ``median_us``, ``mean_us``, ``p99_us``, ``iterations_median``,
+    Rows: ``name``, ``median_us``, ``mean_us``, ``p99_us``, ``max_us``, ``iterations_median``,
     ``iterations_max`` for each backend and radii mode.
     """
     rows = []
     for random_radii in (False, True):
         ticks = record_env_ticks(env_steps, random_radii)
         n = sum(t is not None for t in ticks)
-        for solver in ("osqp", "daqp-native"):
-            times, iters = time_replay(ticks, solver, passes)
+        for solver, (times, iters) in time_replay(ticks, solvers, passes).items():
             us = np.array(times) * 1e6
             rows.append({
                 "name": (f"{solver}, RavenMeta-v0 ticks, "
@@ -188,18 +200,64 @@ def run_backends(passes: int = 2, env_steps: int = 1500) -> list[dict]:
                 "median_us": float(np.median(us)),
                 "mean_us": float(us.mean()),
                 "p99_us": float(np.percentile(us, 99)),
+                "max_us": float(us.max()),
                 "iterations_median": float(np.median(iters)),
                 "iterations_max": int(max(iters)),
             })
     return rows
 
 
+class RandomRadii:
+    """Evaluation method: uniform random meta actions, seeded per episode."""
+
+    env_id = "RavenMeta-v0"
+    name = "random radii"
+
+    def __init__(self, seed: int) -> None:
+        self.seed = seed
+        self.episode = 0
+
+    def reset(self, env) -> None:  # type: ignore[no-untyped-def]
+        self.rng = np.random.default_rng(self.seed + self.episode)
+        self.episode += 1
+
+    def act(self, obs, env) -> np.ndarray:  # type: ignore[no-untyped-def]
+        return self.rng.uniform(-1.0, 1.0, env.unwrapped.num_obstacles).astype(np.float32)
+
+
+def closed_loop(episodes: int = 50, seed: int = 0,
+                solvers: tuple[str, ...] = ("osqp", "daqp-native")) -> list[dict]:
+    """Closed-loop results per solver on the same seeded episodes (``run_episodes``).
+
+    Two methods: the paper's MPC baseline (every radius 1.0 m, ``FixedRadiusMpc``) and random
+    radii every step. Rows: ``solver``, ``method``, ``success``, ``fell`` (rates),
+    ``max_penetration``, ``path_length`` (means) [m].
+    """
+    from raven_gym.evaluation import FixedRadiusMpc, run_episodes
+
+    rows = []
+    for solver in solvers:
+        for method in (FixedRadiusMpc(1.0), RandomRadii(seed + 1000)):
+            kwargs = dict(mpc_solver=solver)
+            if isinstance(method, FixedRadiusMpc):
+                kwargs.update(method.env_kwargs())
+            res = run_episodes(method, episodes, seed, kwargs)
+            rows.append({
+                "solver": solver, "method": method.name,
+                "success": float(np.mean([m.success for m in res])),
+                "fell": float(np.mean([m.fell for m in res])),
+                "max_penetration": float(np.mean([m.max_penetration for m in res])),
+                "path_length": float(np.mean([m.path_length for m in res])),
+            })
+    return rows
+
+
 def run(passes: int = 3) -> list[dict]:
     """Benchmark rows: ``name``, ``median_us``, ``baseline``, ``baseline_median_us``, ``ratio``."""
-    ticks = record_ticks()
-    times, iters = time_native(ticks, passes)
+    ticks: list[Tick | None] = list(record_ticks())
+    times, iters = time_replay(ticks, ("daqp-native",), passes)["daqp-native"]
     ours = statistics.median(times) * 1e6
-    name = (f"cf-MPC solve, native OSQP (N=20, K=3, {len(ticks)} closed-loop ticks, "
+    name = (f"cf-MPC solve, condensed DAQP (N=20, K=3, {len(ticks)} closed-loop ticks, "
             f"{statistics.median(iters):g} iterations median)")
     rows = []
     for solver in ("osqp", "daqp"):
@@ -231,8 +289,14 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[1])
     ap.add_argument("--passes", type=int, default=3, help="replays of the recorded ticks")
     ap.add_argument("--backends", action="store_true",
-                    help="also: osqp vs daqp-native on recorded RavenMeta-v0 ticks, env steps/s")
-    ap.add_argument("--env-steps", type=int, default=3000, help="env steps for --backends")
+                    help="also: osqp vs daqp-native on recorded RavenMeta-v0 ticks")
+    ap.add_argument("--env", action="store_true",
+                    help="also: RavenMeta-v0 steps/s per backend vs Humanoid-v5 (same run)")
+    ap.add_argument("--closed-loop", action="store_true",
+                    help="also: closed-loop results per backend on seeded episodes")
+    ap.add_argument("--episodes", type=int, default=50, help="episodes for --closed-loop")
+    ap.add_argument("--env-steps", type=int, default=3000,
+                    help="env steps for --env (half of it recorded for --backends)")
     args = ap.parse_args()
     note = _pin_to_one_core()
     rows = run(args.passes)
@@ -242,18 +306,30 @@ def main() -> None:
         print(f"| {r['name']} | {r['median_us']:.1f} | {r['baseline']} | "
               f"{r['baseline_median_us']:.1f} | {r['ratio']:.1f}× |")
     if args.backends:
-        print("\n| backend, ticks | median µs | mean µs | p99 µs | iterations median / max |")
-        print("|---|---:|---:|---:|---:|")
+        print("\n| backend, ticks | median µs | mean µs | p99 µs | max µs | "
+              "iterations median / max |")
+        print("|---|---:|---:|---:|---:|---:|")
         for r in run_backends(args.passes, args.env_steps // 2):
             print(f"| {r['name']} | {r['median_us']:.1f} | {r['mean_us']:.1f} | "
-                  f"{r['p99_us']:.1f} | {r['iterations_median']:g} / {r['iterations_max']} |")
-        print("\n| RavenMeta-v0 env steps/s | osqp | daqp-native |")
-        print("|---|---:|---:|")
+                  f"{r['p99_us']:.1f} | {r['max_us']:.0f} | {r['iterations_median']:g} / "
+                  f"{r['iterations_max']} |")
+    if args.env:
+        print("\n| RavenMeta-v0 env steps/s | Humanoid-v5 | osqp | daqp-native |")
+        print("|---|---:|---:|---:|")
         for random_radii in (True, False):
-            sps = [env_steps_per_second(s, args.env_steps, random_radii)
-                   for s in ("osqp", "daqp-native")]
+            sps = env_steps_per_second(args.env_steps, random_radii)
+            h = sps["Humanoid-v5"]
             print(f"| {'random' if random_radii else 'constant (a = 0)'} actions, "
-                  f"{args.env_steps} steps | {sps[0]:.0f} | {sps[1]:.0f} |")
+                  f"{args.env_steps} steps | {h:.0f} | {sps['osqp']:.0f} "
+                  f"({sps['osqp'] / h:.2f}×) | {sps['daqp-native']:.0f} "
+                  f"({sps['daqp-native'] / h:.2f}×) |")
+    if args.closed_loop:
+        print(f"\n| closed loop, {args.episodes} seeded episodes | solver | success | fell | "
+              "mean max penetration m | mean path length m |")
+        print("|---|---|---:|---:|---:|---:|")
+        for r in closed_loop(args.episodes):
+            print(f"| {r['method']} | {r['solver']} | {r['success']:.2f} | {r['fell']:.2f} | "
+                  f"{r['max_penetration']:.4f} | {r['path_length']:.3f} |")
     sys.stdout.flush()
 
 

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from raven_gym.config import MpcConfig
-from raven_gym.planning.controller import DavgCfMpcController
 from raven_gym.planning.cfmpc import MPC_STATUSES, CfMpc
+from raven_gym.planning.controller import DavgCfMpcController
 from raven_gym.planning.visibility_graph import PATH_STATUSES
 
 CTRL_DT = 0.02

@@ -340,8 +340,8 @@ def test_daqp_native_agrees_with_qpsolvers_daqp_and_osqp() -> None:
     rng = np.random.default_rng(8)
     native = CfMpc(MpcConfig(solver="daqp-native"), num_obstacles=3, ctrl_dt=CTRL_DT)
     dense = CfMpc(MpcConfig(solver="daqp"), num_obstacles=3, ctrl_dt=CTRL_DT)
-    osqp_tight = CfMpc(MpcConfig(solver="osqp", eps_abs=1e-7, eps_rel=1e-7, max_iter=50000), num_obstacles=3,
-                       ctrl_dt=CTRL_DT)
+    tight = MpcConfig(solver="osqp", eps_abs=1e-7, eps_rel=1e-7, max_iter=50000)
+    osqp_tight = CfMpc(tight, num_obstacles=3, ctrl_dt=CTRL_DT)
     assert native.solver == "daqp-native"
     cases = [random_case(rng) for _ in range(30)] + list(closed_loop_cases(rng))
     for case in cases:
@@ -426,3 +426,77 @@ def test_daqp_native_zero_obstacles_and_dropped_obstacle() -> None:
     one_step = CfMpc(MpcConfig(solver="daqp-native", horizon=1), num_obstacles=2).solve(
         state, ref[:2], np.array([[1.0, 0.0], [0.0, 2.0]]), np.ones(2), np.zeros(3))
     assert one_step.ok and one_step.inputs.shape == (1, 3)
+
+
+# --------------------------------------------------------------------------- pruning
+
+
+def admissible_inputs(rng: np.random.Generator, u_prev: np.ndarray, n: int = N) -> np.ndarray:
+    """(n, 3) random inputs within the box and the rate bounds chained from ``u_prev``."""
+    u = np.empty((n, 3))
+    prev = np.clip(u_prev, U_MIN, U_MAX)
+    for k in range(n):
+        step = DU * (CTRL_DT if k == 0 else DT)
+        # bang-bang-ish draws reach the corners of the reachable set
+        d = rng.choice([-1.0, 1.0, rng.uniform(-1, 1)], size=3) * step
+        prev = np.clip(prev + d, U_MIN, U_MAX)
+        u[k] = prev
+    return u
+
+
+def test_pruned_halfplanes_hold_for_every_admissible_trajectory() -> None:
+    """Oracle: the model rollout of random admissible inputs never violates a dropped row."""
+    rng = np.random.default_rng(12)
+    mpc = CfMpc(num_obstacles=3, ctrl_dt=CTRL_DT)
+    dropped_total = 0
+    for _ in range(30):
+        state, ref, centers, radii, u_prev = random_case(rng)
+        full = mpc.build_qp(state, ref, centers, radii, u_prev)
+        pruned = mpc.build_qp(state, ref, centers, radii, u_prev, prune=True)
+        n_rate = 6 * N
+        g_full = full.G.toarray()[n_rate:]
+        h_full = full.h[n_rate:]
+        # which rows were kept: match them in the full block
+        kept_rows = {tuple(np.round(np.r_[row, h], 12)) for row, h in
+                     zip(pruned.G.toarray()[n_rate:], pruned.h[n_rate:])}
+        dropped = [i for i, (row, h) in enumerate(zip(g_full, h_full))
+                   if tuple(np.round(np.r_[row, h], 12)) not in kept_rows]
+        dropped_total += len(dropped)
+        for _ in range(40):
+            u = admissible_inputs(rng, u_prev)
+            states = mpc.rollout(state, ref, centers, radii, u_prev, u)
+            z = np.zeros(full.P.shape[0])
+            z[full.states_index] = (states[1:] - state).ravel()
+            z[full.inputs_index] = u.ravel()  # delta = 0
+            assert np.all(g_full[dropped] @ z <= h_full[dropped] + 1e-9)
+    assert dropped_total > 0  # the cases do drop rows
+
+
+def test_pruning_leaves_the_qp_solution_unchanged() -> None:
+    """Full QP vs pruned QP through qpsolvers daqp, on random and closed-loop ticks."""
+    rng = np.random.default_rng(13)
+    mpc = CfMpc(num_obstacles=3, ctrl_dt=CTRL_DT)
+    cases = [random_case(rng) for _ in range(25)] + list(closed_loop_cases(rng, steps=25))
+    for case in cases:
+        zs = []
+        for prune in (False, True):
+            qp = mpc.build_qp(*case, prune=prune)
+            zs.append(qpsolvers.solve_qp(qp.P.toarray(), qp.q, qp.G.toarray(), qp.h,
+                                         qp.A.toarray(), qp.b, qp.lb, qp.ub, solver="daqp"))
+        assert zs[0] is not None and zs[1] is not None
+        np.testing.assert_allclose(zs[1], zs[0], atol=1e-7)
+
+
+def test_default_backend_is_condensed_daqp_and_agrees_with_qpsolvers_daqp() -> None:
+    assert MpcConfig().solver == "daqp-native"
+    mpc = CfMpc(num_obstacles=3, ctrl_dt=CTRL_DT)
+    assert mpc.solver == "daqp-native"
+    rng = np.random.default_rng(14)
+    for case in list(closed_loop_cases(rng, steps=30)):
+        qp = mpc.build_qp(*case)
+        z = qpsolvers.solve_qp(qp.P.toarray(), qp.q, qp.G.toarray(), qp.h, qp.A.toarray(),
+                               qp.b, qp.lb, qp.ub, solver="daqp")
+        res = mpc.solve(*case)
+        assert res.status == "solved"
+        np.testing.assert_allclose(res.inputs, z[qp.inputs_index].reshape(N, 3), atol=1e-6)
+        np.testing.assert_allclose(res.slack, z[qp.slack_index], atol=1e-6)

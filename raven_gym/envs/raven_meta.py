@@ -18,8 +18,8 @@ from raven_gym.config import (
 )
 from raven_gym.envs.core import NavigationEnv, as_config
 from raven_gym.envs.rewards import raven_reward
-from raven_gym.planning.controller import DavgCfMpcController
 from raven_gym.planning.cfmpc import CfMpc
+from raven_gym.planning.controller import DavgCfMpcController
 from raven_gym.planning.visibility_graph import VisibilityGraphPlanner
 
 

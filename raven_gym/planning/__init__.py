@@ -1,8 +1,8 @@
 """Planning core (numpy only): geometry, DAVG visibility-graph planner, reference trajectory,
 cf-MPC and the DAVG + cf-MPC controller (the paper's MPC baseline at radius 1.0 m)."""
 
-from raven_gym.planning.controller import DavgCfMpcController
 from raven_gym.planning.cfmpc import CfMpc, MpcResult
+from raven_gym.planning.controller import DavgCfMpcController
 from raven_gym.planning.reference import Reference, build_reference
 from raven_gym.planning.visibility_graph import Path, VisibilityGraphPlanner
 

@@ -28,7 +28,6 @@ then takes ``radii=None``.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np

@@ -213,7 +213,7 @@ class CondensedDaqpBackend:
         a[r, r + 2] = 1.0
         a[r, r] = -1.0
         self._a = a
-        self._coll_delta_col = n_p + np.tile(np.arange(n_k), n_h)  # (N K,) column of delta_j
+        self._coll_delta = np.tile(np.eye(n_k), (n_h, 1))  # (N K, K) +delta_j of each row
         self._coll_step = np.repeat(idx, n_k)  # (N K,) step index k of each row
         #: (N, N) dt where input i moves p~ of row k (i <= k).
         self._causal = (idx[None, :] <= idx[:, None]) * dt
@@ -307,17 +307,14 @@ class CondensedDaqpBackend:
             n_c = keep.size
             if n_c:
                 rows += n_c
-                k_of = self._coll_step[keep]
-                # (n_c, N) complex n_kj e^{-i psi_bar_i}, masked to the inputs that move p_k.
+                # (n_c, N) complex dt n_kj e^{-i psi_bar_i} on the inputs that move p_k; its
+                # float64 view is the row's (v_x,i, v_y,i) coefficients in order.
                 g = tick.normals.ravel()[keep, None] * tick.rot[None, :]
+                g *= self._causal[self._coll_step[keep]]
                 coll = self._a[n_rate:rows]
-                coll[:] = 0.0
-                planar = coll[:, : self._n_p].reshape(n_c, b.N, 2)
-                causal = self._causal[k_of]
-                np.multiply(g.real, causal, out=planar[:, :, 0])
-                np.multiply(g.imag, causal, out=planar[:, :, 1])
-                coll[np.arange(n_c), self._coll_delta_col[keep]] = 1.0
-                np.maximum(tick.offsets.ravel()[keep], -NO_BOUND, out=bl[n_w + n_rate : n_w + rows])
+                coll[:, : self._n_p] = g.view(np.float64)
+                coll[:, self._n_p :] = self._coll_delta[keep]
+                bl[n_w + n_rate : n_w + rows] = tick.offsets.ravel()[keep]
         m = n_w + rows
         w, _, exitflag, info = daqp.solve(self._h, self._f, self._a[:rows], bu[:m], bl[:m],
                                           self._sense[:m], iter_limit=self._iter_limit)

@@ -8,8 +8,7 @@ import numpy as np
 
 from raven_gym._validation import require_array, require_int, require_positive
 from raven_gym.config import MpcConfig
-from raven_gym.planning.cfmpc.backends import BackendSolution, QpBackend, make_backend, \
-    parse_solver
+from raven_gym.planning.cfmpc.backends import BackendSolution, QpBackend, make_backend, parse_solver
 from raven_gym.planning.cfmpc.fallback import (
     brake_plan,
     project_inputs,
