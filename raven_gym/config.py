@@ -92,11 +92,12 @@ class MpcConfig:
             (vx, vy, wz); zero steady-state tracking error on a feasible reference.
         r_du: input-rate weights (vx, vy, wz), on u_k - u_{k-1} (u_{-1} = previous command).
         slack_linear, slack_quadratic: penalty on each obstacle slack delta_j >= 0.
-        solver: ``"osqp"`` (OSQP's own API, set up once and warm-started), ``"daqp-native"``
-            (the condensed QP, states eliminated, through DAQP's own API), any name in
+        solver: ``"daqp-native"`` (default: the condensed QP, states eliminated and provably
+            inactive half-planes dropped, through DAQP's own API), ``"osqp"`` (OSQP's own API,
+            set up once and warm-started), any name in
             ``qpsolvers.available_solvers`` (e.g. ``"daqp"``), or ``"qpsolvers:<name>"`` to force
             the qpsolvers route (``"qpsolvers:osqp"``). Checked when the MPC is constructed.
-        eps_abs, eps_rel, max_iter: solver tolerances and iteration cap.
+        eps_abs, eps_rel, max_iter: solver tolerances (OSQP) and iteration cap (all).
         polishing: OSQP solution polishing (off: one extra KKT factorisation per tick for
             accuracy far below the locomotion noise).
         max_plan_age: a previous plan older than this is stale and not reused by the
