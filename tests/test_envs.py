@@ -446,14 +446,17 @@ from raven_gym.robot import BaseLocomotion  # noqa: E402
 
 
 def test_mpc_config_dict_selects_its_solver() -> None:
-    env = gym.make("RavenMeta-v0", mpc_config={"solver": "daqp-native"})
-    assert env.unwrapped.controller.mpc.config.solver == "daqp-native"
+    # The non-default solver given only inside the config object must win over the default.
+    default = MpcConfig().solver
+    other = "osqp" if default != "osqp" else "daqp-native"
+    env = gym.make("RavenMeta-v0", mpc_config={"solver": other})
+    assert env.unwrapped.controller.mpc.config.solver == other
     env.reset(seed=0)
     *_, info = env.step(np.zeros(3, dtype=np.float32))
     assert info["mpc_status"] != "none"
-    flat = gym.make("RavenMeta-v0", mpc_solver="daqp-native")
-    assert flat.unwrapped.controller.mpc.config.solver == "daqp-native"
-    assert gym.make("RavenMeta-v0").unwrapped.controller.mpc.config.solver == "osqp"
+    flat = gym.make("RavenMeta-v0", mpc_solver=other)
+    assert flat.unwrapped.controller.mpc.config.solver == other
+    assert gym.make("RavenMeta-v0").unwrapped.controller.mpc.config.solver == default
 
 
 @pytest.mark.parametrize(

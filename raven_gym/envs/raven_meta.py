@@ -17,9 +17,9 @@ from raven_gym.config import (
 )
 from raven_gym.envs.core import COMMON_ARGUMENTS, NavigationEnv
 from raven_gym.envs.rewards import raven_reward
+from raven_gym.planning.cfmpc import CfMpc
 from raven_gym.planning.controller import DavgCfMpcController
 from raven_gym.planning.davg import VisibilityGraphPlanner
-from raven_gym.planning.mpc import CfMpc
 
 
 def radii_from_action(action: np.ndarray, r_min: float, r_max: float) -> np.ndarray:
