@@ -19,7 +19,6 @@ import argparse
 import os
 import sys
 import time
-import types
 from collections import defaultdict
 from collections.abc import Callable
 from typing import Any
@@ -29,12 +28,6 @@ import mujoco
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # this checkout
 import raven_gym  # noqa: F401
-
-if "imageio" not in sys.modules:
-    try:
-        import imageio  # noqa: F401
-    except ImportError:  # gymnasium's MuJoCo renderer imports it; nothing here renders
-        sys.modules["imageio"] = types.ModuleType("imageio")
 
 
 def _episode_runner(env_id: str, steps: int, seed: int, constant: bool, kwargs: dict):
