@@ -2,7 +2,7 @@
 
 All metrics use the **true** robot positions p_t = (x_t, y_t) [m] and the true obstacle centres
 o_j [m], sampled once per control tick t = 0..T (t = 0 is the reset state), with the keep-out
-radius r_pen [m] (DESIGN.md §3, default 1.0 m):
+radius r_pen [m] (default 1.0 m):
 
 * path length        L = sum_{t=1..T} ||p_t - p_{t-1}||                                  [m]
 * time to completion  t_T - t_0 for a successful episode, ``None`` otherwise              [s]
