@@ -1,0 +1,1 @@
+"""Training: asymmetric actor-critic PPO, configs, vectorised envs, logging, checkpoints."""

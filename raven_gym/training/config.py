@@ -1,0 +1,154 @@
+"""Training configuration: one frozen dataclass, per-environment defaults in JSON files shipped
+with the package (``raven_gym/training/configs/<env_id>.json``).
+
+A config file holds any subset of :class:`TrainConfig`'s fields; missing fields keep the
+dataclass defaults. ``algo_kwargs`` go to the algorithm's constructor (for PPO: ``n_steps``,
+``batch_size``, ``n_epochs``, ``gamma``, ``gae_lambda``, ``clip_range``, ``ent_coef``, ...),
+``policy_kwargs`` to :class:`~raven_gym.training.policy.AsymmetricActorCriticPolicy`,
+``env_kwargs`` to ``gymnasium.make(env_id, **env_kwargs)``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from raven_gym.training.vec_env import VEC_ENV_KINDS
+
+ENV_IDS = ("RavenMeta-v0", "DirectNav-v0")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Everything a training run needs (and ``config.json`` records).
+
+    Attributes:
+        env_id: Gymnasium id.
+        algo: algorithm name in :data:`raven_gym.training.algos.ALGOS`.
+        total_timesteps: environment steps to train for (summed over the parallel envs).
+        seed: seeds the algorithm (torch, numpy) and the envs (env i gets seed + i).
+        n_envs: parallel environments.
+        vec_env: ``"dummy"`` (one process), ``"subproc"`` (one process per env) or
+            ``"sharded"`` (``n_workers`` processes, several envs each).
+        n_workers: worker processes of ``vec_env="sharded"``.
+        torch_threads: torch threads while collecting rollouts.
+        update_threads: torch threads during the gradient updates (the env workers are idle).
+        env_kwargs: keyword arguments of ``gymnasium.make``.
+        policy_kwargs: keyword arguments of the policy.
+        algo_kwargs: keyword arguments of the algorithm.
+        normalize_obs: running mean/std normalisation of every observation key.
+        normalize_reward: divide rewards by the running std of the discounted return.
+        reward_scale: fixed factor applied to the env reward before normalisation.
+        clip_obs: clip of the normalised observations.
+        clip_reward: clip of the normalised rewards.
+        eval_every: environment steps between evaluations (0: only at the end).
+        eval_episodes: episodes per evaluation (seeds ``eval_seed + i``, deterministic actions).
+        eval_seed: first evaluation seed.
+        checkpoint_every: environment steps between checkpoints (0: only at the end).
+    """
+
+    env_id: str = "RavenMeta-v0"
+    algo: str = "ppo"
+    total_timesteps: int = 1_000_000
+    seed: int = 0
+    n_envs: int = 8
+    vec_env: str = "sharded"
+    n_workers: int = 2
+    torch_threads: int = 1
+    update_threads: int = 2
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    policy_kwargs: dict[str, Any] = field(default_factory=dict)
+    algo_kwargs: dict[str, Any] = field(default_factory=dict)
+    normalize_obs: bool = True
+    normalize_reward: bool = True
+    reward_scale: float = 1.0
+    clip_obs: float = 10.0
+    clip_reward: float = 10.0
+    eval_every: int = 50_000
+    eval_episodes: int = 10
+    eval_seed: int = 1_000_000
+    checkpoint_every: int = 100_000
+
+    def __post_init__(self) -> None:
+        for name in (
+            "total_timesteps", "n_envs", "n_workers", "torch_threads", "update_threads",
+            "eval_episodes",
+        ):
+            v = getattr(self, name)
+            if not isinstance(v, int) or isinstance(v, bool) or v < 1:
+                raise ValueError(f"{name} must be a positive int, got {v!r}")
+        for name in ("seed", "eval_every", "checkpoint_every", "eval_seed"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or isinstance(v, bool) or v < 0:
+                raise ValueError(f"{name} must be a non-negative int, got {v!r}")
+        if self.vec_env not in VEC_ENV_KINDS:
+            raise ValueError(f"vec_env must be one of {VEC_ENV_KINDS}, got {self.vec_env!r}")
+        for name in ("env_kwargs", "policy_kwargs", "algo_kwargs"):
+            if not isinstance(getattr(self, name), dict):
+                raise ValueError(f"{name} must be a dict, got {getattr(self, name)!r}")
+        for name in ("normalize_obs", "normalize_reward"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name} must be true or false, got {getattr(self, name)!r}")
+        for name in ("reward_scale", "clip_obs", "clip_reward"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:
+                raise ValueError(f"{name} must be a positive number, got {v!r}")
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], source: str = "config") -> TrainConfig:
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(f"{source}: unknown fields {unknown}; allowed: {sorted(known)}")
+        return cls(**data)
+
+    def replace(self, **changes: Any) -> TrainConfig:
+        return dataclasses.replace(self, **changes)
+
+
+def default_config(env_id: str) -> TrainConfig:
+    """The shipped defaults of ``env_id`` (``configs/<env_id>.json``)."""
+    if env_id not in ENV_IDS:
+        raise ValueError(f"env must be one of {ENV_IDS}, got {env_id!r}")
+    text = resources.files("raven_gym.training").joinpath(f"configs/{env_id}.json").read_text()
+    return TrainConfig.from_dict(json.loads(text), source=f"configs/{env_id}.json")
+
+
+def load_config(path: str | Path, base: TrainConfig | None = None) -> TrainConfig:
+    """A JSON config file; its fields override ``base`` (default: the env's shipped config).
+
+    Dict fields (``env_kwargs``, ``policy_kwargs``, ``algo_kwargs``) are merged key by key.
+    """
+    p = Path(path)
+    try:
+        data = json.loads(p.read_text())
+    except FileNotFoundError:
+        raise ValueError(f"--config file {str(p)!r} does not exist") from None
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"--config file {str(p)!r} is not valid JSON: {exc}") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"--config file {str(p)!r} must hold a JSON object")
+    if base is None:
+        base = default_config(data.get("env_id", TrainConfig.env_id))
+    return merge(base, data, source=str(p))
+
+
+def merge(base: TrainConfig, data: dict[str, Any], source: str = "config") -> TrainConfig:
+    """``base`` with the fields of ``data``; dict fields merged key by key."""
+    out = base.to_dict()
+    for k, v in data.items():
+        if k in ("env_kwargs", "policy_kwargs", "algo_kwargs") and isinstance(v, dict):
+            out[k] = {**out[k], **v}
+        else:
+            out[k] = v
+    return TrainConfig.from_dict(out, source=source)
+
+
+__all__ = ["ENV_IDS", "TrainConfig", "default_config", "load_config", "merge"]

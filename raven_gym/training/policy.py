@@ -1,0 +1,276 @@
+"""Asymmetric actor-critic policy for SB3 PPO.
+
+The actor reads only the deployable observation ``obs[policy_obs_key]`` (noisy, delayed); the
+critic reads only ``obs[value_obs_key]`` (the privileged [noisy, clean] features). The two are
+separate MLPs with no shared parameter, so the actor's action can never depend on the clean
+state, and the policy-gradient loss never reaches the critic (nor the value loss the actor).
+
+Built on SB3's documented extension points: :class:`ActorCriticPolicy` with a pass-through
+features extractor and ``_build_mlp_extractor`` returning a module that exposes
+``latent_dim_pi``, ``latent_dim_vf``, ``forward_actor`` and ``forward_critic``. Every custom
+argument is returned by ``_get_constructor_parameters``, so ``PPO.load(path)`` rebuilds the policy
+without ``custom_objects`` wherever :mod:`raven_gym` is importable.
+
+Action distributions (``action_dist``):
+
+* ``"squashed"``: a = tanh(u), u ~ N(mu, diag(sigma^2)). The log-density of a follows from the
+  change of variables u = atanh(a):
+
+      log p(a) = sum_i [ log N(u_i; mu_i, sigma_i) - log(1 - tanh(u_i)^2) ],
+      log(1 - tanh(u)^2) = 2 (log 2 - u - softplus(-2u))   (stable for large |u|).
+
+  The entropy has no closed form; :meth:`TanhGaussianDistribution.entropy` returns the
+  single-sample, reparametrised estimate H[a] ~= H[u] + sum_i log(1 - tanh(u~_i)^2) with a fresh
+  sample u~ per state (unbiased for the squashed entropy; its gradient reaches the mean, which
+  keeps the mean away from the saturated tails).
+* ``"clipped"``: SB3's diagonal Gaussian; actions are clipped to [-1, 1] by SB3/the env, the
+  log-prob and entropy are the Gaussian's.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch as th
+from stable_baselines3.common.distributions import DiagGaussianDistribution, sum_independent_dims
+from stable_baselines3.common.policies import ActorCriticPolicy
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+from torch import nn
+
+ACTION_DISTS = ("squashed", "clipped")
+ACTIVATIONS: dict[str, type[nn.Module]] = {
+    "silu": nn.SiLU,
+    "tanh": nn.Tanh,
+    "relu": nn.ReLU,
+    "elu": nn.ELU,
+}
+DEFAULT_ARCH = (512, 256, 128)
+
+# Actions are clamped to +/- (1 - _EPS) before atanh; float32 resolves 1 - 1e-6.
+_EPS = 1e-6
+_LOG2 = math.log(2.0)
+
+
+def log1m_tanh_sq(u: th.Tensor) -> th.Tensor:
+    """log(1 - tanh(u)^2) = 2 (log 2 - u - softplus(-2u)), finite for every finite u."""
+    return 2.0 * (_LOG2 - u - nn.functional.softplus(-2.0 * u))
+
+
+class TanhGaussianDistribution(DiagGaussianDistribution):
+    """Diagonal Gaussian squashed by tanh: actions in (-1, 1) (see the module docstring)."""
+
+    def log_prob(self, actions: th.Tensor) -> th.Tensor:
+        a = th.clamp(actions, -1.0 + _EPS, 1.0 - _EPS)
+        u = th.atanh(a)
+        return self._log_prob_u(u)
+
+    def _log_prob_u(self, u: th.Tensor) -> th.Tensor:
+        return sum_independent_dims(self.distribution.log_prob(u) - log1m_tanh_sq(u))
+
+    def entropy(self) -> th.Tensor:
+        u = self.distribution.rsample()
+        return sum_independent_dims(self.distribution.entropy() + log1m_tanh_sq(u))
+
+    def sample(self) -> th.Tensor:
+        return th.tanh(self.distribution.rsample())
+
+    def mode(self) -> th.Tensor:
+        return th.tanh(self.distribution.mean)
+
+    def log_prob_from_params(
+        self, mean_actions: th.Tensor, log_std: th.Tensor
+    ) -> tuple[th.Tensor, th.Tensor]:
+        self.proba_distribution(mean_actions, log_std)
+        u = self.distribution.rsample()
+        return th.tanh(u), self._log_prob_u(u)
+
+
+class DictPassthrough(BaseFeaturesExtractor):
+    """Features extractor that hands the (preprocessed) Dict observation on unchanged; the
+    key selection happens in :class:`AsymmetricMlpExtractor` so that each network provably
+    reads only its own key. ``features_dim`` is the total flat size (informational)."""
+
+    def __init__(self, observation_space: gym.spaces.Dict) -> None:
+        if not isinstance(observation_space, gym.spaces.Dict):
+            raise ValueError(
+                "AsymmetricActorCriticPolicy needs a Dict observation space (the env's "
+                f"privileged_obs=True), got {observation_space!r}"
+            )
+        total = sum(int(np.prod(s.shape)) for s in observation_space.spaces.values())
+        super().__init__(observation_space, features_dim=total)
+
+    def forward(self, observations: dict[str, th.Tensor]) -> dict[str, th.Tensor]:  # type: ignore[override]
+        return observations
+
+
+def mlp(in_dim: int, arch: tuple[int, ...], activation_fn: type[nn.Module]) -> nn.Sequential:
+    """Linear -> activation for every width in ``arch`` (an empty arch is the identity)."""
+    layers: list[nn.Module] = []
+    for width in arch:
+        layers += [nn.Linear(in_dim, width), activation_fn()]
+        in_dim = width
+    return nn.Sequential(*layers)
+
+
+class AsymmetricMlpExtractor(nn.Module):
+    """Two separate MLPs: ``policy_net`` on ``features[policy_obs_key]`` (B, d_actor) and
+    ``value_net`` on ``features[value_obs_key]`` (B, d_critic); latents (B, arch[-1])."""
+
+    def __init__(
+        self,
+        actor_dim: int,
+        critic_dim: int,
+        actor_arch: tuple[int, ...],
+        critic_arch: tuple[int, ...],
+        activation_fn: type[nn.Module],
+        policy_obs_key: str,
+        value_obs_key: str,
+    ) -> None:
+        super().__init__()
+        self.policy_obs_key = policy_obs_key
+        self.value_obs_key = value_obs_key
+        self.policy_net = mlp(actor_dim, actor_arch, activation_fn)
+        self.value_net = mlp(critic_dim, critic_arch, activation_fn)
+        self.latent_dim_pi = actor_arch[-1] if actor_arch else actor_dim
+        self.latent_dim_vf = critic_arch[-1] if critic_arch else critic_dim
+
+    def forward(self, features: dict[str, th.Tensor]) -> tuple[th.Tensor, th.Tensor]:
+        return self.forward_actor(features), self.forward_critic(features)
+
+    def forward_actor(self, features: dict[str, th.Tensor]) -> th.Tensor:
+        return self.policy_net(features[self.policy_obs_key])
+
+    def forward_critic(self, features: dict[str, th.Tensor]) -> th.Tensor:
+        return self.value_net(features[self.value_obs_key])
+
+
+def _arch(name: str, value: Any) -> tuple[int, ...]:
+    try:
+        arch = tuple(int(w) for w in value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a sequence of positive ints, got {value!r}") from None
+    if any(w <= 0 for w in arch) or any(w != v for w, v in zip(arch, value)):
+        raise ValueError(f"{name} must be a sequence of positive ints, got {value!r}")
+    return arch
+
+
+class AsymmetricActorCriticPolicy(ActorCriticPolicy):
+    """SB3 actor-critic whose actor sees only ``obs[policy_obs_key]`` and whose critic sees only
+    ``obs[value_obs_key]``.
+
+    Args (besides SB3's ``ActorCriticPolicy`` arguments; ``net_arch`` is not used):
+        actor_arch: hidden widths of the actor MLP (default (512, 256, 128)).
+        critic_arch: hidden widths of the critic MLP (default (512, 256, 128)).
+        activation: ``"silu"`` (Swish, default), ``"tanh"``, ``"relu"`` or ``"elu"``.
+        action_dist: ``"squashed"`` (tanh Gaussian, default) or ``"clipped"`` (SB3 Gaussian).
+        policy_obs_key: observation key of the actor (default ``"actor"``).
+        value_obs_key: observation key of the critic (default ``"critic"``).
+        log_std_init: initial log standard deviation of the (pre-squash) Gaussian.
+    """
+
+    def __init__(
+        self,
+        observation_space: gym.spaces.Space,
+        action_space: gym.spaces.Space,
+        lr_schedule: Any,
+        *,
+        actor_arch: tuple[int, ...] | list[int] = DEFAULT_ARCH,
+        critic_arch: tuple[int, ...] | list[int] = DEFAULT_ARCH,
+        activation: str = "silu",
+        action_dist: str = "squashed",
+        policy_obs_key: str = "actor",
+        value_obs_key: str = "critic",
+        **kwargs: Any,
+    ) -> None:
+        self.actor_arch = _arch("actor_arch", actor_arch)
+        self.critic_arch = _arch("critic_arch", critic_arch)
+        if activation not in ACTIVATIONS:
+            raise ValueError(f"activation must be one of {sorted(ACTIVATIONS)}, got {activation!r}")
+        if action_dist not in ACTION_DISTS:
+            raise ValueError(f"action_dist must be one of {ACTION_DISTS}, got {action_dist!r}")
+        if not isinstance(observation_space, gym.spaces.Dict):
+            raise ValueError(
+                "AsymmetricActorCriticPolicy needs a Dict observation space (the env's "
+                f"privileged_obs=True), got {observation_space!r}"
+            )
+        for name, key in (("policy_obs_key", policy_obs_key), ("value_obs_key", value_obs_key)):
+            if key not in observation_space.spaces:
+                raise ValueError(
+                    f"{name} {key!r} is not an observation key; keys: "
+                    f"{sorted(observation_space.spaces)}"
+                )
+            if len(observation_space[key].shape) != 1:
+                raise ValueError(f"{name} {key!r} must be a flat Box, got {observation_space[key]}")
+        if not isinstance(action_space, gym.spaces.Box):
+            raise ValueError(f"action space must be a Box, got {action_space!r}")
+        if action_dist == "squashed" and not (
+            np.all(action_space.low == -1.0) and np.all(action_space.high == 1.0)
+        ):
+            raise ValueError(
+                f"action_dist='squashed' needs the action space [-1, 1], got {action_space!r}"
+            )
+        self.activation = activation
+        self.action_dist_name = action_dist
+        self.policy_obs_key = policy_obs_key
+        self.value_obs_key = value_obs_key
+        kwargs.setdefault("features_extractor_class", DictPassthrough)
+        kwargs.pop("net_arch", None)
+        kwargs.pop("activation_fn", None)
+        super().__init__(
+            observation_space,
+            action_space,
+            lr_schedule,
+            activation_fn=ACTIVATIONS[activation],
+            **kwargs,
+        )
+
+    def _build_mlp_extractor(self) -> None:
+        space = self.observation_space
+        self.mlp_extractor = AsymmetricMlpExtractor(
+            int(space[self.policy_obs_key].shape[0]),
+            int(space[self.value_obs_key].shape[0]),
+            self.actor_arch,
+            self.critic_arch,
+            self.activation_fn,
+            self.policy_obs_key,
+            self.value_obs_key,
+        ).to(self.device)
+
+    def _build(self, lr_schedule: Any) -> None:
+        if self.action_dist_name == "squashed":
+            self.action_dist = TanhGaussianDistribution(int(np.prod(self.action_space.shape)))
+        super()._build(lr_schedule)
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        data.pop("net_arch", None)
+        data.pop("activation_fn", None)
+        data.update(
+            actor_arch=self.actor_arch,
+            critic_arch=self.critic_arch,
+            activation=self.activation,
+            action_dist=self.action_dist_name,
+            policy_obs_key=self.policy_obs_key,
+            value_obs_key=self.value_obs_key,
+        )
+        return data
+
+    def actor_mean(self, actor_obs: th.Tensor) -> th.Tensor:
+        """Deterministic action (B, A) from already-normalised actor observations (B, d)."""
+        mean = self.action_net(self.mlp_extractor.policy_net(actor_obs))
+        if self.action_dist_name == "squashed":
+            return th.tanh(mean)
+        return th.clamp(mean, -1.0, 1.0)
+
+
+__all__ = [
+    "ACTION_DISTS",
+    "AsymmetricActorCriticPolicy",
+    "AsymmetricMlpExtractor",
+    "DictPassthrough",
+    "TanhGaussianDistribution",
+    "log1m_tanh_sq",
+]
