@@ -1,0 +1,179 @@
+"""Deployment: the actor alone, with the saved observation normaliser.
+
+:func:`load_policy` returns an :class:`ActorPolicy` whose ``predict`` takes only the actor
+observation (what a robot has: no clean state), normalises it with the training run's running
+statistics exactly as ``VecNormalize`` does, and returns the action in [-1, 1].
+:func:`export_actor` writes the same computation as a TorchScript module for use outside SB3.
+"""
+
+from __future__ import annotations
+
+import copy
+import pickle
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch as th
+from torch import nn
+
+MODEL_FILE = "model.zip"
+NORMALIZER_FILE = "vecnormalize.pkl"
+
+
+class ActorModule(nn.Module):
+    """x (B, d) raw actor observation -> deterministic action (B, A) in [-1, 1].
+
+    x_n = clip((x - mean) / sqrt(var + eps), -clip, clip) (float64, then float32, as SB3's
+    VecNormalize), a = tanh(W h(x_n)) for the squashed Gaussian, clip(W h(x_n), -1, 1) for the
+    clipped one; h is the actor MLP.
+    """
+
+    def __init__(
+        self,
+        policy_net: nn.Module,
+        action_net: nn.Module,
+        mean: np.ndarray,
+        std: np.ndarray,
+        clip: float,
+        squash: bool,
+    ) -> None:
+        super().__init__()
+        self.policy_net = policy_net
+        self.action_net = action_net
+        self.register_buffer("mean", th.as_tensor(np.asarray(mean, dtype=np.float64)))
+        self.register_buffer("std", th.as_tensor(np.asarray(std, dtype=np.float64)))
+        self.clip = float(clip)
+        self.squash = bool(squash)
+
+    def normalize(self, x: th.Tensor) -> th.Tensor:
+        xn = (x.to(th.float64) - self.mean) / self.std
+        return th.clamp(xn, -self.clip, self.clip).to(th.float32)
+
+    def mean_action(self, x: th.Tensor) -> th.Tensor:
+        """Pre-squash Gaussian mean (B, A)."""
+        return self.action_net(self.policy_net(self.normalize(x)))
+
+    def forward(self, x: th.Tensor) -> th.Tensor:
+        mu = self.mean_action(x)
+        if self.squash:
+            return th.tanh(mu)
+        return th.clamp(mu, -1.0, 1.0)
+
+
+def _actor_stats(normalizer: Any, key: str, dim: int) -> tuple[np.ndarray, np.ndarray, float]:
+    """(mean, sqrt(var + eps), clip) of ``key`` from a VecNormalize (identity if disabled)."""
+    if normalizer is None or not normalizer.norm_obs:
+        return np.zeros(dim), np.ones(dim), float("inf")
+    rms = normalizer.obs_rms[key] if isinstance(normalizer.obs_rms, dict) else normalizer.obs_rms
+    if key not in (normalizer.norm_obs_keys or [key]):
+        return np.zeros(dim), np.ones(dim), float("inf")
+    return rms.mean.copy(), np.sqrt(rms.var + normalizer.epsilon), float(normalizer.clip_obs)
+
+
+class ActorPolicy:
+    """The deployable actor: ``predict(actor_obs, deterministic=True) -> action``.
+
+    Attributes:
+        module: :class:`ActorModule` (deterministic part).
+        log_std: (A,) log standard deviation of the pre-squash Gaussian (stochastic actions).
+        obs_dim: d, the actor observation size.
+    """
+
+    def __init__(self, module: ActorModule, log_std: th.Tensor, obs_dim: int) -> None:
+        self.module = module.eval()
+        self.log_std = log_std.detach().clone()
+        self.obs_dim = int(obs_dim)
+
+    @classmethod
+    def from_model(cls, model: Any, normalizer: Any = None) -> ActorPolicy:
+        """From an SB3 model with :class:`AsymmetricActorCriticPolicy` and its VecNormalize."""
+        policy = model.policy
+        key = policy.policy_obs_key
+        dim = int(policy.observation_space[key].shape[0])
+        mean, std, clip = _actor_stats(normalizer, key, dim)
+        module = ActorModule(
+            copy.deepcopy(policy.mlp_extractor.policy_net).cpu(),
+            copy.deepcopy(policy.action_net).cpu(),
+            mean,
+            std,
+            clip,
+            squash=policy.action_dist_name == "squashed",
+        )
+        return cls(module, policy.log_std.cpu(), dim)
+
+    def predict(self, actor_obs: Any, deterministic: bool = True) -> np.ndarray:
+        """Action(s) for actor observation(s) of shape (d,) or (B, d); float32, in [-1, 1]."""
+        x = np.asarray(actor_obs, dtype=np.float32)
+        single = x.ndim == 1
+        if x.ndim not in (1, 2) or x.shape[-1] != self.obs_dim:
+            raise ValueError(
+                f"actor_obs must have shape ({self.obs_dim},) or (B, {self.obs_dim}), "
+                f"got {x.shape}"
+            )
+        xt = th.as_tensor(x[None] if single else x)
+        with th.no_grad():
+            if deterministic:
+                a = self.module(xt)
+            else:
+                mu = self.module.mean_action(xt)
+                u = mu + th.exp(self.log_std) * th.randn_like(mu)
+                a = th.tanh(u) if self.module.squash else th.clamp(u, -1.0, 1.0)
+        out = a.numpy().astype(np.float32)
+        return out[0] if single else out
+
+
+def _resolve(model_dir: str | Path) -> Path:
+    p = Path(model_dir)
+    if p.is_file():
+        p = p.parent
+    if not (p / MODEL_FILE).exists():
+        raise ValueError(f"model_dir {str(model_dir)!r} holds no {MODEL_FILE}")
+    return p
+
+
+def load_normalizer(model_dir: str | Path) -> Any:
+    """The saved VecNormalize (detached from any env), or None if the run had none."""
+    path = Path(model_dir) / NORMALIZER_FILE
+    if not path.exists():
+        return None
+    with path.open("rb") as f:
+        return pickle.load(f)
+
+
+def load_policy(model_dir: str | Path) -> ActorPolicy:
+    """The deployable actor of a training output directory (``model.zip`` + normaliser)."""
+    from stable_baselines3 import PPO
+
+    p = _resolve(model_dir)
+    model = PPO.load(p / MODEL_FILE, device="cpu")
+    return ActorPolicy.from_model(model, load_normalizer(p))
+
+
+def export_actor(model_dir: str | Path, path: str | Path) -> Path:
+    """Write the deterministic actor (normaliser included) as TorchScript to ``path``.
+
+    Load with ``torch.jit.load(path)``; call it on a float32 tensor (B, d) of raw actor
+    observations to get actions (B, A) in [-1, 1].
+    """
+    policy = load_policy(model_dir)
+    with warnings.catch_warnings():
+        # torch >= 2.10 marks TorchScript deprecated; it remains the format that C++ and
+        # robot-side runtimes load without Python.
+        warnings.simplefilter("ignore", DeprecationWarning)
+        scripted = th.jit.script(policy.module)
+    out = Path(path)
+    scripted.save(str(out))
+    return out
+
+
+__all__ = [
+    "MODEL_FILE",
+    "NORMALIZER_FILE",
+    "ActorModule",
+    "ActorPolicy",
+    "export_actor",
+    "load_normalizer",
+    "load_policy",
+]

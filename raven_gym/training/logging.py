@@ -1,0 +1,127 @@
+"""Training curves: an SB3 ``KVWriter`` that streams every logged scalar to a rerun recording
+(``train.rrd``, written with ``save``; no viewer is spawned) and a JSON-lines store
+(``curves.jsonl``) from which the recording is rebuilt on resume and the PNG is drawn."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+from stable_baselines3.common.logger import KVWriter
+
+TIMELINE = "env_step"
+
+
+def _scalars(key_values: dict[str, Any]) -> dict[str, float]:
+    out = {}
+    for k, v in key_values.items():
+        if isinstance(v, bool):
+            v = float(v)
+        if isinstance(v, (int, float)) or hasattr(v, "__float__"):
+            try:
+                f = float(v)
+            except (TypeError, ValueError):
+                continue
+            if math.isfinite(f):
+                out[k] = f
+    return out
+
+
+def read_curves(path: str | Path) -> list[dict[str, Any]]:
+    """Rows ``{"step": int, "values": {key: float}}`` of a ``curves.jsonl`` (missing: [])."""
+    p = Path(path)
+    if not p.exists():
+        return []
+    return [json.loads(line) for line in p.read_text().splitlines() if line.strip()]
+
+
+class CurveWriter(KVWriter):
+    """Writes each logger dump to ``curves.jsonl`` and to a rerun recording.
+
+    Every scalar ``key`` (e.g. ``train/approx_kl``) becomes the entity ``curves/<key>`` on the
+    ``env_step`` sequence timeline. ``replay`` first re-logs the stored history, so a resumed run
+    rewrites one complete recording.
+    """
+
+    def __init__(self, out_dir: str | Path, application_id: str = "raven_gym_train") -> None:
+        import rerun as rr
+
+        self._rr = rr
+        self.out_dir = Path(out_dir)
+        self.curves_path = self.out_dir / "curves.jsonl"
+        history = read_curves(self.curves_path)
+        self.rec = rr.RecordingStream(application_id)
+        self.rec.save(str(self.out_dir / "train.rrd"))
+        for row in history:
+            self._log(row["step"], row["values"])
+        self._file = self.curves_path.open("a")
+
+    def _log(self, step: int, values: dict[str, float]) -> None:
+        self.rec.set_time(TIMELINE, sequence=int(step))
+        for k, v in values.items():
+            self.rec.log(f"curves/{k}", self._rr.Scalars(v))
+
+    def write(self, key_values: dict[str, Any], key_excluded: dict[str, Any], step: int = 0) -> None:
+        values = _scalars(key_values)
+        if not values:
+            return
+        self._log(step, values)
+        self._file.write(json.dumps({"step": int(step), "values": values}) + "\n")
+        self._file.flush()
+
+    def close(self) -> None:
+        if not self._file.closed:
+            self._file.close()
+        self.rec.flush()
+
+
+#: (title, logger key) of the curves PNG panels.
+PNG_PANELS = (
+    ("episode return", "rollout/ep_rew_mean"),
+    ("success rate", "rollout/success_rate"),
+    ("fall rate", "rollout/fall_rate"),
+    ("max penetration [m]", "rollout/max_penetration"),
+    ("path length [m]", "rollout/path_length"),
+    ("time to goal [s]", "rollout/time_to_goal"),
+    ("eval success rate", "eval/success_rate"),
+    ("value loss", "train/value_loss"),
+    ("entropy loss", "train/entropy_loss"),
+    ("approx KL", "train/approx_kl"),
+    ("explained variance", "train/explained_variance"),
+    ("steps/s", "time/fps"),
+)
+
+
+def plot_curves(curves_path: str | Path, png_path: str | Path, title: str = "") -> bool:
+    """Draw the :data:`PNG_PANELS` curves; False when matplotlib is missing or no data."""
+    rows = read_curves(curves_path)
+    if not rows:
+        return False
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return False
+    fig, axes = plt.subplots(3, 4, figsize=(16, 9))
+    for ax, (name, key) in zip(axes.flat, PNG_PANELS):
+        pts = [(r["step"], r["values"][key]) for r in rows if key in r["values"]]
+        if pts:
+            xs, ys = zip(*pts)
+            ax.plot(xs, ys, lw=1.2)
+        ax.set_title(name, fontsize=10)
+        ax.set_xlabel("env steps", fontsize=8)
+        ax.grid(alpha=0.3)
+        ax.tick_params(labelsize=8)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(png_path, dpi=80)
+    plt.close(fig)
+    return True
+
+
+__all__ = ["PNG_PANELS", "TIMELINE", "CurveWriter", "plot_curves", "read_curves"]

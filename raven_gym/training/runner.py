@@ -1,0 +1,318 @@
+"""One training run: build the vectorised envs and normaliser, the algorithm with the
+asymmetric policy, the callbacks, and write the output directory.
+
+Output directory::
+
+    model.zip          SB3 model (policy, optimiser, step count); PPO.load(path) works as is
+    vecnormalize.pkl   per-key observation (and reward) normaliser
+    config.json        the resolved TrainConfig + package/SB3/torch versions, command line
+    eval.json          periodic deterministic evaluations on fixed seeds
+    train.rrd          rerun recording of every logged curve (env_step timeline)
+    curves.jsonl       the same curves as JSON lines (source of the PNG and of resumes)
+    curves.png         main curves
+    README.md          model card (steps, wall time, seed, exact command)
+    train.log          the logger's text output
+    checkpoint/        latest checkpoint: model.zip, vecnormalize.pkl, state.pkl
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import pickle
+import random
+import shutil
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch as th
+from stable_baselines3.common.callbacks import CallbackList
+from stable_baselines3.common.logger import HumanOutputFormat, Logger
+from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecNormalize
+
+from raven_gym.training.algos import get_algo
+from raven_gym.training.callbacks import (
+    CheckpointCallback,
+    EpisodeMetricsCallback,
+    EvalCallback,
+    TorchThreadsCallback,
+)
+from raven_gym.training.config import TrainConfig
+from raven_gym.training.deploy import MODEL_FILE, NORMALIZER_FILE
+from raven_gym.training.logging import CurveWriter, plot_curves
+from raven_gym.training.policy import AsymmetricActorCriticPolicy
+from raven_gym.training.vec_env import make_vec_env
+
+CONFIG_FILE = "config.json"
+CHECKPOINT_DIR = "checkpoint"
+STATE_FILE = "state.pkl"
+
+
+class VecRewardScale(VecEnvWrapper):
+    """Multiplies rewards by a fixed ``scale`` (the Monitor inside still reports raw returns)."""
+
+    def __init__(self, venv: VecEnv, scale: float) -> None:
+        super().__init__(venv)
+        self.scale = float(scale)
+
+    def reset(self) -> Any:
+        return self.venv.reset()
+
+    def step_wait(self) -> Any:
+        obs, rews, dones, infos = self.venv.step_wait()
+        return obs, rews * self.scale, dones, infos
+
+
+def env_objects(env_kwargs: dict[str, Any]) -> dict[str, Any]:
+    """JSON env kwargs -> ``gym.make`` kwargs: ``scenario_config`` / ``locomotion_config``
+    dicts become their config dataclasses; every other key passes through unchanged."""
+    from raven_gym.config import LocomotionConfig, ScenarioConfig
+
+    out = dict(env_kwargs)
+    for key, cls in (("scenario_config", ScenarioConfig), ("locomotion_config", LocomotionConfig)):
+        if isinstance(out.get(key), dict):
+            fields = {k: tuple(v) if isinstance(v, list) else v for k, v in out[key].items()}
+            try:
+                out[key] = cls(**fields)
+            except TypeError as exc:
+                raise ValueError(f"env_kwargs.{key}: {exc}") from None
+    for k, v in list(out.items()):
+        if isinstance(v, list) and all(isinstance(x, (int, float)) for x in v):
+            out[k] = tuple(v)
+    return out
+
+
+def _versions() -> dict[str, str]:
+    import gymnasium
+    import stable_baselines3
+
+    import raven_gym
+
+    return {
+        "raven_gym": raven_gym.__version__,
+        "stable_baselines3": stable_baselines3.__version__,
+        "torch": th.__version__,
+        "gymnasium": gymnasium.__version__,
+        "python": sys.version.split()[0],
+    }
+
+
+def _rng_state() -> dict[str, Any]:
+    return {
+        "python": random.getstate(),
+        "numpy": np.random.get_state(),
+        "torch": th.get_rng_state(),
+    }
+
+
+def _set_rng_state(state: dict[str, Any]) -> None:
+    random.setstate(state["python"])
+    np.random.set_state(state["numpy"])
+    th.set_rng_state(state["torch"])
+
+
+def save_run(model: Any, venv: VecNormalize, target: Path, wall_time: float) -> None:
+    """model.zip, vecnormalize.pkl and state.pkl (RNG states, step count, wall time) into
+    ``target``, written to a temporary folder first so that a crash never leaves half a
+    checkpoint."""
+    tmp = target.with_name(target.name + ".tmp")
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    tmp.mkdir(parents=True)
+    model.save(tmp / MODEL_FILE)
+    venv.save(str(tmp / NORMALIZER_FILE))
+    state = {"num_timesteps": int(model.num_timesteps), "wall_time": wall_time, **_rng_state()}
+    with (tmp / STATE_FILE).open("wb") as f:
+        pickle.dump(state, f)
+    if target.exists():
+        shutil.rmtree(target)
+    tmp.rename(target)
+
+
+def read_state(run_dir: str | Path) -> dict[str, Any]:
+    """The latest checkpoint state of a run directory (``num_timesteps``, ``wall_time``, RNG)."""
+    path = Path(run_dir) / CHECKPOINT_DIR / STATE_FILE
+    if not path.exists():
+        raise ValueError(f"--resume {str(run_dir)!r}: no checkpoint ({path} is missing)")
+    with path.open("rb") as f:
+        return pickle.load(f)
+
+
+def _model_card(out: Path, cfg: TrainConfig, meta: dict[str, Any], steps: int, wall: float,
+                final_eval: dict[str, Any] | None) -> str:
+    lines = [
+        f"# {out.name}: {cfg.algo.upper()} on {cfg.env_id}",
+        "",
+        "| | |",
+        "|---|---|",
+        f"| env steps | {steps:,} |",
+        f"| wall time | {wall / 60:.1f} min ({wall:.0f} s) |",
+        f"| seed | {cfg.seed} |",
+        f"| parallel envs | {cfg.n_envs} ({cfg.vec_env}, {cfg.n_workers} workers) |",
+        f"| raven_gym / SB3 / torch | {meta['versions']['raven_gym']} / "
+        f"{meta['versions']['stable_baselines3']} / {meta['versions']['torch']} |",
+        "",
+        "Command (every segment, in order):",
+        "",
+        *[f"    {c}" for c in meta["commands"]],
+        "",
+        f"Env kwargs: `{json.dumps(cfg.env_kwargs)}`",
+        "",
+    ]
+    if final_eval is not None:
+        lines += [
+            f"Last evaluation ({final_eval['episodes_run']} episodes, seeds from "
+            f"{cfg.eval_seed}, deterministic actor):",
+            "",
+            "| success | fall | return | max penetration [m] | path [m] | time to goal [s] |",
+            "|---|---|---|---|---|---|",
+            "| " + " | ".join(
+                "n/a" if final_eval[k] is None or not np.isfinite(final_eval[k])
+                else f"{final_eval[k]:.3g}"
+                for k in ("success_rate", "fall_rate", "return", "max_penetration",
+                          "path_length", "time_to_goal")
+            ) + " |",
+            "",
+        ]
+    lines += [
+        "Load:",
+        "",
+        "    from raven_gym.training import load_policy",
+        f"    policy = load_policy({str(out)!r})",
+        "    action = policy.predict(obs['actor'], deterministic=True)",
+        "",
+        "Curves: `curves.png`, `train.rrd` (`rerun train.rrd`); config: `config.json`.",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def train(
+    cfg: TrainConfig,
+    out_dir: str | Path,
+    *,
+    resume: bool = False,
+    command: str | None = None,
+    progress_bar: bool = True,
+) -> Any:
+    """Train ``cfg`` into ``out_dir`` (``resume``: continue the run saved there up to
+    ``cfg.total_timesteps`` env steps in total). Returns the trained model."""
+    out = Path(out_dir)
+    command = command if command is not None else " ".join([sys.executable, *sys.argv])
+    ckpt = out / CHECKPOINT_DIR
+    if resume:
+        state = read_state(out)
+        meta = json.loads((out / CONFIG_FILE).read_text()).get("meta", {})
+        meta["commands"] = [*meta.get("commands", []), command]
+    else:
+        if (out / MODEL_FILE).exists() or ckpt.exists():
+            raise ValueError(
+                f"--out {str(out)!r} already holds a run; use --resume {str(out)!r} or a new --out"
+            )
+        out.mkdir(parents=True, exist_ok=True)
+        for stale in ("curves.jsonl", "eval.json", "train.rrd"):
+            (out / stale).unlink(missing_ok=True)
+        state = None
+        meta = {"commands": [command]}
+    meta["versions"] = _versions()
+    (out / CONFIG_FILE).write_text(
+        json.dumps({**cfg.to_dict(), "meta": meta}, indent=2, default=str)
+    )
+
+    th.set_num_threads(cfg.torch_threads)
+    algo_cls = get_algo(cfg.algo)
+    env_kwargs = env_objects(cfg.env_kwargs)
+    start_step = int(state["num_timesteps"]) if state else 0
+    # Resumed segments start new episodes with seeds that continue after the earlier ones.
+    raw = make_vec_env(
+        cfg.env_id, env_kwargs, cfg.n_envs, cfg.vec_env, cfg.n_workers,
+        seed=cfg.seed + start_step,
+    )
+    if cfg.reward_scale != 1.0:
+        raw = VecRewardScale(raw, cfg.reward_scale)
+    gamma = float(cfg.algo_kwargs.get("gamma", 0.99))
+    if resume:
+        venv = VecNormalize.load(str(ckpt / NORMALIZER_FILE), raw)
+        venv.training = True
+    else:
+        venv = VecNormalize(
+            raw,
+            norm_obs=cfg.normalize_obs,
+            norm_reward=cfg.normalize_reward,
+            clip_obs=cfg.clip_obs,
+            clip_reward=cfg.clip_reward,
+            gamma=gamma,
+        )
+
+    writer = CurveWriter(out)
+    logger = Logger(folder=str(out), output_formats=[writer, HumanOutputFormat(str(out / "train.log"))])
+    try:
+        if resume:
+            model = algo_cls.load(ckpt / MODEL_FILE, env=venv, device="cpu")
+            _set_rng_state(state)
+        else:
+            try:
+                model = algo_cls(
+                    AsymmetricActorCriticPolicy,
+                    venv,
+                    policy_kwargs=dict(cfg.policy_kwargs),
+                    seed=cfg.seed,
+                    device="cpu",
+                    verbose=0,
+                    **cfg.algo_kwargs,
+                )
+            except TypeError as exc:
+                raise ValueError(f"algo_kwargs / policy_kwargs: {exc}") from None
+        model.set_logger(logger)
+
+        wall0 = float(state["wall_time"]) if state else 0.0
+        t0 = time.perf_counter()
+
+        def wall() -> float:
+            return wall0 + time.perf_counter() - t0
+
+        def checkpoint() -> None:
+            save_run(model, venv, ckpt, wall())
+            plot_curves(writer.curves_path, out / "curves.png", f"{cfg.algo} {cfg.env_id}")
+
+        seeds = [cfg.eval_seed + i for i in range(cfg.eval_episodes)]
+        evaluator = EvalCallback(out / "eval.json", cfg.env_id, env_kwargs, seeds,
+                                 cfg.eval_every, venv)
+        callbacks = CallbackList([
+            TorchThreadsCallback(cfg.torch_threads, cfg.update_threads),
+            EpisodeMetricsCallback(),
+            evaluator,
+            CheckpointCallback(cfg.checkpoint_every, checkpoint),
+        ])
+        remaining = cfg.total_timesteps - int(model.num_timesteps)
+        if remaining > 0:
+            model.learn(
+                total_timesteps=remaining,
+                callback=callbacks,
+                reset_num_timesteps=not resume,
+                progress_bar=progress_bar,
+                log_interval=1,
+            )
+        th.set_num_threads(cfg.torch_threads)
+        if evaluator.model is None:
+            evaluator.init_callback(model)
+        final = evaluator.run()
+        logger.dump(int(model.num_timesteps))
+        model.save(out / MODEL_FILE)
+        venv.save(str(out / NORMALIZER_FILE))
+        total_wall = wall()
+        save_run(model, venv, ckpt, total_wall)
+        plot_curves(writer.curves_path, out / "curves.png", f"{cfg.algo} {cfg.env_id}")
+        (out / "README.md").write_text(
+            _model_card(out, cfg, meta, int(model.num_timesteps), total_wall, final)
+        )
+        return model
+    finally:
+        logger.close()
+        venv.close()
+
+
+__all__ = ["VecRewardScale", "env_objects", "read_state", "save_run", "train"]

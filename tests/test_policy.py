@@ -1,0 +1,212 @@
+"""AsymmetricActorCriticPolicy: observation separation, gradient separation, the squashed
+Gaussian's density and entropy against numerical integration, TorchScript export."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+th = pytest.importorskip("torch")
+pytest.importorskip("stable_baselines3")
+
+from scipy.special import ndtr  # noqa: E402
+from stable_baselines3 import PPO  # noqa: E402
+
+import raven_gym  # noqa: E402, F401
+from raven_gym.training.deploy import ActorPolicy  # noqa: E402
+from raven_gym.training.policy import (  # noqa: E402
+    AsymmetricActorCriticPolicy,
+    TanhGaussianDistribution,
+    log1m_tanh_sq,
+)
+
+
+def _model(action_dist: str = "squashed", env_id: str = "DirectNav-v0", **policy_kwargs):
+    env = gym.make(env_id)
+    th.manual_seed(0)
+    return PPO(
+        AsymmetricActorCriticPolicy,
+        env,
+        n_steps=64,
+        batch_size=64,
+        policy_kwargs={"action_dist": action_dist, **policy_kwargs},
+        device="cpu",
+        seed=0,
+    ), env
+
+
+def _obs_batch(env, n: int = 16, seed: int = 0) -> dict[str, np.ndarray]:
+    obs, _ = env.reset(seed=seed)
+    rows = [obs]
+    rng = np.random.default_rng(seed)
+    for _ in range(n - 1):
+        obs, *_ = env.step(rng.uniform(-1, 1, env.action_space.shape).astype(np.float32))
+        rows.append(obs)
+    return {k: np.stack([r[k] for r in rows]) for k in rows[0]}
+
+
+@pytest.mark.parametrize("action_dist", ["squashed", "clipped"])
+def test_actor_ignores_critic_observation_and_critic_sees_it(action_dist):
+    model, env = _model(action_dist)
+    pol = model.policy
+    obs = _obs_batch(env)
+    d = obs["actor"].shape[1]
+    perturbed = {k: v.copy() for k, v in obs.items()}
+    rng = np.random.default_rng(1)
+    perturbed["critic"][:, d:] += rng.normal(0, 3.0, perturbed["critic"][:, d:].shape)
+    a0, _ = model.predict(obs, deterministic=True)
+    a1, _ = model.predict(perturbed, deterministic=True)
+    np.testing.assert_array_equal(a0, a1)
+    o0, _ = pol.obs_to_tensor(obs)
+    o1, _ = pol.obs_to_tensor(perturbed)
+    with th.no_grad():
+        acts = th.as_tensor(a0)
+        lp0 = pol.get_distribution(o0).log_prob(acts)
+        lp1 = pol.get_distribution(o1).log_prob(acts)
+        v0, v1 = pol.predict_values(o0), pol.predict_values(o1)
+    assert th.equal(lp0, lp1)
+    assert th.all(v0 != v1), "the value must depend on the clean features"
+    # The check can fail: changing the actor observation does change the action.
+    moved = {k: v.copy() for k, v in obs.items()}
+    moved["actor"] += 3.0
+    a2, _ = model.predict(moved, deterministic=True)
+    assert np.all(np.abs(a2 - a0).max(axis=1) > 0)
+
+
+def test_gradients_do_not_cross_between_actor_and_critic():
+    model, env = _model("squashed")
+    pol = model.policy
+    obs_t, _ = pol.obs_to_tensor(_obs_batch(env))
+    actor_params = [
+        *pol.mlp_extractor.policy_net.parameters(), *pol.action_net.parameters(), pol.log_std
+    ]
+    critic_params = [*pol.mlp_extractor.value_net.parameters(), *pol.value_net.parameters()]
+    assert {id(p) for p in actor_params}.isdisjoint(id(p) for p in critic_params)
+    assert len(actor_params) + len(critic_params) == len(list(pol.parameters()))
+
+    actions = th.rand(obs_t["actor"].shape[0], 3) * 1.8 - 0.9
+    # PPO's actor loss: ratio term and entropy bonus.
+    values, log_prob, entropy = pol.evaluate_actions(obs_t, actions)
+    pol.zero_grad(set_to_none=True)
+    (-(log_prob.exp() * th.randn_like(log_prob)).mean() - 0.01 * entropy.mean()).backward()
+    assert all(p.grad is None or not p.grad.any() for p in critic_params)
+    assert all(p.grad is not None and p.grad.abs().sum() > 0 for p in actor_params)
+
+    values, log_prob, entropy = pol.evaluate_actions(obs_t, actions)
+    pol.zero_grad(set_to_none=True)
+    ((values.flatten() - 5.0) ** 2).mean().backward()
+    assert all(p.grad is None or not p.grad.any() for p in actor_params)
+    assert all(p.grad is not None and p.grad.abs().sum() > 0 for p in critic_params)
+
+
+def _squashed(mu, log_std):
+    d = TanhGaussianDistribution(len(mu))
+    return d.proba_distribution(
+        th.tensor(mu, dtype=th.float64)[None], th.tensor(log_std, dtype=th.float64)
+    )
+
+
+def test_squashed_log_prob_matches_numerical_density():
+    """p(a) from a central difference of the CDF F(a) = prod_i Phi((atanh(a_i) - mu_i)/s_i)."""
+    rng = np.random.default_rng(0)
+    h = 1e-6
+    for _ in range(20):
+        mu = rng.normal(0, 1.5, 3)
+        log_std = rng.uniform(-1.5, 0.7, 3)
+        s = np.exp(log_std)
+        a = np.tanh(rng.normal(mu, s))
+        a = np.clip(a, -0.999, 0.999)
+        dens = (
+            ndtr((np.arctanh(a + h) - mu) / s) - ndtr((np.arctanh(a - h) - mu) / s)
+        ) / (2 * h)
+        expected = np.sum(np.log(dens))
+        got = _squashed(mu, log_std).log_prob(th.tensor(a)[None]).item()
+        assert got == pytest.approx(expected, abs=1e-4)
+
+
+def test_squashed_density_integrates_to_one_and_entropy_estimate_is_unbiased():
+    mu, log_std = np.array([0.7]), np.array([0.3])
+    a = np.linspace(-1 + 1e-9, 1 - 1e-9, 400_001)
+    dist = _squashed(mu, log_std)
+    logp = dist.log_prob(th.tensor(a)[:, None]).numpy()
+    p = np.exp(logp)
+    assert np.trapezoid(p, a) == pytest.approx(1.0, abs=1e-3)
+    h_numeric = -np.trapezoid(np.where(p > 0, p * logp, 0.0), a)
+    th.manual_seed(0)
+    big = _squashed(np.repeat(mu, 1), log_std)
+    big.proba_distribution(th.full((200_000, 1), mu[0], dtype=th.float64),
+                           th.tensor(log_std, dtype=th.float64))
+    h_est = big.entropy().mean().item()
+    assert h_est == pytest.approx(h_numeric, abs=0.01)
+    # The base Gaussian's entropy is clearly different: the estimate is not a relabelling.
+    assert abs(0.5 * math.log(2 * math.pi * math.e) + log_std[0] - h_numeric) > 0.3
+
+
+def test_log1m_tanh_sq_is_stable():
+    u = th.tensor([0.0, 1.0, -3.0, 20.0, -50.0], dtype=th.float64)
+    expected = np.log(1 - np.tanh(u.numpy()[:3]) ** 2)
+    np.testing.assert_allclose(log1m_tanh_sq(u)[:3].numpy(), expected, rtol=1e-12)
+    # For large |u|, log(1 - tanh^2) ~ log 4 - 2|u|.
+    np.testing.assert_allclose(log1m_tanh_sq(u)[3:].numpy(), math.log(4) - 2 * np.abs([20, 50.0]))
+
+
+def test_squashed_actions_in_bounds_and_log_prob_finite_at_saturation():
+    model, env = _model("squashed")
+    dist = model.policy.action_dist
+    dist.proba_distribution(th.full((1000, 3), 8.0), th.zeros(3))
+    a = dist.sample()
+    assert a.abs().max() <= 1.0
+    assert th.isfinite(dist.log_prob(a)).all()
+
+
+def test_torchscript_actor_gives_the_same_actions(tmp_path):
+    model, env = _model("squashed")
+    obs = _obs_batch(env)
+    policy = ActorPolicy.from_model(model)
+    scripted = th.jit.script(policy.module)
+    scripted.save(str(tmp_path / "actor.pt"))
+    loaded = th.jit.load(str(tmp_path / "actor.pt"))
+    with th.no_grad():
+        got = loaded(th.as_tensor(obs["actor"])).numpy()
+    ref, _ = model.predict(obs, deterministic=True)
+    np.testing.assert_array_equal(got, ref)
+    np.testing.assert_array_equal(policy.predict(obs["actor"]), ref)
+    ref3, _ = model.predict({k: v[3] for k, v in obs.items()}, deterministic=True)
+    np.testing.assert_array_equal(policy.predict(obs["actor"][3]), ref3)
+
+
+def test_constructor_parameters_round_trip():
+    model, _ = _model("clipped", actor_arch=(32, 16), critic_arch=(8,), activation="tanh")
+    params = model.policy._get_constructor_parameters()
+    assert params["actor_arch"] == (32, 16) and params["critic_arch"] == (8,)
+    assert params["action_dist"] == "clipped" and params["activation"] == "tanh"
+    assert params["policy_obs_key"] == "actor" and params["value_obs_key"] == "critic"
+    net = model.policy.mlp_extractor
+    assert [m.out_features for m in net.policy_net if isinstance(m, th.nn.Linear)] == [32, 16]
+    assert [m.out_features for m in net.value_net if isinstance(m, th.nn.Linear)] == [8]
+    assert isinstance(net.policy_net[1], th.nn.Tanh)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"actor_arch": (64, 0)}, "actor_arch"),
+        ({"critic_arch": "big"}, "critic_arch"),
+        ({"activation": "gelu"}, "activation"),
+        ({"action_dist": "beta"}, "action_dist"),
+        ({"policy_obs_key": "state"}, "policy_obs_key"),
+        ({"value_obs_key": "privileged"}, "value_obs_key"),
+    ],
+)
+def test_bad_policy_arguments_raise(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        _model(**kwargs)
+
+
+def test_plain_box_observation_raises():
+    env = gym.make("DirectNav-v0", privileged_obs=False)
+    with pytest.raises(ValueError, match="Dict observation"):
+        PPO(AsymmetricActorCriticPolicy, env, device="cpu")

@@ -1,0 +1,154 @@
+#!/usr/bin/env python
+"""Train a policy on RavenMeta-v0 (default) or DirectNav-v0 with the asymmetric actor-critic.
+
+    python train.py --algo ppo                                  # RavenMeta-v0, project defaults
+    python train.py --env DirectNav-v0 --timesteps 2000000 --out runs/direct_nav
+    python train.py --config my.json --delay 0 0.12 --sigma-pos 0.03
+    python train.py --resume runs/direct_nav --timesteps 4000000   # continue to 4M steps
+
+Defaults come from raven_gym/training/configs/<env>.json; --config FILE overrides them (any
+subset of the TrainConfig fields), the flags override both. Outputs in --out (see
+raven_gym.training.runner): model.zip, vecnormalize.pkl, config.json, eval.json, train.rrd,
+curves.png, README.md, checkpoint/.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import sys
+from pathlib import Path
+from typing import Any
+
+from raven_gym.training import ALGOS, ENV_IDS, TrainConfig, default_config, load_config, merge
+from raven_gym.training.runner import CONFIG_FILE, train
+from raven_gym.training.vec_env import VEC_ENV_KINDS
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("--algo", choices=sorted(ALGOS), default=None, help="algorithm (default ppo)")
+    p.add_argument("--env", choices=ENV_IDS, default=None, help="environment (default RavenMeta-v0)")
+    p.add_argument("--timesteps", type=int, default=None, help="total env steps")
+    p.add_argument("--n-envs", type=int, default=None, help="parallel environments")
+    p.add_argument("--vec-env", choices=VEC_ENV_KINDS, default=None, help="vectorisation")
+    p.add_argument("--n-workers", type=int, default=None, help="worker processes (sharded)")
+    p.add_argument("--seed", type=int, default=None, help="seed (algorithm and envs)")
+    p.add_argument("--config", default=None, help="JSON file overriding the shipped config")
+    p.add_argument("--out", default=None, help="output directory (default runs/<env>_<algo>_s<seed>)")
+    p.add_argument("--resume", default=None, metavar="DIR",
+                   help="continue the run in DIR (optionally with a larger --timesteps)")
+    p.add_argument("--eval-every", type=int, default=None, help="env steps between evaluations")
+    p.add_argument("--eval-episodes", type=int, default=None, help="episodes per evaluation")
+    p.add_argument("--checkpoint-every", type=int, default=None, help="env steps between checkpoints")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    env = p.add_argument_group("environment (passed to gymnasium.make)")
+    env.add_argument("--delay", type=float, nargs="+", default=None, metavar="S",
+                     help="command delay [s]: one value, or LO HI sampled per episode")
+    env.add_argument("--state-delay", type=float, nargs="+", default=None, metavar="S",
+                     help="state-estimate delay [s]: one value or LO HI")
+    env.add_argument("--sigma-pos", type=float, default=None, help="position noise sigma [m]")
+    env.add_argument("--sigma-psi", type=float, default=None, help="heading noise sigma [rad]")
+    env.add_argument("--sigma-obs", type=float, default=None, help="obstacle noise sigma [m]")
+    env.add_argument("--num-obstacles", type=int, default=None, help="obstacles K")
+    env.add_argument("--locomotion", default=None, help="locomotion backend (base, legged, ...)")
+    env.add_argument("--env-kwargs", default=None, metavar="JSON",
+                     help='more env keyword arguments as JSON, e.g. \'{"decimation": 2}\'')
+    return p.parse_args(argv)
+
+
+def _range(name: str, values: list[float] | None) -> Any:
+    if values is None:
+        return None
+    if len(values) == 1:
+        return values[0]
+    if len(values) == 2:
+        return (values[0], values[1])
+    raise ValueError(f"{name} takes one value or LO HI, got {values}")
+
+
+def env_overrides(args: argparse.Namespace) -> dict[str, Any]:
+    kw: dict[str, Any] = {}
+    if args.env_kwargs is not None:
+        try:
+            extra = json.loads(args.env_kwargs)
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"--env-kwargs must be a JSON object, got {args.env_kwargs!r}: {exc}") from None
+        if not isinstance(extra, dict):
+            raise ValueError(f"--env-kwargs must be a JSON object, got {args.env_kwargs!r}")
+        kw.update(extra)
+    for key, value in (
+        ("delay", _range("--delay", args.delay)),
+        ("state_delay", _range("--state-delay", args.state_delay)),
+        ("sigma_pos", args.sigma_pos),
+        ("sigma_psi", args.sigma_psi),
+        ("sigma_obs", args.sigma_obs),
+        ("num_obstacles", args.num_obstacles),
+        ("locomotion", args.locomotion),
+    ):
+        if value is not None:
+            kw[key] = value
+    return kw
+
+
+def build_config(args: argparse.Namespace) -> TrainConfig:
+    if args.config is not None:
+        cfg = load_config(args.config, None if args.env is None else default_config(args.env))
+        if args.env is not None and cfg.env_id != args.env:
+            raise ValueError(f"--env {args.env} contradicts env_id {cfg.env_id!r} in --config")
+    else:
+        cfg = default_config(args.env or TrainConfig.env_id)
+    changes: dict[str, Any] = {}
+    for field, value in (
+        ("algo", args.algo),
+        ("total_timesteps", args.timesteps),
+        ("n_envs", args.n_envs),
+        ("vec_env", args.vec_env),
+        ("n_workers", args.n_workers),
+        ("seed", args.seed),
+        ("eval_every", args.eval_every),
+        ("eval_episodes", args.eval_episodes),
+        ("checkpoint_every", args.checkpoint_every),
+    ):
+        if value is not None:
+            changes[field] = value
+    env_kw = env_overrides(args)
+    if env_kw:
+        changes["env_kwargs"] = env_kw
+    return merge(cfg, changes, source="command line")
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = parse_args(argv)
+    command = shlex.join(["python", "train.py", *(sys.argv[1:] if argv is None else argv)])
+    if args.resume is not None:
+        run = Path(args.resume)
+        cfg_path = run / CONFIG_FILE
+        if not cfg_path.exists():
+            raise SystemExit(f"--resume {args.resume!r}: {cfg_path} does not exist")
+        saved = json.loads(cfg_path.read_text())
+        saved.pop("meta", None)
+        allowed = {"resume", "timesteps", "no_progress"}
+        given = sorted(k for k, v in vars(args).items() if k not in allowed and v not in (None, False))
+        if given:
+            raise SystemExit(
+                f"--resume continues the saved config; only --timesteps may change, got {given}"
+            )
+        cfg = TrainConfig.from_dict(saved, source=str(cfg_path))
+        if args.timesteps is not None:
+            cfg = cfg.replace(total_timesteps=args.timesteps)
+        out = run
+    else:
+        try:
+            cfg = build_config(args)
+        except ValueError as exc:
+            raise SystemExit(f"train.py: {exc}") from None
+        out = Path(args.out or f"runs/{cfg.env_id}_{cfg.algo}_s{cfg.seed}")
+    train(cfg, out, resume=args.resume is not None, command=command,
+          progress_bar=not args.no_progress)
+    print(f"saved to {out}")
+
+
+if __name__ == "__main__":
+    main()
