@@ -1,0 +1,301 @@
+"""Training pipeline: sharded vec env vs DummyVecEnv, config validation, save/load (also in a
+fresh process), train.py end to end with resume, and a short learning check."""
+
+from __future__ import annotations
+
+import json
+import os
+import pickle
+import subprocess
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+th = pytest.importorskip("torch")
+pytest.importorskip("stable_baselines3")
+
+from stable_baselines3 import PPO  # noqa: E402
+from stable_baselines3.common.vec_env import DummyVecEnv  # noqa: E402
+
+import raven_gym  # noqa: E402, F401
+from raven_gym.training import (  # noqa: E402
+    TrainConfig,
+    default_config,
+    export_actor,
+    load_config,
+    load_policy,
+    train,
+)
+from raven_gym.training.callbacks import evaluate  # noqa: E402
+from raven_gym.training.deploy import ActorPolicy  # noqa: E402
+from raven_gym.training.runner import env_objects, read_state  # noqa: E402
+from raven_gym.training.vec_env import ShardedVecEnv, make_env_fn  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+SMALL = {
+    "policy_kwargs": {"actor_arch": [32, 32], "critic_arch": [32, 32]},
+    "algo_kwargs": {"n_steps": 64, "batch_size": 64, "n_epochs": 2},
+}
+SHORT_ENV = {"max_episode_seconds": 2.0}
+
+
+def _small(env_id: str, **changes) -> TrainConfig:
+    base = default_config(env_id)
+    cfg = base.replace(
+        policy_kwargs={**base.policy_kwargs, **SMALL["policy_kwargs"]},
+        algo_kwargs={**base.algo_kwargs, **SMALL["algo_kwargs"]},
+        env_kwargs=SHORT_ENV,
+        n_envs=2,
+        vec_env="dummy",
+        eval_episodes=2,
+        eval_every=0,
+        checkpoint_every=0,
+        update_threads=1,
+    )
+    return cfg.replace(**changes)
+
+
+def test_sharded_vec_env_matches_dummy_vec_env():
+    fns = [make_env_fn("DirectNav-v0", SHORT_ENV) for _ in range(5)]
+    ref = DummyVecEnv(fns)
+    sharded = ShardedVecEnv(fns, n_workers=2)
+    try:
+        ref.seed(7)
+        sharded.seed(7)
+        o_ref, o_sh = ref.reset(), sharded.reset()
+        for k in o_ref:
+            np.testing.assert_array_equal(o_ref[k], o_sh[k])
+        rng = np.random.default_rng(0)
+        dones_seen = 0
+        for _ in range(120):  # 2 s episodes: every env resets at least once
+            a = rng.uniform(-1, 1, (5, 3)).astype(np.float32)
+            r1, r2 = ref.step(a), sharded.step(a)
+            for k in r1[0]:
+                np.testing.assert_array_equal(r1[0][k], r2[0][k])
+            np.testing.assert_array_equal(r1[1], r2[1])
+            np.testing.assert_array_equal(r1[2], r2[2])
+            for i1, i2 in zip(r1[3], r2[3]):
+                assert i1.get("episode_metrics") == i2.get("episode_metrics")
+            dones_seen += int(r1[2].sum())
+        assert dones_seen >= 5
+        assert sharded.get_attr("num_obstacles") == [3] * 5
+        assert sharded.env_method("get_wrapper_attr", "dt", indices=[4]) == [0.02]
+    finally:
+        ref.close()
+        sharded.close()
+
+
+def test_config_files_and_validation(tmp_path):
+    for env_id in ("RavenMeta-v0", "DirectNav-v0"):
+        cfg = default_config(env_id)
+        assert cfg.env_id == env_id
+        assert cfg.algo_kwargs["gae_lambda"] == 0.95 and cfg.algo_kwargs["clip_range"] == 0.2
+        assert cfg.policy_kwargs["actor_arch"] == [512, 256, 128]
+    f = tmp_path / "c.json"
+    f.write_text(json.dumps({"env_id": "DirectNav-v0", "algo_kwargs": {"gamma": 0.995}}))
+    cfg = load_config(f)
+    assert cfg.algo_kwargs["gamma"] == 0.995 and cfg.algo_kwargs["n_epochs"] == 5
+    f.write_text(json.dumps({"env_id": "DirectNav-v0", "n_env": 3}))
+    with pytest.raises(ValueError, match="n_env"):
+        load_config(f)
+    with pytest.raises(ValueError, match="n_envs"):
+        TrainConfig(n_envs=0)
+    with pytest.raises(ValueError, match="vec_env"):
+        TrainConfig(vec_env="ray")
+    with pytest.raises(ValueError, match="env must be one of"):
+        default_config("Humanoid-v5")
+
+
+def test_env_objects_builds_config_dataclasses():
+    from raven_gym.config import ScenarioConfig
+
+    kw = env_objects({"scenario_config": {"num_obstacles": 0, "start_goal_distance": [1, 2]},
+                      "delay": [0.0, 0.1], "sigma_pos": 0.01})
+    assert kw["scenario_config"] == ScenarioConfig(num_obstacles=0, start_goal_distance=(1, 2))
+    assert kw["delay"] == (0.0, 0.1) and kw["sigma_pos"] == 0.01
+
+
+_FRESH = """
+import json, pickle, sys
+import numpy as np
+from stable_baselines3 import PPO
+model = PPO.load(sys.argv[1] + "/model.zip", device="cpu")
+with open(sys.argv[1] + "/vecnormalize.pkl", "rb") as f:
+    norm = pickle.load(f)
+obs = dict(np.load(sys.argv[2]))
+n = norm.normalize_obs(obs)
+a, _ = model.predict(n, deterministic=True)
+ot, _ = model.policy.obs_to_tensor(n)
+v = model.policy.predict_values(ot).detach().numpy()
+np.savez(sys.argv[3], a=a, v=v)
+"""
+
+
+def _obs_batch(env_id: str, n: int = 12) -> dict[str, np.ndarray]:
+    env = gym.make(env_id, **SHORT_ENV)
+    obs, _ = env.reset(seed=3)
+    rows = [obs]
+    rng = np.random.default_rng(0)
+    for _ in range(n - 1):
+        obs, _, term, trunc, _ = env.step(rng.uniform(-1, 1, env.action_space.shape))
+        rows.append(obs)
+        if term or trunc:
+            obs, _ = env.reset()
+    return {k: np.stack([r[k] for r in rows]) for k in rows[0]}
+
+
+@pytest.mark.slow
+def test_save_load_identical_actions_values_and_normaliser(tmp_path):
+    out = tmp_path / "run"
+    model = train(_small("DirectNav-v0", total_timesteps=256), out, progress_bar=False)
+    obs = _obs_batch("DirectNav-v0")
+    with (out / "vecnormalize.pkl").open("rb") as f:
+        norm = pickle.load(f)
+    assert norm.obs_rms["actor"].count > 256  # statistics were learned, not the identity
+    assert not np.allclose(norm.obs_rms["actor"].mean, 0.0)
+    n = norm.normalize_obs(obs)
+    a_ref, _ = model.predict(n, deterministic=True)
+    with th.no_grad():
+        v_ref = model.policy.predict_values(model.policy.obs_to_tensor(n)[0]).numpy()
+    # Same process, PPO.load without custom_objects.
+    loaded = PPO.load(out / "model.zip", device="cpu")
+    a1, _ = loaded.predict(n, deterministic=True)
+    np.testing.assert_array_equal(a1, a_ref)
+    # Deployment path: actor observation only, saved normaliser applied inside.
+    policy = load_policy(out)
+    np.testing.assert_array_equal(policy.predict(obs["actor"]), a_ref)
+    # Unnormalised input gives different actions: the normaliser matters in this check.
+    raw_a, _ = model.predict(obs, deterministic=True)
+    assert np.abs(raw_a - a_ref).max() > 1e-4
+    # TorchScript export of the actor with its normaliser.
+    path = export_actor(out, tmp_path / "actor.pt")
+    scripted = th.jit.load(str(path))
+    with th.no_grad():
+        np.testing.assert_array_equal(scripted(th.as_tensor(obs["actor"])).numpy(), a_ref)
+    # A fresh process.
+    np.savez(tmp_path / "obs.npz", **obs)
+    script = tmp_path / "fresh.py"
+    script.write_text(_FRESH)
+    subprocess.run(
+        [sys.executable, str(script), str(out), str(tmp_path / "obs.npz"), str(tmp_path / "r.npz")],
+        check=True, cwd=ROOT, timeout=120, env=_env_with_project(),
+    )
+    res = np.load(tmp_path / "r.npz")
+    np.testing.assert_array_equal(res["a"], a_ref)
+    np.testing.assert_array_equal(res["v"], v_ref)
+
+
+def _env_with_project() -> dict[str, str]:
+    """The environment of a child process that imports this checkout's raven_gym."""
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(ROOT), *filter(None, [env.get("PYTHONPATH")])])
+    return env
+
+
+def _run_train(args: list[str], timeout: float = 240) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "train.py", "--no-progress", *args],
+        cwd=ROOT, capture_output=True, text=True, timeout=timeout, env=_env_with_project(),
+    )
+
+
+def _verify_rrd(path: Path) -> None:
+    res = subprocess.run(
+        [sys.executable, "-m", "rerun", "rrd", "verify", str(path)],
+        capture_output=True, text=True, timeout=120,
+    )
+    assert res.returncode == 0, res.stderr + res.stdout
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("env_id", ["DirectNav-v0", "RavenMeta-v0"])
+def test_train_py_end_to_end_and_resume(tmp_path, env_id):
+    cfg = tmp_path / "cfg.json"
+    cfg.write_text(json.dumps({"env_id": env_id, **SMALL, "update_threads": 1}))
+    out = tmp_path / "run"
+    vec = ["--vec-env", "sharded", "--n-workers", "2"] if env_id == "RavenMeta-v0" else []
+    common = ["--n-envs", "2", "--eval-episodes", "1", "--checkpoint-every", "256",
+              "--env-kwargs", json.dumps(SHORT_ENV), *vec]
+    res = _run_train(["--config", str(cfg), "--env", env_id, "--timesteps", "512", "--seed", "3",
+                      "--out", str(out), "--delay", "0", "0.06", "--sigma-pos", "0.01", *common])
+    assert res.returncode == 0, res.stderr[-3000:]
+    for name in ("model.zip", "vecnormalize.pkl", "config.json", "eval.json", "train.rrd",
+                 "curves.png", "README.md", "checkpoint/model.zip", "checkpoint/state.pkl",
+                 "checkpoint/vecnormalize.pkl"):
+        assert (out / name).is_file(), name
+    saved = json.loads((out / "config.json").read_text())
+    assert saved["env_id"] == env_id and saved["seed"] == 3
+    assert saved["env_kwargs"]["delay"] == [0.0, 0.06] and saved["env_kwargs"]["sigma_pos"] == 0.01
+    assert saved["meta"]["versions"]["raven_gym"] == raven_gym.__version__
+    assert "--timesteps 512" in saved["meta"]["commands"][0]
+    assert read_state(out)["num_timesteps"] == 512
+    evals = json.loads((out / "eval.json").read_text())
+    assert evals[-1]["step"] == 512 and len(evals[-1]["episodes"]) == 1
+    _verify_rrd(out / "train.rrd")
+    card = (out / "README.md").read_text()
+    assert "--timesteps 512" in card and "| seed | 3 |" in card
+
+    res = _run_train(["--resume", str(out), "--timesteps", "1024"])
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert read_state(out)["num_timesteps"] == 1024
+    assert PPO.load(out / "model.zip", device="cpu").num_timesteps == 1024
+    steps = [json.loads(x)["step"] for x in (out / "curves.jsonl").read_text().splitlines()]
+    assert steps == sorted(steps) and steps[-1] == 1024 and min(steps) <= 512
+    assert [e["step"] for e in json.loads((out / "eval.json").read_text())] == [512, 1024]
+    assert len(json.loads((out / "config.json").read_text())["meta"]["commands"]) == 2
+    _verify_rrd(out / "train.rrd")
+    # Changing the saved config on resume is refused.
+    res = _run_train(["--resume", str(out), "--seed", "4"])
+    assert res.returncode != 0 and "only --timesteps" in res.stderr
+
+
+def test_train_py_rejects_bad_arguments(tmp_path):
+    res = _run_train(["--env", "DirectNav-v0", "--env-kwargs", "[1]", "--out", str(tmp_path)])
+    assert res.returncode != 0 and "--env-kwargs" in res.stderr
+    res = _run_train(["--env", "Humanoid-v5"])
+    assert res.returncode != 0 and "invalid choice" in res.stderr
+
+
+# An easy configuration of the real env: no obstacles, a goal 1.5-2.5 m away, 4 s episodes, and
+# a reward that pays 50 per metre of progress towards the goal (so the return measures progress).
+EASY_ENV = {
+    "num_obstacles": 0,
+    "max_episode_seconds": 4.0,
+    "scenario_config": {"num_obstacles": 0, "start_goal_distance": [1.5, 2.5]},
+    "reward_weights": {"position": 0.0, "yaw": 0.0, "progress": 50.0, "forward": 0.0,
+                       "time": 0.0, "smoothness": 0.0},
+}
+
+
+@pytest.mark.slow
+def test_short_training_beats_the_initial_policy(tmp_path):
+    cfg = default_config("DirectNav-v0").replace(
+        total_timesteps=24_000, n_envs=8, env_kwargs=EASY_ENV, eval_every=0, eval_episodes=10,
+        checkpoint_every=0, update_threads=1, seed=1,
+        policy_kwargs={"actor_arch": [64, 64], "critic_arch": [64, 64], "log_std_init": -1.0},
+        algo_kwargs={"n_steps": 64, "batch_size": 128, "n_epochs": 10, "learning_rate": 1e-3,
+                     "gamma": 0.98, "ent_coef": 0.0},
+    )
+    seeds = list(range(500, 510))
+    env_kwargs = env_objects(EASY_ENV)
+    model = train(cfg, tmp_path / "run", progress_bar=False)
+    trained = evaluate(load_policy(tmp_path / "run"), "DirectNav-v0", env_kwargs, seeds)
+    # The initial policy: same architecture and seed, no training.
+    from raven_gym.training.policy import AsymmetricActorCriticPolicy
+
+    th.manual_seed(1)
+    fresh = PPO(AsymmetricActorCriticPolicy, gym.make("DirectNav-v0", **env_kwargs),
+                policy_kwargs=cfg.policy_kwargs, device="cpu", seed=1)
+    initial = evaluate(ActorPolicy.from_model(fresh), "DirectNav-v0", env_kwargs, seeds)
+    # Return = 50 x metres of progress towards the goal (start 1.5-2.5 m away): the trained
+    # policy must close at least 0.3 m more on average than the untrained one, and do so on
+    # most episodes.
+    gain = trained["return"] - initial["return"]
+    assert gain > 15.0, (trained["return"], initial["return"])
+    better = sum(t["return"] > i["return"] + 5 for t, i in zip(trained["episodes"],
+                                                             initial["episodes"]))
+    assert better >= 7
+    assert model.num_timesteps >= 24_000
