@@ -27,21 +27,26 @@ from raven_gym.training.vec_env import VEC_ENV_KINDS
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawTextHelpFormatter
+    )
     p.add_argument("--algo", choices=sorted(ALGOS), default=None, help="algorithm (default ppo)")
-    p.add_argument("--env", choices=ENV_IDS, default=None, help="environment (default RavenMeta-v0)")
+    p.add_argument("--env", choices=ENV_IDS, default=None,
+                   help="environment (default RavenMeta-v0)")
     p.add_argument("--timesteps", type=int, default=None, help="total env steps")
     p.add_argument("--n-envs", type=int, default=None, help="parallel environments")
     p.add_argument("--vec-env", choices=VEC_ENV_KINDS, default=None, help="vectorisation")
     p.add_argument("--n-workers", type=int, default=None, help="worker processes (sharded)")
     p.add_argument("--seed", type=int, default=None, help="seed (algorithm and envs)")
     p.add_argument("--config", default=None, help="JSON file overriding the shipped config")
-    p.add_argument("--out", default=None, help="output directory (default runs/<env>_<algo>_s<seed>)")
+    p.add_argument("--out", default=None,
+                   help="output directory (default runs/<env>_<algo>_s<seed>)")
     p.add_argument("--resume", default=None, metavar="DIR",
                    help="continue the run in DIR (optionally with a larger --timesteps)")
     p.add_argument("--eval-every", type=int, default=None, help="env steps between evaluations")
     p.add_argument("--eval-episodes", type=int, default=None, help="episodes per evaluation")
-    p.add_argument("--checkpoint-every", type=int, default=None, help="env steps between checkpoints")
+    p.add_argument("--checkpoint-every", type=int, default=None,
+                   help="env steps between checkpoints")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     env = p.add_argument_group("environment (passed to gymnasium.make)")
     env.add_argument("--delay", type=float, nargs="+", default=None, metavar="S",
@@ -74,7 +79,9 @@ def env_overrides(args: argparse.Namespace) -> dict[str, Any]:
         try:
             extra = json.loads(args.env_kwargs)
         except json.JSONDecodeError as exc:
-            raise ValueError(f"--env-kwargs must be a JSON object, got {args.env_kwargs!r}: {exc}") from None
+            raise ValueError(
+                f"--env-kwargs must be a JSON object, got {args.env_kwargs!r}: {exc}"
+            ) from None
         if not isinstance(extra, dict):
             raise ValueError(f"--env-kwargs must be a JSON object, got {args.env_kwargs!r}")
         kw.update(extra)
@@ -130,7 +137,9 @@ def main(argv: list[str] | None = None) -> None:
         saved = json.loads(cfg_path.read_text())
         saved.pop("meta", None)
         allowed = {"resume", "timesteps", "no_progress"}
-        given = sorted(k for k, v in vars(args).items() if k not in allowed and v not in (None, False))
+        given = sorted(
+            k for k, v in vars(args).items() if k not in allowed and v not in (None, False)
+        )
         if given:
             raise SystemExit(
                 f"--resume continues the saved config; only --timesteps may change, got {given}"

@@ -20,7 +20,7 @@ pytest.importorskip("stable_baselines3")
 from stable_baselines3 import PPO  # noqa: E402
 from stable_baselines3.common.vec_env import DummyVecEnv  # noqa: E402
 
-import raven_gym  # noqa: E402, F401
+import raven_gym  # noqa: E402
 from raven_gym.training import (  # noqa: E402
     TrainConfig,
     default_config,

@@ -54,7 +54,8 @@ class EpisodeMetricsCallback(BaseCallback):
 
 class TorchThreadsCallback(BaseCallback):
     """``rollout_threads`` torch threads while collecting (the env workers need the cores),
-    ``update_threads`` during the gradient updates (the workers are idle then)."""
+    ``update_threads`` during the gradient updates (the workers are idle then). Does nothing
+    when the two are equal: resizing torch's thread pool twice per iteration costs time."""
 
     def __init__(self, rollout_threads: int, update_threads: int) -> None:
         super().__init__()
@@ -62,13 +63,15 @@ class TorchThreadsCallback(BaseCallback):
         self.update_threads = update_threads
 
     def _on_rollout_start(self) -> None:
-        th.set_num_threads(self.rollout_threads)
+        if self.rollout_threads != self.update_threads:
+            th.set_num_threads(self.rollout_threads)
 
     def _on_step(self) -> bool:
         return True
 
     def _on_rollout_end(self) -> None:
-        th.set_num_threads(self.update_threads)
+        if self.rollout_threads != self.update_threads:
+            th.set_num_threads(self.update_threads)
 
 
 def evaluate(

@@ -36,7 +36,8 @@ class TrainConfig:
             ``"sharded"`` (``n_workers`` processes, several envs each).
         n_workers: worker processes of ``vec_env="sharded"``.
         torch_threads: torch threads while collecting rollouts.
-        update_threads: torch threads during the gradient updates (the env workers are idle).
+        update_threads: torch threads during the gradient updates (the env workers are idle;
+            2 measured several times slower than 1 on the shared two-core machine).
         env_kwargs: keyword arguments of ``gymnasium.make``.
         policy_kwargs: keyword arguments of the policy.
         algo_kwargs: keyword arguments of the algorithm.
@@ -59,7 +60,7 @@ class TrainConfig:
     vec_env: str = "sharded"
     n_workers: int = 2
     torch_threads: int = 1
-    update_threads: int = 2
+    update_threads: int = 1
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     policy_kwargs: dict[str, Any] = field(default_factory=dict)
     algo_kwargs: dict[str, Any] = field(default_factory=dict)

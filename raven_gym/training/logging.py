@@ -63,7 +63,9 @@ class CurveWriter(KVWriter):
         for k, v in values.items():
             self.rec.log(f"curves/{k}", self._rr.Scalars(v))
 
-    def write(self, key_values: dict[str, Any], key_excluded: dict[str, Any], step: int = 0) -> None:
+    def write(
+        self, key_values: dict[str, Any], key_excluded: dict[str, Any], step: int = 0
+    ) -> None:
         values = _scalars(key_values)
         if not values:
             return

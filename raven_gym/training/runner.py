@@ -18,7 +18,6 @@ Output directory::
 from __future__ import annotations
 
 import json
-import os
 import pickle
 import random
 import shutil
@@ -103,14 +102,15 @@ def _versions() -> dict[str, str]:
 def _rng_state() -> dict[str, Any]:
     return {
         "python": random.getstate(),
-        "numpy": np.random.get_state(),
+        # SB3 seeds numpy's legacy global generator (set_random_seed), so that is the state.
+        "numpy": np.random.get_state(),  # noqa: NPY002
         "torch": th.get_rng_state(),
     }
 
 
 def _set_rng_state(state: dict[str, Any]) -> None:
     random.setstate(state["python"])
-    np.random.set_state(state["numpy"])
+    np.random.set_state(state["numpy"])  # noqa: NPY002
     th.set_rng_state(state["torch"])
 
 
@@ -190,6 +190,44 @@ def _model_card(out: Path, cfg: TrainConfig, meta: dict[str, Any], steps: int, w
     return "\n".join(lines)
 
 
+def build_venv(cfg: TrainConfig, seed: int, normalizer: Path | None = None) -> VecNormalize:
+    """The training VecEnv of ``cfg``: ``n_envs`` seeded envs, optional reward scale, and the
+    VecNormalize (new, or loaded from ``normalizer`` to continue its statistics)."""
+    raw = make_vec_env(
+        cfg.env_id, env_objects(cfg.env_kwargs), cfg.n_envs, cfg.vec_env, cfg.n_workers, seed=seed
+    )
+    if cfg.reward_scale != 1.0:
+        raw = VecRewardScale(raw, cfg.reward_scale)
+    if normalizer is not None:
+        venv = VecNormalize.load(str(normalizer), raw)
+        venv.training = True
+        return venv
+    return VecNormalize(
+        raw,
+        norm_obs=cfg.normalize_obs,
+        norm_reward=cfg.normalize_reward,
+        clip_obs=cfg.clip_obs,
+        clip_reward=cfg.clip_reward,
+        gamma=float(cfg.algo_kwargs.get("gamma", 0.99)),
+    )
+
+
+def build_model(cfg: TrainConfig, venv: VecEnv) -> Any:
+    """A new ``cfg.algo`` model with :class:`AsymmetricActorCriticPolicy` on ``venv``."""
+    try:
+        return get_algo(cfg.algo)(
+            AsymmetricActorCriticPolicy,
+            venv,
+            policy_kwargs=dict(cfg.policy_kwargs),
+            seed=cfg.seed,
+            device="cpu",
+            verbose=0,
+            **cfg.algo_kwargs,
+        )
+    except TypeError as exc:
+        raise ValueError(f"algo_kwargs / policy_kwargs: {exc}") from None
+
+
 def train(
     cfg: TrainConfig,
     out_dir: str | Path,
@@ -227,45 +265,17 @@ def train(
     env_kwargs = env_objects(cfg.env_kwargs)
     start_step = int(state["num_timesteps"]) if state else 0
     # Resumed segments start new episodes with seeds that continue after the earlier ones.
-    raw = make_vec_env(
-        cfg.env_id, env_kwargs, cfg.n_envs, cfg.vec_env, cfg.n_workers,
-        seed=cfg.seed + start_step,
-    )
-    if cfg.reward_scale != 1.0:
-        raw = VecRewardScale(raw, cfg.reward_scale)
-    gamma = float(cfg.algo_kwargs.get("gamma", 0.99))
-    if resume:
-        venv = VecNormalize.load(str(ckpt / NORMALIZER_FILE), raw)
-        venv.training = True
-    else:
-        venv = VecNormalize(
-            raw,
-            norm_obs=cfg.normalize_obs,
-            norm_reward=cfg.normalize_reward,
-            clip_obs=cfg.clip_obs,
-            clip_reward=cfg.clip_reward,
-            gamma=gamma,
-        )
+    venv = build_venv(cfg, cfg.seed + start_step, ckpt / NORMALIZER_FILE if resume else None)
 
     writer = CurveWriter(out)
-    logger = Logger(folder=str(out), output_formats=[writer, HumanOutputFormat(str(out / "train.log"))])
+    text_log = HumanOutputFormat(str(out / "train.log"))
+    logger = Logger(folder=str(out), output_formats=[writer, text_log])
     try:
         if resume:
             model = algo_cls.load(ckpt / MODEL_FILE, env=venv, device="cpu")
             _set_rng_state(state)
         else:
-            try:
-                model = algo_cls(
-                    AsymmetricActorCriticPolicy,
-                    venv,
-                    policy_kwargs=dict(cfg.policy_kwargs),
-                    seed=cfg.seed,
-                    device="cpu",
-                    verbose=0,
-                    **cfg.algo_kwargs,
-                )
-            except TypeError as exc:
-                raise ValueError(f"algo_kwargs / policy_kwargs: {exc}") from None
+            model = build_model(cfg, venv)
         model.set_logger(logger)
 
         wall0 = float(state["wall_time"]) if state else 0.0
@@ -315,4 +325,12 @@ def train(
         venv.close()
 
 
-__all__ = ["VecRewardScale", "env_objects", "read_state", "save_run", "train"]
+__all__ = [
+    "VecRewardScale",
+    "build_model",
+    "build_venv",
+    "env_objects",
+    "read_state",
+    "save_run",
+    "train",
+]

@@ -5,6 +5,7 @@ of a worker)."""
 
 from __future__ import annotations
 
+import itertools
 import multiprocessing as mp
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -97,7 +98,7 @@ class ShardedVecEnv(VecEnv):
         if not 1 <= n_workers <= n:
             raise ValueError(f"n_workers must be in [1, n_envs={n}], got {n_workers!r}")
         bounds = np.linspace(0, n, n_workers + 1).round().astype(int)
-        self._slices = [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
+        self._slices = [slice(int(a), int(b)) for a, b in itertools.pairwise(bounds)]
         ctx = mp.get_context(start_method)
         self._remotes, self._procs = [], []
         for s in self._slices:
@@ -152,7 +153,7 @@ class ShardedVecEnv(VecEnv):
 
     def seed(self, seed: int | None = None) -> Sequence[int | None]:
         if seed is None:
-            seed = int(np.random.randint(0, 2**31 - 1))
+            seed = int(np.random.default_rng().integers(0, 2**31 - 1))
         res = self._call("seed", [seed + s.start for s in self._slices])
         return [x for r in res for x in r]
 
