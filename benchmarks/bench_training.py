@@ -3,6 +3,7 @@
 DirectNav-v0 and RavenMeta-v0, with every baseline measured in the same run.
 
     python benchmarks/bench_training.py [--scale 1.0] [--envs DirectNav-v0 RavenMeta-v0]
+    python benchmarks/bench_training.py --compare-dists [--seeds 1 2 3] [--dist-steps 40000]
 
 Rows per environment:
   * env alone: one process, random actions, no learning (the env's own speed);
@@ -105,13 +106,63 @@ CASES = {
 }
 
 
+def compare_action_dists(seeds: list[int], steps: int) -> None:
+    """Learning on the shipped easy task (``DirectNav-v0-easy``; return = 50 x metres closed
+    towards the goal) with the squashed and the clipped Gaussian, same seeds and budget;
+    deterministic evaluation on 20 fixed episodes."""
+    import tempfile
+
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from raven_gym.training import load_policy, shipped_config, train
+    from raven_gym.training.callbacks import evaluate
+    from raven_gym.training.deploy import ActorPolicy
+    from raven_gym.training.runner import env_objects
+    from raven_gym.training.vec_env import make_env_fn
+
+    base = shipped_config("DirectNav-v0-easy")
+    kw = env_objects(base.env_kwargs)
+    eval_seeds = list(range(2000, 2020))
+    print("\n### squashed vs clipped Gaussian, DirectNav-v0-easy, "
+          f"{steps:,} steps, eval return on 20 fixed episodes\n")
+    print("| action dist | seed | initial | trained | wall [s] |")
+    print("|---|---:|---:|---:|---:|")
+    summary: dict[str, list[float]] = {}
+    for dist in ("squashed", "clipped"):
+        for seed in seeds:
+            cfg = base.replace(
+                seed=seed, total_timesteps=steps,
+                policy_kwargs={**base.policy_kwargs, "action_dist": dist},
+            )
+            th.manual_seed(seed)
+            fresh = build_model(cfg, DummyVecEnv([make_env_fn(cfg.env_id, kw)]))
+            initial = evaluate(ActorPolicy.from_model(fresh), cfg.env_id, kw, eval_seeds)
+            with tempfile.TemporaryDirectory() as tmp:
+                t0 = time.perf_counter()
+                train(cfg, tmp, progress_bar=False)
+                wall = time.perf_counter() - t0
+                trained = evaluate(load_policy(tmp), cfg.env_id, kw, eval_seeds)
+            summary.setdefault(dist, []).append(trained["return"])
+            print(f"| {dist} | {seed} | {initial['return']:.1f} | {trained['return']:.1f} "
+                  f"| {wall:.0f} |", flush=True)
+    for dist, vals in summary.items():
+        print(f"| {dist} | mean | | {np.mean(vals):.1f} | |")
+
+
 def main() -> None:
     p = argparse.ArgumentParser()
     p.add_argument("--scale", type=float, default=1.0, help="multiply the timed steps")
     p.add_argument("--envs", nargs="+", default=list(CASES), choices=list(CASES))
     p.add_argument("--no-variants", action="store_true", help="only the shipped config")
+    p.add_argument("--compare-dists", action="store_true",
+                   help="instead: learning with the squashed vs the clipped Gaussian")
+    p.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
+    p.add_argument("--dist-steps", type=int, default=40_000)
     args = p.parse_args()
     th.set_num_threads(1)
+    if args.compare_dists:
+        compare_action_dists(args.seeds, args.dist_steps)
+        return
     for env_id in args.envs:
         case = CASES[env_id]
         steps = int(case["steps"] * args.scale)

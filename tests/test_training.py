@@ -27,11 +27,12 @@ from raven_gym.training import (  # noqa: E402
     export_actor,
     load_config,
     load_policy,
+    shipped_config,
     train,
 )
 from raven_gym.training.callbacks import evaluate  # noqa: E402
 from raven_gym.training.deploy import ActorPolicy  # noqa: E402
-from raven_gym.training.runner import env_objects, read_state  # noqa: E402
+from raven_gym.training.runner import build_model, env_objects, read_state  # noqa: E402
 from raven_gym.training.vec_env import ShardedVecEnv, make_env_fn  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -259,43 +260,25 @@ def test_train_py_rejects_bad_arguments(tmp_path):
     assert res.returncode != 0 and "invalid choice" in res.stderr
 
 
-# An easy configuration of the real env: no obstacles, a goal 1.5-2.5 m away, 4 s episodes, and
-# a reward that pays 50 per metre of progress towards the goal (so the return measures progress).
-EASY_ENV = {
-    "num_obstacles": 0,
-    "max_episode_seconds": 4.0,
-    "scenario_config": {"num_obstacles": 0, "start_goal_distance": [1.5, 2.5]},
-    "reward_weights": {"position": 0.0, "yaw": 0.0, "progress": 50.0, "forward": 0.0,
-                       "time": 0.0, "smoothness": 0.0},
-}
-
-
 @pytest.mark.slow
 def test_short_training_beats_the_initial_policy(tmp_path):
-    cfg = default_config("DirectNav-v0").replace(
-        total_timesteps=24_000, n_envs=8, env_kwargs=EASY_ENV, eval_every=0, eval_episodes=10,
-        checkpoint_every=0, update_threads=1, seed=1,
-        policy_kwargs={"actor_arch": [64, 64], "critic_arch": [64, 64], "log_std_init": -1.0},
-        algo_kwargs={"n_steps": 64, "batch_size": 128, "n_epochs": 10, "learning_rate": 1e-3,
-                     "gamma": 0.98, "ent_coef": 0.0},
-    )
+    """The shipped easy task (no obstacles, goal 1.5-2.5 m away, 4 s episodes, reward 50 per
+    metre of progress towards the goal, so return / 50 = metres closed)."""
+    cfg = shipped_config("DirectNav-v0-easy")
+    assert cfg.env_kwargs["reward_weights"]["progress"] == 50.0
     seeds = list(range(500, 510))
-    env_kwargs = env_objects(EASY_ENV)
+    env_kwargs = env_objects(cfg.env_kwargs)
     model = train(cfg, tmp_path / "run", progress_bar=False)
     trained = evaluate(load_policy(tmp_path / "run"), "DirectNav-v0", env_kwargs, seeds)
     # The initial policy: same architecture and seed, no training.
-    from raven_gym.training.policy import AsymmetricActorCriticPolicy
-
-    th.manual_seed(1)
-    fresh = PPO(AsymmetricActorCriticPolicy, gym.make("DirectNav-v0", **env_kwargs),
-                policy_kwargs=cfg.policy_kwargs, device="cpu", seed=1)
+    th.manual_seed(cfg.seed)
+    fresh = build_model(cfg, DummyVecEnv([make_env_fn("DirectNav-v0", env_kwargs)]))
     initial = evaluate(ActorPolicy.from_model(fresh), "DirectNav-v0", env_kwargs, seeds)
-    # Return = 50 x metres of progress towards the goal (start 1.5-2.5 m away): the trained
-    # policy must close at least 0.3 m more on average than the untrained one, and do so on
-    # most episodes.
+    # Trained: at least 0.3 m more progress on average, and better on most episodes.
     gain = trained["return"] - initial["return"]
     assert gain > 15.0, (trained["return"], initial["return"])
-    better = sum(t["return"] > i["return"] + 5 for t, i in zip(trained["episodes"],
-                                                             initial["episodes"]))
-    assert better >= 7
-    assert model.num_timesteps >= 24_000
+    better = sum(
+        t["return"] > i["return"] + 5 for t, i in zip(trained["episodes"], initial["episodes"])
+    )
+    assert better >= 7, (trained["episodes"], initial["episodes"])
+    assert model.num_timesteps >= cfg.total_timesteps

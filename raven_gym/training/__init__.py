@@ -8,7 +8,15 @@ checkpoints, and the deployable actor (extra ``train``: torch, stable-baselines3
 """
 
 from raven_gym.training.algos import ALGOS, get_algo, register_algo
-from raven_gym.training.config import ENV_IDS, TrainConfig, default_config, load_config, merge
+from raven_gym.training.config import (
+    ENV_IDS,
+    TrainConfig,
+    default_config,
+    load_config,
+    merge,
+    shipped_config,
+    shipped_configs,
+)
 from raven_gym.training.deploy import ActorModule, ActorPolicy, export_actor, load_policy
 from raven_gym.training.policy import AsymmetricActorCriticPolicy, TanhGaussianDistribution
 from raven_gym.training.runner import train
@@ -28,5 +36,7 @@ __all__ = [
     "load_policy",
     "merge",
     "register_algo",
+    "shipped_config",
+    "shipped_configs",
     "train",
 ]

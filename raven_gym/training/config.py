@@ -114,12 +114,28 @@ class TrainConfig:
         return dataclasses.replace(self, **changes)
 
 
+def shipped_configs() -> list[str]:
+    """Names of the config files shipped in ``raven_gym/training/configs``."""
+    files = resources.files("raven_gym.training").joinpath("configs").iterdir()
+    return sorted(f.name[: -len(".json")] for f in files if f.name.endswith(".json"))
+
+
+def shipped_config(name: str) -> TrainConfig:
+    """A shipped config by name: ``"RavenMeta-v0"``, ``"DirectNav-v0"`` (the defaults) or
+    ``"DirectNav-v0-easy"`` (no obstacles, a close goal, a progress reward: learns in ~20k
+    steps; used by the learning test and the action-distribution comparison)."""
+    names = shipped_configs()
+    if name not in names:
+        raise ValueError(f"config name must be one of {names}, got {name!r}")
+    text = resources.files("raven_gym.training").joinpath(f"configs/{name}.json").read_text()
+    return TrainConfig.from_dict(json.loads(text), source=f"configs/{name}.json")
+
+
 def default_config(env_id: str) -> TrainConfig:
     """The shipped defaults of ``env_id`` (``configs/<env_id>.json``)."""
     if env_id not in ENV_IDS:
         raise ValueError(f"env must be one of {ENV_IDS}, got {env_id!r}")
-    text = resources.files("raven_gym.training").joinpath(f"configs/{env_id}.json").read_text()
-    return TrainConfig.from_dict(json.loads(text), source=f"configs/{env_id}.json")
+    return shipped_config(env_id)
 
 
 def load_config(path: str | Path, base: TrainConfig | None = None) -> TrainConfig:
@@ -152,4 +168,12 @@ def merge(base: TrainConfig, data: dict[str, Any], source: str = "config") -> Tr
     return TrainConfig.from_dict(out, source=source)
 
 
-__all__ = ["ENV_IDS", "TrainConfig", "default_config", "load_config", "merge"]
+__all__ = [
+    "ENV_IDS",
+    "TrainConfig",
+    "default_config",
+    "load_config",
+    "merge",
+    "shipped_config",
+    "shipped_configs",
+]
