@@ -282,3 +282,16 @@ def test_short_training_beats_the_initial_policy(tmp_path):
     )
     assert better >= 7, (trained["episodes"], initial["episodes"])
     assert model.num_timesteps >= cfg.total_timesteps
+
+
+def test_resume_drops_history_logged_after_the_checkpoint(tmp_path):
+    from raven_gym.training.runner import _truncate_history
+
+    (tmp_path / "curves.jsonl").write_text(
+        "".join(json.dumps({"step": s, "values": {"a": 1.0}}) + "\n" for s in (100, 200, 300))
+    )
+    (tmp_path / "eval.json").write_text(json.dumps([{"step": 200}, {"step": 300}]))
+    _truncate_history(tmp_path, 200)
+    steps = [json.loads(x)["step"] for x in (tmp_path / "curves.jsonl").read_text().splitlines()]
+    assert steps == [100, 200]
+    assert json.loads((tmp_path / "eval.json").read_text()) == [{"step": 200}]

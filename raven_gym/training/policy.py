@@ -258,13 +258,6 @@ class AsymmetricActorCriticPolicy(ActorCriticPolicy):
         )
         return data
 
-    def actor_mean(self, actor_obs: th.Tensor) -> th.Tensor:
-        """Deterministic action (B, A) from already-normalised actor observations (B, d)."""
-        mean = self.action_net(self.mlp_extractor.policy_net(actor_obs))
-        if self.action_dist_name == "squashed":
-            return th.tanh(mean)
-        return th.clamp(mean, -1.0, 1.0)
-
 
 __all__ = [
     "ACTION_DISTS",

@@ -41,7 +41,7 @@ from raven_gym.training.callbacks import (
 )
 from raven_gym.training.config import TrainConfig
 from raven_gym.training.deploy import MODEL_FILE, NORMALIZER_FILE
-from raven_gym.training.logging import CurveWriter, plot_curves
+from raven_gym.training.logging import CurveWriter, plot_curves, read_curves
 from raven_gym.training.policy import AsymmetricActorCriticPolicy
 from raven_gym.training.vec_env import make_vec_env
 
@@ -139,6 +139,19 @@ def read_state(run_dir: str | Path) -> dict[str, Any]:
         raise ValueError(f"--resume {str(run_dir)!r}: no checkpoint ({path} is missing)")
     with path.open("rb") as f:
         return pickle.load(f)
+
+
+def _truncate_history(out: Path, step: int) -> None:
+    """Drop curve rows and evaluations logged after the checkpoint at ``step`` (a run that was
+    killed logged past its last checkpoint; the resumed run repeats those steps)."""
+    curves = out / "curves.jsonl"
+    if curves.exists():
+        rows = [r for r in read_curves(curves) if r["step"] <= step]
+        curves.write_text("".join(json.dumps(r) + "\n" for r in rows))
+    evals = out / "eval.json"
+    if evals.exists():
+        kept = [e for e in json.loads(evals.read_text()) if e["step"] <= step]
+        evals.write_text(json.dumps(kept, indent=1))
 
 
 def _model_card(out: Path, cfg: TrainConfig, meta: dict[str, Any], steps: int, wall: float,
@@ -245,6 +258,7 @@ def train(
         state = read_state(out)
         meta = json.loads((out / CONFIG_FILE).read_text()).get("meta", {})
         meta["commands"] = [*meta.get("commands", []), command]
+        _truncate_history(out, int(state["num_timesteps"]))
     else:
         if (out / MODEL_FILE).exists() or ckpt.exists():
             raise ValueError(
