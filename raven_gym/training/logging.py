@@ -113,7 +113,7 @@ def plot_curves(curves_path: str | Path, png_path: str | Path, title: str = "") 
         pts = [(r["step"], r["values"][key]) for r in rows if key in r["values"]]
         if pts:
             xs, ys = zip(*pts)
-            ax.plot(xs, ys, lw=1.2)
+            ax.plot(xs, ys, lw=1.2, marker="." if len(xs) < 30 else None)
         ax.set_title(name, fontsize=10)
         ax.set_xlabel("env steps", fontsize=8)
         ax.grid(alpha=0.3)
