@@ -319,6 +319,52 @@ def test_driving_into_an_obstacle_raises_the_fall_flag() -> None:
     assert not lo.fallen and not lo.obstacle_contact
 
 
+def _walk_past_obstacles(gate: bool) -> tuple[np.ndarray, list[bool], int]:
+    """Weave through three cylinders, touching them; contact detection gated or always on."""
+    cfg = dataclasses.replace(CFG, velocity_noise=(0.05, 0.05, 0.1))
+    lo = make_locomotion(cfg, 3)
+    if not gate:
+        lo._contact_possible = lambda: True  # MuJoCo's own detection on every tick
+    lo.set_obstacles(np.array([[2.0, 0.9], [3.5, -0.8], [5.5, 0.3]]))
+    lo.reset(np.array([0.0, 0.0, 0.0]), np.random.default_rng(3))
+    poses, contacts, gated_off = [], [], 0
+    for k in range(400):
+        lo.set_command(np.array([0.7, 0.4 * math.sin(0.04 * k), 0.5 * math.cos(0.05 * k)]))
+        gated_off += not lo._contact_possible()
+        lo.step()
+        poses.append(np.r_[lo.base_pose(), lo.base_velocity()])
+        contacts.append(lo.obstacle_contact)
+    return np.array(poses), contacts, gated_off
+
+
+def test_contact_gating_changes_nothing() -> None:
+    """Skipping contact detection far from the cylinders: the same motion and contacts, bit for
+    bit, as MuJoCo's detection on every tick (the oracle); the walk does touch cylinders."""
+    gated, gated_contacts, skipped = _walk_past_obstacles(True)
+    full, full_contacts, _ = _walk_past_obstacles(False)
+    assert any(full_contacts) and skipped > 50
+    assert gated_contacts == full_contacts
+    np.testing.assert_array_equal(gated, full)
+
+
+def test_robot_reach_bounds_every_gait_pose() -> None:
+    """The reach used for contact gating bounds the robot geoms' bounding spheres in random
+    walking poses (forward kinematics of the animated model, an independent computation)."""
+    lo = make_locomotion(CFG, 0)
+    lo.reset(np.zeros(3), np.random.default_rng(0))
+    rng = np.random.default_rng(1)
+    geoms = np.asarray(lo.ids.robot_geoms)
+    worst = 0.0
+    for _ in range(300):
+        lo.set_command(rng.uniform([-0.5, -0.5, -1.0], [1.0, 0.5, 1.0]))
+        lo.step()
+        mujoco.mj_kinematics(lo.model, lo.data)
+        rel = lo.data.geom_xpos[geoms, :2] - lo.data.xpos[lo.ids.trunk_body, :2]
+        worst = max(worst, float(np.max(np.hypot(rel[:, 0], rel[:, 1])
+                                        + lo.model.geom_rbound[geoms])))
+    assert 0.3 < worst <= lo.reach
+
+
 def _trajectory(seed: int) -> np.ndarray:
     cfg = dataclasses.replace(CFG, velocity_noise=(0.05, 0.05, 0.1), sway_amplitude=0.02)
     lo = make_locomotion(cfg, 3)

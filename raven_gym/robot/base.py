@@ -46,6 +46,15 @@ bodies' ``body_quat`` of the backend's private model (the base scene has no hing
 robot is one rigid multi-body whose shape changes per tick; its collision geoms follow the
 gait). The gait phase advances at ``gait_frequency`` while the slew-limited command is non-zero
 (Booster deploy: gait off when ||smoothed command|| < 1e-5) and is reset to 0 by ``reset``.
+
+Contacts: the only geom pairs that can collide are robot-obstacle pairs (contype/conaffinity), so
+a tick in which no robot geom can reach any cylinder is stepped with MuJoCo's contact detection
+switched off (``mjDSBL_CONTACT``): it would find nothing, and the result is the same bit for bit.
+A robot geom lies within ``reach`` of the Trunk origin in the xy-plane (the largest
+``|xy(geom) - xy(Trunk)| + rbound`` over the gait's pose box, sampled at construction, plus
+``REACH_MARGIN``), and the Trunk moves at most ``(|v| + a_max h) h`` in a tick (``a_max`` the
+servo force limit over the mass), so detection stays on whenever an obstacle centre is within
+``reach + r_obstacle + (|v| + a_max h) h`` of the Trunk.
 """
 
 from __future__ import annotations
@@ -72,6 +81,11 @@ KNEE_LIFT = 0.6  # knee flexion at mid-swing (hip and ankle share it, foot stays
 HIP_ROLL_STEP = 0.15  # hip roll of the swing leg for side steps
 HIP_YAW_STEP = 0.2  # hip yaw of the swing leg for turns
 ARM_SWING = 0.3  # shoulder pitch swing opposite to the same-side leg
+# Slack [m] added to the sampled robot reach before contact detection may be skipped (covers
+# poses between the samples; the sampled reach is about 0.5 m).
+REACH_MARGIN = 0.15
+# Random gait poses sampled (besides the corners of the coefficient box) for the reach.
+_REACH_SAMPLES = 256
 
 
 def _gait_basis() -> np.ndarray:
@@ -201,10 +215,23 @@ class BaseLocomotion(SceneLocomotion):
         # re-fetching the attributes every tick.
         self._qpos, self._qvel = self.data.qpos, self.data.qvel
         self._ctrl, self._act = self.data.ctrl, self.data.act
+        # Contact gating (module docstring): obstacle centres and radii as floats.
+        self.reach = self._robot_reach() + REACH_MARGIN
+        obstacle_geoms = np.asarray(ids.obstacle_geoms)
+        self._obstacle_radii = [float(r) for r in m.geom_size[obstacle_geoms, 0]
+                                + m.geom_margin[obstacle_geoms]]
+        self._obstacle_list: list[tuple[float, float]] = []
+        mass = float(m.body_subtreemass[int(ids.trunk_body)])
+        self._max_accel = float(max(config.force_max[0], config.force_max[1])) / mass
+        self._contact_flag = int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
         self.reset(np.zeros(3), np.random.default_rng(0))
         self.integrator = self._choose_integrator()
 
     # -- interface ------------------------------------------------------------------------
+
+    def set_obstacles(self, centers: np.ndarray) -> None:
+        super().set_obstacles(centers)
+        self._obstacle_list = [tuple(c) for c in self._obstacle_xyz[:, :2].tolist()]
 
     def reset(self, pose: np.ndarray, rng: np.random.Generator) -> None:
         p = require_array("pose", pose, (3,))
@@ -259,7 +286,13 @@ class BaseLocomotion(SceneLocomotion):
         # limbs: kinematic gait pose from the phase and the lagged velocity
         self._walking = walking
         self._write_limbs(self._act[self._act_slice])
-        # 3.+4. lag and servo inside MuJoCo, one call for the whole tick
+        # 3.+4. lag and servo inside MuJoCo, one call for the whole tick; contact detection only
+        # when a cylinder is within reach this tick (module docstring).
+        opt = self.model.opt
+        if self._contact_possible():
+            opt.disableflags &= ~self._contact_flag
+        else:
+            opt.disableflags |= self._contact_flag
         mujoco.mj_step(self.model, self.data, nstep=self.n_substeps)
         self._update_contacts()
         if walking:
@@ -309,6 +342,44 @@ class BaseLocomotion(SceneLocomotion):
         return self._walking
 
     # -- internals ------------------------------------------------------------------------
+
+    def _contact_possible(self) -> bool:
+        """Whether a robot geom may touch a cylinder during the coming tick (docstring)."""
+        q, v, h = self._qpos, self._qvel, self.ctrl_dt
+        x, y = q[self._qx], q[self._qy]
+        speed = math.hypot(v[self._dx], v[self._dy])
+        reach = self.reach + (speed + self._max_accel * h) * h
+        for (cx, cy), r in zip(self._obstacle_list, self._obstacle_radii):
+            if math.hypot(cx - x, cy - y) <= reach + r:
+                return True
+        return False
+
+    def _robot_reach(self) -> float:
+        """Largest xy distance [m] of a robot geom's bounding sphere from the Trunk origin over
+        gait poses: the corners of the coefficient box and random interior points."""
+        m, d = self.model, mujoco.MjData(self.model)
+        mujoco.mj_resetDataKeyframe(m, d, self._key_id)
+        geoms = np.asarray(self.ids.robot_geoms)
+        trunk = int(self.ids.trunk_body)
+        lo = np.array([-1.0, 0.0, 0.0, -1.0, -1.0, -1.0, -1.0])
+        corners = (np.arange(128)[:, None] >> np.arange(7)) & 1
+        rng = np.random.default_rng(0)
+        samples = np.concatenate([lo + corners * (1.0 - lo),
+                                  lo + rng.random((_REACH_SAMPLES, 7)) * (1.0 - lo)])
+        saved = m.body_quat.copy()
+        reach = 0.0
+        try:
+            for k in samples:
+                self._coeff[:7] = k
+                self._apply_pose()
+                mujoco.mj_kinematics(m, d)
+                rel = d.geom_xpos[geoms, :2] - d.xpos[trunk, :2]
+                reach = max(reach, float(np.max(np.hypot(rel[:, 0], rel[:, 1])
+                                                + m.geom_rbound[geoms] + m.geom_margin[geoms])))
+        finally:
+            m.body_quat[:] = saved
+            self._coeff[:7] = 0.0
+        return reach
 
     def _write_limbs(self, lagged: np.ndarray) -> None:
         """Set the gait pose for the current phase: limb body_quat of the private model.

@@ -238,8 +238,7 @@ class CondensedDaqpBackend:
         s *= b.dt
         s[:, :2].view(np.complex128)[:, 0] *= tick.rot
         s += tick.q_u
-        lo0 = np.maximum(b.u_min, tick.u_prev - b.du_first)  # u_0: box and first-move bound
-        hi0 = np.minimum(b.u_max, tick.u_prev + b.du_first)
+        lo0, hi0 = tick.u_lo[0], tick.u_hi[0]  # u_0: box and first-move bound
         try:
             w_psi, flag_psi, it_psi = self._solve_heading(s[:, 2], lo0[2], hi0[2])
             if flag_psi <= 0:

@@ -155,6 +155,8 @@ class TickData(NamedTuple):
         floor: (K,) implied slack lower bounds ``delta_min >= 0``.
         q_x: (N, 3) linear cost of the relative states ``x~_1..x~_N``.
         q_u: (N, 3) linear cost of the inputs.
+        u_lo, u_hi: (N, 3) the interval of each input reachable from ``u_prev``
+            (:meth:`QpBuilder.input_intervals`); row 0 is ``u_0``'s box and first-move bound.
     """
 
     x0: np.ndarray
@@ -165,6 +167,8 @@ class TickData(NamedTuple):
     floor: np.ndarray
     q_x: np.ndarray
     q_u: np.ndarray
+    u_lo: np.ndarray
+    u_hi: np.ndarray
 
 
 def csc_with_zeros(rows: np.ndarray, cols: np.ndarray, vals: np.ndarray,
@@ -346,6 +350,9 @@ class QpBuilder:
             rel[:, 2] += _TWO_PI * turns
         # A previous command outside the box would make box and first-move bound infeasible.
         u_prev = np.minimum(np.maximum(u_prev, self.u_min), self.u_max)
+        # Reachable input intervals, shared by the slack floor, the row pruning and the
+        # condensed backend's first-move bound.
+        u_lo, u_hi = self.input_intervals(u_prev, self.N)
 
         lo_turn, hi_turn = self._turn_envelope(float(u_prev[2]))
         psi_bar = np.maximum(rel[:-1, 2], lo_turn)
@@ -369,7 +376,7 @@ class QpBuilder:
             offsets = np.add((normals * co.conjugate()).real, radii)
             if np.minimum.reduce(radii) <= 0.0:
                 offsets[:, radii <= 0.0] = -NO_BOUND  # R_j = 0: obstacle j switched off
-            floor = self._slack_floor(offsets, normals, rot, u_prev)
+            floor = self._slack_floor(offsets, normals, rot, u_lo, u_hi)
         else:
             normals = np.zeros((self.N, 0), dtype=np.complex128)
             offsets = np.zeros((self.N, 0))
@@ -384,7 +391,7 @@ class QpBuilder:
         q_u = np.multiply(step, self._qu_mult, out=step)
         q_u[0] -= self._qu0_mult * u_prev
         q_x = np.multiply(rel[1:], self._qx_mult)
-        return TickData(x0, u_prev, rot, normals, offsets, floor, q_x, q_u)
+        return TickData(x0, u_prev, rot, normals, offsets, floor, q_x, q_u, u_lo, u_hi)
 
     def _turn_envelope(self, w0: float) -> tuple[np.ndarray, np.ndarray]:
         """(N,) least and greatest heading change [rad] reachable by ``t_k = k dt``.
@@ -410,7 +417,7 @@ class QpBuilder:
         return lo, hi
 
     def _slack_floor(self, offsets: np.ndarray, normals: np.ndarray, rot: np.ndarray,
-                     u_prev: np.ndarray) -> np.ndarray:
+                     u_lo: np.ndarray, u_hi: np.ndarray) -> np.ndarray:
         """(K,) implied lower bound on ``delta``: the violation no admissible input can avoid.
 
         ``n_kj . p~_k = dt sum_{i<k} Re(n_kj e^{-i psi_bar_i}) v_x,i + Im(...) v_y,i`` is at most
@@ -421,7 +428,7 @@ class QpBuilder:
         on the slack's own bound row instead of travelling through the dynamics.
         """
         n_f = self._floor_steps
-        lo, hi = self.input_intervals(u_prev, n_f)
+        lo, hi = u_lo[:n_f], u_hi[:n_f]  # (F, 3) input intervals of the first F steps
         mid = (lo + hi)[:, None, :2] * self._tri_half  # (F_k, F_i, 1, 2): 0 where i > k
         half = (hi - lo)[:, None, :2] * self._tri_half
         c = (normals[:n_f, None, :] * rot[None, :n_f, None]).view(np.float64).reshape(
@@ -440,7 +447,7 @@ class QpBuilder:
         chained rate bounds (module docstring), so dropping it leaves the QP's solution
         unchanged. Conservative: ``True`` does not mean the row is active.
         """
-        lo, hi = self.input_intervals(tick.u_prev, self.N)
+        lo, hi = tick.u_lo, tick.u_hi
         mid = (lo[:, :2] + hi[:, :2]) * 0.5
         half = np.hypot(hi[:, 0] - lo[:, 0], hi[:, 1] - lo[:, 1])  # 2 |h_i|
         s = np.add.accumulate(tick.rot * (mid[:, 0] - 1j * mid[:, 1]))  # (N,) S_k
