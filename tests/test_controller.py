@@ -165,3 +165,27 @@ def test_collision_radii_modes() -> None:
         np.testing.assert_array_equal(info["mpc_radii"][1:], expected)
     with pytest.raises(ValueError, match="collision_radii"):
         DavgCfMpcController(collision_radii="other")
+
+
+def test_command_checked_matches_command_and_leaves_inputs_alone() -> None:
+    """The trusted entry point (what the env calls) gives ``command``'s result bit for bit on a
+    run of ticks (the goal inside a circle included), and never writes into its inputs."""
+    rng = np.random.default_rng(5)
+    a = DavgCfMpcController(num_obstacles=3)
+    b = DavgCfMpcController(num_obstacles=3)
+    goal = np.array([6.0, 1.8, 0.0])
+    centers = np.array([[5.4, -1.4], [4.4, 1.0], [6.3, 1.6]])  # the last contains the goal
+    state = np.array([3.0, -1.0, -1.57])
+    for _ in range(40):
+        radii = rng.uniform(0.8, 1.5, 3)
+        inputs = [state.copy(), goal.copy(), centers.copy(), radii.copy()]
+        cmd_a, info_a = a.command(state, goal, centers, radii)
+        cmd_b, info_b = b.command_checked(*inputs)
+        for x, y in zip(inputs, (state, goal, centers, radii)):
+            np.testing.assert_array_equal(x, y)
+        np.testing.assert_array_equal(cmd_a, cmd_b)
+        np.testing.assert_array_equal(info_a["mpc_radii"], info_b["mpc_radii"])
+        np.testing.assert_array_equal(info_a["mpc"].states, info_b["mpc"].states)
+        assert cmd_b is not info_b["mpc"].command
+        state = state + CTRL_DT * np.array([cmd_a[0], cmd_a[1], cmd_a[2]])
+    assert info_a["mpc_radii"][2] < radii[2]  # goal inside: the planner's shrunk radius

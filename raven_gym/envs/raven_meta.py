@@ -188,14 +188,15 @@ class RavenMetaEnv(NavigationEnv):
         self._radii = radii_from_action(action, self.r_min, self.r_max)
 
     def _tick_command(self) -> np.ndarray:
-        command, info = self.controller.command(
+        # The env builds and checks these arrays itself (float64, finite, radii >= r_min > 0).
+        command, info = self.controller.command_checked(
             self._estimate_pose, self.scenario.goal, self._estimate_centers, self._radii
         )
         self._plan_status = info["plan_status"]
         self._mpc_status = info["mpc_status"]
         self._slack = info["mpc"].slack
         self.last_control = info
-        return np.array(command, dtype=np.float64)  # own copy: the delay FIFO holds it
+        return command  # fresh from the controller: the delay FIFO may hold it
 
     def _prev_action(self) -> np.ndarray:
         # Observation "previous meta action": the action that produced the current state.

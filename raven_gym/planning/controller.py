@@ -28,6 +28,7 @@ then takes ``radii=None``.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -144,7 +145,17 @@ class DavgCfMpcController:
             ValueError: wrong shape or non-finite input, or ``radii=None`` without
                 ``fixed_radius``.
         """
-        state, goal, centers, radii = self._checked_inputs(state, goal, centers, radii)
+        return self.command_checked(*self._checked_inputs(state, goal, centers, radii))
+
+    def command_checked(
+        self, state: np.ndarray, goal: np.ndarray, centers: np.ndarray, radii: np.ndarray
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """:meth:`command` for a caller that has already checked its inputs (the environment).
+
+        ``state``, ``goal`` (3,), ``centers`` (K, 2) C-contiguous and ``radii`` (K,) >= 0 must be
+        finite float64 arrays; they are only read. Nothing is validated. Same result as
+        :meth:`command` bit for bit.
+        """
         path: Path = self.planner.plan_checked(state, goal, centers, radii)
         reference: Reference = sample_reference(
             path, state, goal, self.reference_config, self.mpc.horizon, self.mpc.dt
@@ -152,12 +163,17 @@ class DavgCfMpcController:
         if self.collision_radii == "planner" or self.num_obstacles == 0:
             mpc_radii = np.array(path.radii, dtype=np.float64)
         else:
-            goal_inside = np.hypot(centers[:, 0] - goal[0], centers[:, 1] - goal[1]) < radii
-            mpc_radii = np.where(goal_inside, path.radii, radii)
-        # Everything passed on is checked above or built here from checked arrays.
+            # K is small: Python floats (same comparison as the elementwise numpy one).
+            gx, gy = goal.item(0), goal.item(1)
+            planned = path.radii.tolist()
+            mpc_radii = np.array([
+                planned[j] if math.hypot(cx - gx, cy - gy) < r else r
+                for j, ((cx, cy), r) in enumerate(zip(centers.tolist(), radii.tolist()))
+            ])
+        # Everything passed on is checked by the caller or built here from checked arrays.
         result: MpcResult = self.mpc.solve_trusted(state, reference.states, centers, mpc_radii,
                                                    self._u_prev)
-        command = result.command.copy()
+        command = result.command.copy()  # the caller's own (info["mpc"] keeps its copy)
         self._u_prev = command.copy()
         info = {
             "plan_status": path.status,

@@ -27,14 +27,12 @@ def project_inputs(builder: QpBuilder, inputs: np.ndarray, u_prev: np.ndarray) -
     steps = np.empty_like(inputs)
     np.subtract(inputs[0], u_prev, out=steps[0])
     np.subtract(inputs[1:], inputs[:-1], out=steps[1:])
-    np.maximum(steps[0], -builder.du_first, out=steps[0])
-    np.minimum(steps[0], builder.du_first, out=steps[0])
-    np.maximum(steps[1:], -builder.du_step, out=steps[1:])
-    np.minimum(steps[1:], builder.du_step, out=steps[1:])
+    # Clip every step to its bound (row 0: first move, rows 1..: MPC steps); np.clip is
+    # maximum-then-minimum elementwise.
+    np.clip(steps, builder.rate_lo, builder.rate_hi, out=steps)
     np.add.accumulate(steps, axis=0, out=steps)
     steps += u_prev
-    np.maximum(steps, builder.u_min, out=steps)
-    return np.minimum(steps, builder.u_max, out=steps)
+    return np.clip(steps, builder.u_min, builder.u_max, out=steps)
 
 
 def rollout(builder: QpBuilder, tick: TickData, inputs: np.ndarray) -> np.ndarray:

@@ -272,6 +272,7 @@ class QpBuilder:
 
     Attributes (all constant): ``layout`` (:class:`QpLayout`), ``u_min``, ``u_max`` (3,),
     ``du_first`` (3,) first-move rate bound, ``du_step`` (3,) rate bound between MPC steps,
+    ``rate_lo`` / ``rate_hi`` (N, 3) bounds of each step ``u_k - u_{k-1}`` (row 0: first move),
     ``stage_weights`` (N, 3) ``w_k (q_pos, q_pos, q_psi)``, ``r_u``, ``r_du`` (3,),
     ``P_upper`` / ``P_full`` the cost Hessian (CSC), ``reach`` (N, 3) half-widths ``r_i`` of the
     reachable input intervals around ``u_prev``.
@@ -288,6 +289,15 @@ class QpBuilder:
         self.du_first = du * ctrl_dt
         self.du_step = du * dt
         self.reach = self.du_first + self.du_step * np.arange(n_h)[:, None]  # (N, 3)
+        #: (N, 3) bounds of each input step ``u_k - u_{k-1}`` (row 0: the first move).
+        self.rate_hi = np.vstack([self.du_first, np.broadcast_to(self.du_step, (n_h - 1, 3))])
+        self.rate_lo = -self.rate_hi
+        # u_prev + [-reach, +reach] clipped into [u_min, u_max]: the reachable intervals.
+        self._reach_pm = np.stack([-self.reach, self.reach])
+        self._interval_min = np.stack([np.broadcast_to(self.u_min, (n_h, 3)),
+                                       np.full((n_h, 3), -np.inf)])
+        self._interval_max = np.stack([np.full((n_h, 3), np.inf),
+                                       np.broadcast_to(self.u_max, (n_h, 3))])
         stage = np.array([config.q_pos, config.q_pos, config.q_psi])
         self.stage_weights = np.tile(stage, (n_h, 1))
         self.stage_weights[-1] *= config.q_terminal
@@ -343,20 +353,22 @@ class QpBuilder:
         Planar vectors are complex numbers (``x + i y``), so a rotation or a batch of unit
         normals is one numpy call.
         """
-        psi0 = float(x0[2])
+        psi0 = x0.item(2)
         rel = ref - x0  # (N+1, 3) reference relative to the measured state
-        turns = round((psi0 - float(ref[0, 2])) / _TWO_PI)  # same branch as the state
+        turns = round((psi0 - ref.item(0, 2)) / _TWO_PI)  # same branch as the state
         if turns:
             rel[:, 2] += _TWO_PI * turns
         # A previous command outside the box would make box and first-move bound infeasible.
-        u_prev = np.minimum(np.maximum(u_prev, self.u_min), self.u_max)
-        # Reachable input intervals, shared by the slack floor, the row pruning and the
-        # condensed backend's first-move bound.
-        u_lo, u_hi = self.input_intervals(u_prev, self.N)
+        # (np.clip is maximum-then-minimum, elementwise, as everywhere below.)
+        u_prev = np.clip(u_prev, self.u_min, self.u_max)
+        # Reachable input intervals (2, N, 3) [lo, hi] in one clip, shared by the slack floor,
+        # the row pruning and the condensed backend's first-move bound.
+        intervals = np.add(u_prev, self._reach_pm)
+        np.clip(intervals, self._interval_min, self._interval_max, out=intervals)
+        u_lo, u_hi = intervals
 
-        lo_turn, hi_turn = self._turn_envelope(float(u_prev[2]))
-        psi_bar = np.maximum(rel[:-1, 2], lo_turn)
-        np.minimum(psi_bar, hi_turn, out=psi_bar)
+        lo_turn, hi_turn = self._turn_envelope(u_prev.item(2))
+        psi_bar = np.clip(rel[:-1, 2], lo_turn, hi_turn)
         psi_bar += psi0
         rot = np.exp(psi_bar * -1j)  # (N,) cos - i sin
 
@@ -386,8 +398,7 @@ class QpBuilder:
         # step rotated into the body frame, clipped to the input box (as a displacement).
         step = ref[1:] - ref[:-1]  # (N, 3)
         step[:, :2].view(np.complex128)[:, 0] *= rot
-        np.maximum(step, self._step_min, out=step)
-        np.minimum(step, self._step_max, out=step)
+        np.clip(step, self._step_min, self._step_max, out=step)
         q_u = np.multiply(step, self._qu_mult, out=step)
         q_u[0] -= self._qu0_mult * u_prev
         q_x = np.multiply(rel[1:], self._qx_mult)
@@ -400,12 +411,11 @@ class QpBuilder:
         per second towards ``w_min`` or ``w_max`` (ramp, then cruise): ``w_b t + t_m (w0 - w_b
         +- a t_m / 2)``, ``t_m = min(t, t_ramp)``, both bounds in one (2, N) computation.
         """
-        ramp = np.array([[max((self._w_hi - w0) * self._inv_acc, 0.0)],
-                         [max((w0 - self._w_lo) * self._inv_acc, 0.0)]])
-        offset = np.array([[w0 - self._w_hi], [w0 - self._w_lo]])
-        tm = np.minimum(self._t2, ramp)
+        ramp_offset = np.array([[max((self._w_hi - w0) * self._inv_acc, 0.0), w0 - self._w_hi],
+                                [max((w0 - self._w_lo) * self._inv_acc, 0.0), w0 - self._w_lo]])
+        tm = np.minimum(self._t2, ramp_offset[:, :1])
         env = tm * self._half_acc2
-        env += offset
+        env += ramp_offset[:, 1:]
         env *= tm
         env += self._wt2
         return env[1], env[0]
@@ -449,7 +459,8 @@ class QpBuilder:
         """
         lo, hi = tick.u_lo, tick.u_hi
         mid = (lo[:, :2] + hi[:, :2]) * 0.5
-        half = np.hypot(hi[:, 0] - lo[:, 0], hi[:, 1] - lo[:, 1])  # 2 |h_i|
+        width = hi - lo
+        half = np.hypot(width[:, 0], width[:, 1])  # 2 |h_i|
         s = np.add.accumulate(tick.rot * (mid[:, 0] - 1j * mid[:, 1]))  # (N,) S_k
         spread = np.add.accumulate(half)  # (N,) 2 sum |h_i|
         spread *= 0.5
