@@ -27,12 +27,13 @@ def project_inputs(builder: QpBuilder, inputs: np.ndarray, u_prev: np.ndarray) -
     steps = np.empty_like(inputs)
     np.subtract(inputs[0], u_prev, out=steps[0])
     np.subtract(inputs[1:], inputs[:-1], out=steps[1:])
-    # Clip every step to its bound (row 0: first move, rows 1..: MPC steps); np.clip is
-    # maximum-then-minimum elementwise.
-    np.clip(steps, builder.rate_lo, builder.rate_hi, out=steps)
+    # Clip every step to its bound (row 0: first move, rows 1..: MPC steps).
+    np.maximum(steps, builder.rate_lo, out=steps)
+    np.minimum(steps, builder.rate_hi, out=steps)
     np.add.accumulate(steps, axis=0, out=steps)
     steps += u_prev
-    return np.clip(steps, builder.u_min, builder.u_max, out=steps)
+    np.maximum(steps, builder.u_min, out=steps)
+    return np.minimum(steps, builder.u_max, out=steps)
 
 
 def rollout(builder: QpBuilder, tick: TickData, inputs: np.ndarray) -> np.ndarray:

@@ -359,16 +359,19 @@ class QpBuilder:
         if turns:
             rel[:, 2] += _TWO_PI * turns
         # A previous command outside the box would make box and first-move bound infeasible.
-        # (np.clip is maximum-then-minimum, elementwise, as everywhere below.)
-        u_prev = np.clip(u_prev, self.u_min, self.u_max)
+        # (np.maximum/np.minimum with out=: np.clip costs three times as much per call here.)
+        u_prev = np.maximum(u_prev, self.u_min)
+        np.minimum(u_prev, self.u_max, out=u_prev)
         # Reachable input intervals (2, N, 3) [lo, hi] in one clip, shared by the slack floor,
         # the row pruning and the condensed backend's first-move bound.
         intervals = np.add(u_prev, self._reach_pm)
-        np.clip(intervals, self._interval_min, self._interval_max, out=intervals)
+        np.maximum(intervals, self._interval_min, out=intervals)
+        np.minimum(intervals, self._interval_max, out=intervals)
         u_lo, u_hi = intervals
 
         lo_turn, hi_turn = self._turn_envelope(u_prev.item(2))
-        psi_bar = np.clip(rel[:-1, 2], lo_turn, hi_turn)
+        psi_bar = np.maximum(rel[:-1, 2], lo_turn)
+        np.minimum(psi_bar, hi_turn, out=psi_bar)
         psi_bar += psi0
         rot = np.exp(psi_bar * -1j)  # (N,) cos - i sin
 
@@ -398,7 +401,8 @@ class QpBuilder:
         # step rotated into the body frame, clipped to the input box (as a displacement).
         step = ref[1:] - ref[:-1]  # (N, 3)
         step[:, :2].view(np.complex128)[:, 0] *= rot
-        np.clip(step, self._step_min, self._step_max, out=step)
+        np.maximum(step, self._step_min, out=step)
+        np.minimum(step, self._step_max, out=step)
         q_u = np.multiply(step, self._qu_mult, out=step)
         q_u[0] -= self._qu0_mult * u_prev
         q_x = np.multiply(rel[1:], self._qx_mult)
