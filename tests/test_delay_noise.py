@@ -639,3 +639,23 @@ def test_config_rejects_bad_values() -> None:
         DelayNoiseConfig(state_delay=-0.02)
     with pytest.raises(ValueError, match="sigma_obs"):
         DelayNoiseConfig(sigma_obs=-1.0)
+
+
+def test_trusted_truth_noise_matches_the_validating_path() -> None:
+    """StateNoise over TrueState(validate=False) (the environments' estimator) gives the same
+    stream bit for bit as over the validating TrueState, with fresh arrays (the inputs are
+    never written, and the outputs are not views of them)."""
+    pose = np.array([1.0, -2.0, 3.1])
+    centers = np.array([[0.5, 0.25], [-1.0, 4.0], [2.0, 2.0]])
+    fast = StateNoise(TrueState(validate=False), 0.1, 0.3, 0.2)
+    slow = StateNoise(TrueState(validate=True), 0.1, 0.3, 0.2)
+    fast.reset(np.random.default_rng(4))
+    slow.reset(np.random.default_rng(4))
+    for _ in range(50):
+        a, b = fast.measure(pose, centers), slow.measure(pose, centers)
+        np.testing.assert_array_equal(a.pose, b.pose)
+        np.testing.assert_array_equal(a.centers, b.centers)
+        assert -np.pi <= a.pose[2] < np.pi
+        assert not np.shares_memory(a.pose, pose) and not np.shares_memory(a.centers, centers)
+    np.testing.assert_array_equal(pose, [1.0, -2.0, 3.1])
+    np.testing.assert_array_equal(centers, [[0.5, 0.25], [-1.0, 4.0], [2.0, 2.0]])

@@ -474,19 +474,29 @@ class StateNoise(EstimatorWrapper):
     def measure(self, pose: np.ndarray, centers: np.ndarray) -> Estimate:
         if self._rng is None:
             raise RuntimeError("StateNoise.measure called before reset(rng)")
-        est = self.estimator.measure(pose, centers)  # fresh arrays: safe to modify in place
-        noisy_pose, noisy_centers = est.pose, est.centers
-        k = noisy_centers.shape[0]
+        inner = self.estimator
+        trusted_truth = type(inner) is TrueState and not inner.validate
+        if trusted_truth:  # the truth itself: the sums below are the fresh arrays
+            k = centers.shape[0]
+        else:
+            est = inner.measure(pose, centers)  # fresh arrays: safe to modify in place
+            k = est.centers.shape[0]
         if self._scale.shape[0] != 3 + 2 * k:
             self._scale = np.array(
                 [self.sigma_pos, self.sigma_pos, self.sigma_psi] + [self.sigma_obs] * (2 * k)
             )
         noise = self._rng.standard_normal(3 + 2 * k)
         noise *= self._scale
-        noisy_pose += noise[:3]
+        if trusted_truth:
+            noisy_pose = pose + noise[:3]
+            noisy_centers = centers + noise[3:].reshape(k, 2)
+            est = Estimate(pose=noisy_pose, centers=noisy_centers)
+        else:
+            noisy_pose, noisy_centers = est.pose, est.centers
+            noisy_pose += noise[:3]
+            noisy_centers += noise[3:].reshape(k, 2)
         noisy_pose[2] = wrap_scalar(noisy_pose.item(2))
-        noisy_centers += noise[3:].reshape(k, 2)
-        return est  # the inner estimate's fresh arrays, now noisy
+        return est  # fresh arrays, now noisy
 
     def __repr__(self) -> str:
         return (

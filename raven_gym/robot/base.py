@@ -299,8 +299,8 @@ class BaseLocomotion(SceneLocomotion):
             self._phase = (self._phase + self._phase_step) % 1.0
 
     def base_pose(self) -> np.ndarray:
-        q = self._qpos
-        return np.array([q[self._qx], q[self._qy], wrap_angle(q[self._qyaw])])
+        q = self._qpos  # .item(): Python floats, cheaper than numpy scalars (same values)
+        return np.array([q.item(self._qx), q.item(self._qy), wrap_angle(q.item(self._qyaw))])
 
     def base_velocity(self) -> np.ndarray:
         v = self._qvel
@@ -346,8 +346,8 @@ class BaseLocomotion(SceneLocomotion):
     def _contact_possible(self) -> bool:
         """Whether a robot geom may touch a cylinder during the coming tick (docstring)."""
         q, v, h = self._qpos, self._qvel, self.ctrl_dt
-        x, y = q[self._qx], q[self._qy]
-        speed = math.hypot(v[self._dx], v[self._dy])
+        x, y = q.item(self._qx), q.item(self._qy)
+        speed = math.hypot(v.item(self._dx), v.item(self._dy))
         reach = self.reach + (speed + self._max_accel * h) * h
         for (cx, cy), r in zip(self._obstacle_list, self._obstacle_radii):
             if math.hypot(cx - x, cy - y) <= reach + r:
