@@ -8,9 +8,14 @@ One process pinned to one core. Actions are random (seeded); episodes are reset 
 (reset time included). Every case is measured ``--rounds`` times, interleaved with the
 Humanoid-v5 reference, and the ratio of the summed times is reported (the machine's load then
 hits both alike). The second table splits a RavenMeta-v0 step (random actions, training
-defaults) into planner, reference, cf-MPC (fill + solve + fallbacks), physics (``mj_step``) and
-env (everything else: action decoding, delay FIFO, locomotion bookkeeping and gait, estimator,
-observation, reward, info, metrics).
+defaults) into planner, reference, cf-MPC (fill + solve + fallbacks), controller glue (MPC radii,
+info), physics (``mj_step``) and env (everything else: action decoding, delay FIFO, locomotion
+bookkeeping and gait, estimator, observation, reward, info, metrics).
+
+``--clock cpu`` times with the thread's CPU clock instead of the wall clock: on a machine shared
+with other jobs, time the process spends preempted then counts for neither side.
+``--checkout DIR`` benchmarks the raven_gym tree in DIR (default: this file's checkout), so two
+trees can be compared with the same script.
 """
 
 from __future__ import annotations
@@ -26,8 +31,13 @@ from typing import Any
 import gymnasium as gym
 import mujoco
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # this checkout
-import raven_gym  # noqa: F401
+_CHECKOUT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+if "--checkout" in sys.argv:  # before the import below: which raven_gym tree to measure
+    _CHECKOUT = os.path.abspath(sys.argv[sys.argv.index("--checkout") + 1])
+sys.path.insert(0, _CHECKOUT)
+import raven_gym  # noqa: E402
+
+_clock = time.perf_counter
 
 
 def _episode_runner(env_id: str, steps: int, seed: int, constant: bool, kwargs: dict):
@@ -43,23 +53,23 @@ def _episode_runner(env_id: str, steps: int, seed: int, constant: bool, kwargs: 
             env.reset()
 
     def run() -> float:
-        t0 = time.perf_counter()
+        t0 = _clock()
         for a in actions:
             *_, term, trunc, _ = env.step(a)
             if term or trunc:
                 env.reset()
-        return time.perf_counter() - t0
+        return _clock() - t0
 
     return env, run
 
 
 def _timed(fn: Callable, totals: dict, key: str) -> Callable:
     def wrapper(*args: Any, **kwargs: Any) -> Any:
-        t0 = time.perf_counter()
+        t0 = _clock()
         try:
             return fn(*args, **kwargs)
         finally:
-            totals[key] += time.perf_counter() - t0
+            totals[key] += _clock() - t0
 
     return wrapper
 
@@ -72,13 +82,17 @@ def raven_breakdown(steps: int, seed: int = 0) -> dict[str, float]:
     totals: dict[str, float] = defaultdict(float)
     env, run = _episode_runner("RavenMeta-v0", steps, seed, False, {})
     ctrl = env.unwrapped.controller
-    saved_reference = getattr(controller_module, "build_reference", None)
-    ctrl.planner.plan = _timed(ctrl.planner.plan, totals, "planner")
-    if hasattr(controller_module, "build_reference"):
-        controller_module.build_reference = _timed(
-            controller_module.build_reference, totals, "reference"
-        )
-    ctrl.command = _timed(ctrl.command, totals, "controller")
+    # The per-tick entry points (the trusted ones where the tree has them).
+    plan_name = "plan_checked" if hasattr(ctrl.planner, "plan_checked") else "plan"
+    setattr(ctrl.planner, plan_name, _timed(getattr(ctrl.planner, plan_name), totals, "planner"))
+    ref_name = ("sample_reference" if hasattr(controller_module, "sample_reference")
+                else "build_reference")
+    saved_reference = getattr(controller_module, ref_name)
+    setattr(controller_module, ref_name, _timed(saved_reference, totals, "reference"))
+    mpc_name = "solve_trusted" if hasattr(ctrl.mpc, "solve_trusted") else "solve"
+    setattr(ctrl.mpc, mpc_name, _timed(getattr(ctrl.mpc, mpc_name), totals, "mpc"))
+    cmd_name = "command_checked" if hasattr(ctrl, "command_checked") else "command"
+    setattr(ctrl, cmd_name, _timed(getattr(ctrl, cmd_name), totals, "controller"))
 
     class _Mujoco:  # the base backend's view of mujoco, with mj_step timed
         def __getattr__(self, name: str) -> Any:
@@ -93,14 +107,15 @@ def raven_breakdown(steps: int, seed: int = 0) -> dict[str, float]:
         total = run()
     finally:
         base_module.mujoco = saved
-        if saved_reference is not None:
-            controller_module.build_reference = saved_reference
+        setattr(controller_module, ref_name, saved_reference)
     env.close()
     us = 1e6 / steps
     out = {
         "planner": totals["planner"] * us,
         "reference": totals["reference"] * us,
-        "cf-MPC": (totals["controller"] - totals["planner"] - totals["reference"]) * us,
+        "cf-MPC (fill, solve, result)": totals["mpc"] * us,
+        "controller glue": (totals["controller"] - totals["planner"] - totals["reference"]
+                            - totals["mpc"]) * us,
         "physics (mj_step)": totals["physics"] * us,
         "env (rest)": (total - totals["controller"] - totals["physics"]) * us,
     }
@@ -112,7 +127,13 @@ def main() -> None:
     p = argparse.ArgumentParser()
     p.add_argument("--steps", type=int, default=3000)
     p.add_argument("--rounds", type=int, default=3)
+    p.add_argument("--clock", choices=("wall", "cpu"), default="wall")
+    p.add_argument("--checkout", default=_CHECKOUT, help="raven_gym tree to measure")
+    p.add_argument("--no-breakdown", action="store_true", help="skip the phase table")
     args = p.parse_args()
+    global _clock
+    _clock = time.thread_time if args.clock == "cpu" else time.perf_counter
+    print(f"raven_gym from {os.path.dirname(raven_gym.__file__)}, clock {args.clock}")
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
     clean = {"delay": 0.0, "sigma_pos": 0.0, "sigma_psi": 0.0, "sigma_obs": 0.0}
@@ -140,6 +161,8 @@ def main() -> None:
     for (label, target, _), t in zip(runners, times):
         sps = n / t
         print(f"| {label} | {sps:,.0f} | {sps / ref_sps:.2f} | ≥ {target:.1f}× |")
+    if args.no_breakdown:
+        return
     print()
     phases = raven_breakdown(args.steps)
     total = phases.pop("total")
