@@ -52,9 +52,12 @@ a tick in which no robot geom can reach any cylinder is stepped with MuJoCo's co
 switched off (``mjDSBL_CONTACT``): it would find nothing, and the result is the same bit for bit.
 A robot geom lies within ``reach`` of the Trunk origin in the xy-plane (the largest
 ``|xy(geom) - xy(Trunk)| + rbound`` over the gait's pose box, sampled at construction, plus
-``REACH_MARGIN``), and the Trunk moves at most ``(|v| + a_max h) h`` in a tick (``a_max`` the
-servo force limit over the mass), so detection stays on whenever an obstacle centre is within
-``reach + r_obstacle + (|v| + a_max h) h`` of the Trunk.
+``REACH_MARGIN``), and the Trunk moves by about ``(|v| + a_max h) h`` in a tick, with
+``a_max = 2 |F_xy| / m`` (twice the planar servo force limit over the mass, for the yaw
+coupling of the off-centre CoM); detection stays on whenever an obstacle centre is within
+``reach + r_obstacle + (|v| + a_max h) h`` of the Trunk. ``REACH_MARGIN`` (0.15 m) absorbs the
+gaps between the sampled poses and any acceleration beyond ``a_max`` (at the default limits
+the Trunk moves less than 0.02 m per tick beyond ``|v| h``).
 """
 
 from __future__ import annotations
@@ -222,7 +225,7 @@ class BaseLocomotion(SceneLocomotion):
                                 + m.geom_margin[obstacle_geoms]]
         self._obstacle_list: list[tuple[float, float]] = []
         mass = float(m.body_subtreemass[int(ids.trunk_body)])
-        self._max_accel = float(max(config.force_max[0], config.force_max[1])) / mass
+        self._max_accel = 2.0 * math.hypot(config.force_max[0], config.force_max[1]) / mass
         self._contact_flag = int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
         self.reset(np.zeros(3), np.random.default_rng(0))
         self.integrator = self._choose_integrator()
