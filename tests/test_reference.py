@@ -133,3 +133,33 @@ def test_bad_input_raises_naming_the_argument(kwargs: dict, name: str) -> None:
     args.update(kwargs)
     with pytest.raises(ValueError, match=name):
         build_reference(**args)
+
+
+@pytest.mark.parametrize("blend", [0.0, 0.8, 3.0])
+def test_python_float_sampling_matches_the_numpy_path(blend: float, monkeypatch) -> None:
+    """Short horizons are sampled on Python floats; the vectorised numpy path (forced here by
+    lowering the switch-over horizon) gives the same reference bit for bit: random scenes,
+    robot poses near and far from the goal (inside the heading-blend zone), both blend modes."""
+    import raven_gym.planning.reference as reference
+
+    cfg = ReferenceConfig(heading_blend_distance=blend)
+    rng = np.random.default_rng(11)
+    checked = 0
+    for _ in range(40):
+        centers = rng.uniform([1.0, -2.0], [6.0, 2.0], (3, 2))
+        goal = np.array([rng.uniform(6.0, 8.0), rng.uniform(-1.0, 1.0), rng.uniform(-3, 3)])
+        start = np.array([0.0, rng.uniform(-1.0, 1.0), rng.uniform(-3, 3)])
+        path = PLANNER.plan(start, goal, centers, rng.uniform(0.5, 1.2, 3))
+        pts = path.points(0.05)
+        for state in (start, np.r_[pts[rng.integers(len(pts))] + rng.normal(0, 0.1, 2),
+                                   rng.uniform(-9, 9)], np.r_[pts[-3], 2.0]):
+            fast = build_reference(path, state, goal, cfg, N, DT)
+            with monkeypatch.context() as m:
+                m.setattr(reference, "_PY_HORIZON_MAX", -1)
+                slow = build_reference(path, state, goal, cfg, N, DT)
+            np.testing.assert_array_equal(fast.states, slow.states)
+            np.testing.assert_array_equal(fast.s, slow.s)
+            assert (fast.speed, fast.s0) == (slow.speed, slow.s0)
+            assert not fast.states.flags.writeable and not fast.s.flags.writeable
+            checked += 1
+    assert checked == 120

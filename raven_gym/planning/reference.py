@@ -43,6 +43,9 @@ __all__ = ["Reference", "build_reference", "sample_reference"]
 
 _TWO_PI = 2.0 * np.pi
 _STEPS: dict[int, np.ndarray] = {}  # horizon -> arange(horizon + 1)
+# Up to this horizon the reference is sampled on Python floats (the path's own float path
+# covers up to 48 samples).
+_PY_HORIZON_MAX = 47
 
 
 @dataclass(frozen=True)
@@ -121,6 +124,8 @@ def sample_reference(
     s0 = min(max(float(path.project(st[:2])), 0.0), length)
     remaining = length - s0
     speed = min(config.v_max, config.k_goal * remaining)
+    if horizon <= _PY_HORIZON_MAX and path.segments and hasattr(path, "sample_floats"):
+        return _sample_floats(path, st, psi_goal, config, horizon, dt, length, s0, speed)
 
     s = _steps(horizon) * (speed * dt)  # a fresh array
     s += s0
@@ -153,6 +158,51 @@ def sample_reference(
     states.flags.writeable = False
     s.flags.writeable = False
     return Reference(states=states, speed=float(speed), s0=s0, s=s)
+
+
+def _sample_floats(path: Path, st: np.ndarray, psi_goal: float, config: ReferenceConfig,
+                   horizon: int, dt: float, length: float, s0: float, speed: float
+                   ) -> Reference:
+    """The rest of :func:`sample_reference` on Python floats (a short horizon: numpy's
+    per-call overhead would dominate). Every step is the numpy path's elementwise operation in
+    the same order (``%`` is ``np.mod``'s floor modulo; ``np.add.accumulate`` is a sequential
+    sum), so the result is the same bit for bit."""
+    c = speed * dt
+    s = [min(float(k) * c + s0, length) for k in range(horizon + 1)]
+    xy, heads = path.sample_floats(s)
+    blend_distance = config.heading_blend_distance
+    pi, two_pi = math.pi, _TWO_PI
+    if blend_distance > 0.0 and s[-1] <= length - blend_distance:
+        psi = heads  # no sample in the blend zone (see sample_reference)
+    else:
+        psi = []
+        for sk, h in zip(s, heads):
+            d = length - sk
+            if blend_distance <= 0.0:
+                w = 1.0 if d <= 0.0 else 0.0
+            else:
+                t = min(max(1.0 - d / blend_distance, 0.0), 1.0)
+                w = t * t * (3.0 - 2.0 * t)
+            err = (psi_goal - h + pi) % two_pi - pi  # wrap_angle, [-pi, pi)
+            if err >= pi:
+                err -= two_pi
+            psi.append(psi_goal - (1.0 - w) * err)
+    first = psi[0]
+    first += two_pi * round((float(st[2]) - first) / two_pi)
+    flat = [xy[0], xy[1], 0.0 + first]
+    acc = 0.0
+    prev = psi[0]
+    for k in range(1, horizon + 1):
+        cur = psi[k]
+        step = (cur - prev + pi) % two_pi - pi
+        acc = step if k == 1 else acc + step
+        prev = cur
+        flat += (xy[2 * k], xy[2 * k + 1], acc + first)
+    states = np.array(flat, dtype=np.float64).reshape(horizon + 1, 3)
+    s_arr = np.array(s, dtype=np.float64)
+    states.flags.writeable = False
+    s_arr.flags.writeable = False
+    return Reference(states=states, speed=float(speed), s0=s0, s=s_arr)
 
 
 def _steps(horizon: int) -> np.ndarray:

@@ -229,6 +229,16 @@ class Path:
             return pts, np.full(n, float(self.goal[2]))
         if s_arr.ndim != 1 or s_arr.shape[0] > _PY_SAMPLE_MAX:
             return self._sample_numpy(np.clip(s_arr, 0.0, self.length))
+        xy, heads = self.sample_floats(s_arr.tolist())
+        return (np.array(xy, dtype=np.float64).reshape(-1, 2),
+                np.array(heads, dtype=np.float64))
+
+    def sample_floats(self, s: list[float]) -> tuple[list[float], list[float]]:
+        """:meth:`sample` on Python floats for a path with at least one segment: ``s`` a list
+        of arc lengths [m] (clamped to ``[0, length]``), returns the flat ``[x0, y0, x1, y1,
+        ...]`` points and the headings as lists (the same numbers as :meth:`sample` for up to
+        ``_PY_SAMPLE_MAX`` samples)."""
+        rows, s0 = self._rows
         # Python floats: p = p0 + local·d on a line, c + r·u(θ0 + sign·local/r) on an arc.
         # Segment index k = the last with s0[k] <= s (searchsorted 'right' - 1, clipped);
         # sorted input (the reference's case) only ever walks forward.
@@ -238,7 +248,7 @@ class Path:
         xy: list[float] = []
         heads: list[float] = []
         k = 0
-        for v in s_arr.tolist():
+        for v in s:
             v = 0.0 if v < 0.0 else (length if v > length else v)
             if v < s0[k]:
                 k = max(bisect_right(s0, v) - 1, 0)
@@ -255,8 +265,7 @@ class Path:
                 xy.append(x0 + local * dx)
                 xy.append(y0 + local * dy)
                 heads.append(h)
-        return (np.array(xy, dtype=np.float64).reshape(-1, 2),
-                np.array(heads, dtype=np.float64))
+        return xy, heads
 
     def _sample_numpy(self, s_arr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Vectorised :meth:`sample` for clamped ``s_arr`` ``(n,)`` (at least one segment)."""
