@@ -163,7 +163,8 @@ class DavgCfMpcController:
         if self.collision_radii == "planner" or self.num_obstacles == 0:
             mpc_radii = np.array(path.radii, dtype=np.float64)
         else:
-            # K is small: Python floats (same comparison as the elementwise numpy one).
+            # K is small: Python floats (math.hypot; it could differ from np.hypot only in
+            # the last bit, which matters only for a goal within 1 ulp of a circle).
             gx, gy = goal.item(0), goal.item(1)
             planned = path.radii.tolist()
             mpc_radii = np.array([
