@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
@@ -248,6 +249,10 @@ class LocomotionConfig:
         standing_height: Trunk-origin height above the floor on the planar mount [m].
         obstacle_radius: physical radius of the obstacle cylinders [m].
         obstacle_height: height of the obstacle cylinders [m] (taller than the 1.16 m T1).
+        policy_path: ``legged`` backend only: walking-policy file in the T1 joystick interface
+            (85 observations -> 23 joint targets; ``.npz`` weights, TorchScript ``.pt``, or
+            ``.onnx`` with onnxruntime installed); ``None`` uses the shipped policy. The file is
+            checked when the backend is made.
     """
 
     backend: str = "base"
@@ -263,9 +268,17 @@ class LocomotionConfig:
     standing_height: float = 0.665
     obstacle_radius: float = 0.5
     obstacle_height: float = 1.6
+    policy_path: str | None = None
 
     def __post_init__(self) -> None:
         _str_field(self, "backend")
+        if self.policy_path is not None:
+            if isinstance(self.policy_path, os.PathLike):
+                object.__setattr__(self, "policy_path", os.fspath(self.policy_path))
+            if not isinstance(self.policy_path, str) or not self.policy_path:
+                raise ValueError(
+                    f"policy_path must be None or a non-empty file path, got {self.policy_path!r}"
+                )
         require_positive("sim_dt", self.sim_dt)
         require_positive("ctrl_dt", self.ctrl_dt)
         ratio = self.ctrl_dt / self.sim_dt

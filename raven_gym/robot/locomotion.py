@@ -1,8 +1,7 @@
 """The locomotion interface: body-velocity command -> motion of the T1 in MuJoCo.
 
-Every backend (``base`` now: planar mount + velocity servos; ``legged`` later: the free-floating
-23-DoF T1 driven by a Booster Gym TorchScript policy, see :mod:`raven_gym.robot.legged`)
-implements :class:`Locomotion`. The environment core only talks to this interface:
+Every backend (``base``: planar mount + velocity servos; ``legged``: the free-floating 23-DoF
+T1 driven by a joint-level walking policy, see :mod:`raven_gym.robot.legged`) implements :class:`Locomotion`. The environment core only talks to this interface:
 
     loco = make_locomotion(LocomotionConfig(), num_obstacles=3)
     loco.set_obstacles(centers)            # (K, 2) world [m]
@@ -272,6 +271,7 @@ LocomotionFactory = Callable[[LocomotionConfig, int], Locomotion]
 # name -> factory, or "module:attribute" resolved lazily (avoids an import cycle with base.py).
 _REGISTRY: dict[str, LocomotionFactory | str] = {
     "base": "raven_gym.robot.base:BaseLocomotion",
+    "legged": "raven_gym.robot.legged.backend:LeggedLocomotion",
 }
 
 

@@ -34,9 +34,26 @@ Mounts (how the robot is attached to the world; a locomotion backend picks one):
   planar joints are horizontal and the yaw axis is vertical, so gravity does no work on the
   base), as are frictionloss and limits (no joint has them) and sensors (pose and velocity are
   read from qpos/qvel).
-* ``"free"`` (the future ``legged`` backend, see ``raven_gym.robot.legged``): the free-floating
-  23-DoF T1 (free joint kept), trunk at the home height, and a
-  floor that collides with the robot; all physics flags at their defaults.
+* ``"free"`` (the ``legged`` backend, see ``raven_gym.robot.legged``): the free-floating
+  23-DoF T1 (free joint kept, trunk at the home height) with full physics:
+
+  - options: timestep 0.002 s, Euler integrator with Euler damping disabled, solver iterations
+    :data:`FREE_SOLVER_ITERATIONS`, line-search iterations :data:`FREE_LS_ITERATIONS`;
+  - joints: armature :data:`FREE_ARMATURE` kg m^2 and frictionloss :data:`FREE_FRICTIONLOSS`
+    N m on all 23 hinges, damping :data:`FREE_JOINT_DAMPING` (N m s/rad: head, shoulders,
+    elbows 2; waist, hips, knees, ankles 3);
+  - actuators: position servos tau = kp (ctrl - q), kp = :data:`FREE_JOINT_KP` (N m/rad), no kv
+    (the damping is the joint's), ctrlrange = joint range, force clamped to the joint's
+    ``actuatorfrcrange`` (``constants.JOINT_FORCE_LIMITS``);
+  - contacts: four foot spheres per foot (radius 0.01 m at (+-0.1015, +-0.04, -0.02) in the foot
+    frame, :data:`FOOT_SPHERE_POS`) are the only geoms that touch the floor (plane, friction
+    0.6, condim 3, priority 1 so its friction is used); every robot collision geom (trunk box,
+    head sphere, arm / forearm / thigh / shank cylinders, foot boxes, foot spheres) collides
+    with the obstacle cylinders; robot geoms never collide with one another. Bits: robot geoms
+    contype 2 / conaffinity 1, foot spheres conaffinity 1 | 4, floor contype 4 / conaffinity 0,
+    obstacles contype 1 / conaffinity 2 (a pair collides when ``ct_a & ca_b or ct_b & ca_a``);
+  - sensors of ``t1.xml`` (framequat, gyro, accelerometer at ``imu``) plus a velocimeter
+    ``local-linvel`` at ``imu`` (body-frame linear velocity).
 """
 
 from __future__ import annotations
@@ -60,6 +77,39 @@ _DEFAULTS = LocomotionConfig()
 PARK_XY = (-100.0, 0.0)  # m; parked obstacle k sits at PARK_XY + (0, 3 k)
 GOAL_DISC_RADIUS = 0.2  # m
 GOAL_ARROW_LENGTH = 0.35  # m
+
+# --- full physics of the "free" mount -------------------------------------------------------
+FREE_SOLVER_ITERATIONS = 3  # the walking policy's training settings
+FREE_LS_ITERATIONS = 5
+FREE_ARMATURE = 0.005  # kg m^2, every hinge
+FREE_FRICTIONLOSS = 0.1  # N m, every hinge
+# Position-servo stiffness kp [N m/rad] and joint damping [N m s/rad], constants.JOINT_NAMES order.
+FREE_JOINT_KP: tuple[float, ...] = (
+    20.0, 20.0,
+    20.0, 20.0, 20.0, 20.0,
+    20.0, 20.0, 20.0, 20.0,
+    50.0,
+    30.0, 30.0, 30.0, 30.0, 10.0, 10.0,
+    30.0, 30.0, 30.0, 30.0, 10.0, 10.0,
+)  # fmt: skip
+FREE_JOINT_DAMPING: tuple[float, ...] = (2.0,) * 10 + (3.0,) * 13
+FOOT_SPHERE_RADIUS = 0.01  # m
+# Foot-sphere centres in the foot-link frame [m] (bottoms at z = -0.03, the sole).
+FOOT_SPHERE_POS: tuple[tuple[float, float, float], ...] = (
+    (0.1015, 0.04, -0.02),
+    (0.1015, -0.04, -0.02),
+    (-0.1015, 0.04, -0.02),
+    (-0.1015, -0.04, -0.02),
+)
+FLOOR_FRICTION = 0.6
+FLOOR_CONTYPE = 4  # free mount: the floor only touches geoms with conaffinity bit 4
+VELOCIMETER_SENSOR = "local-linvel"
+
+
+def foot_sphere_name(foot: str, i: int) -> str:
+    """Name of foot sphere ``i`` (0..3) on ``foot`` (``"left"`` or ``"right"``)."""
+    return f"{foot}_foot_sphere_{i}"
+
 
 
 
@@ -220,12 +270,7 @@ def scene_spec(
     if mount == "planar":
         _mount_planar(spec, z0)
     else:
-        trunk = spec.body(c.ROOT_BODY)
-        trunk.pos = [0.0, 0.0, z0]
-        key = spec.key(c.HOME_KEYFRAME)
-        qpos = list(key.qpos)
-        qpos[2] = z0
-        key.qpos = qpos
+        _mount_free(spec, z0)
     return spec
 
 
@@ -271,19 +316,23 @@ def _add_world(spec: mujoco.MjSpec, mount: str) -> None:
     spec.add_material(name="goal", rgba=[0.15, 0.75, 0.35, 0.7], emission=0.2)
 
     world = spec.worldbody
-    collide = mount == "free"
-    world.add_geom(
+    floor = world.add_geom(
         name=c.FLOOR_GEOM,
         type=mujoco.mjtGeom.mjGEOM_PLANE,
         size=[0.0, 0.0, 0.05],  # infinite plane; 0.05 m is the rendering grid spacing
         material="floor",
-        # planar: the floor touches nothing (feet must not be pushed); free: collides with robot
-        contype=c.WORLD_CONTYPE if collide else 0,
-        conaffinity=c.WORLD_CONAFFINITY if collide else 0,
+        # planar: the floor touches nothing (feet must not be pushed)
+        contype=0,
+        conaffinity=0,
         condim=3,
-        friction=[0.6, 0.01, 0.005],
+        friction=[FLOOR_FRICTION, 0.01, 0.005],
         group=0,
     )
+    if mount == "free":
+        # Only the foot spheres (conaffinity bit 4) touch the floor, as in the walking policy's
+        # training; priority 1 makes the contact use the floor's friction, not the max.
+        floor.contype = FLOOR_CONTYPE
+        floor.priority = 1
     world.add_light(
         name="sun",
         type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
@@ -413,6 +462,54 @@ def _mount_planar(spec: mujoco.MjSpec, z0: float) -> None:
     )
 
 
+def _mount_free(spec: mujoco.MjSpec, z0: float) -> None:
+    """Full physics of the free-floating T1: options, joints, servos, foot spheres, sensors."""
+    trunk = spec.body(c.ROOT_BODY)
+    trunk.pos = [0.0, 0.0, z0]
+    key = spec.key(c.HOME_KEYFRAME)
+    qpos = list(key.qpos)
+    qpos[2] = z0
+    key.qpos = qpos
+
+    opt = spec.option
+    opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
+    opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_EULERDAMP
+    opt.iterations = FREE_SOLVER_ITERATIONS
+    opt.ls_iterations = FREE_LS_ITERATIONS
+
+    for name, kp, damping in zip(c.JOINT_NAMES, FREE_JOINT_KP, FREE_JOINT_DAMPING):
+        joint = spec.joint(name)
+        joint.armature = FREE_ARMATURE
+        joint.frictionloss = FREE_FRICTIONLOSS
+        joint.damping = [damping, 0.0, 0.0]
+        act = spec.actuator(name)
+        act.gainprm = _prm(kp)
+        act.biasprm = _prm(0.0, -kp, 0.0)  # no kv: the servo's damping is the joint's
+
+    for foot, body_name in zip(("left", "right"), c.FEET_BODIES):
+        body = spec.body(body_name)
+        for i, pos in enumerate(FOOT_SPHERE_POS):
+            body.add_geom(
+                name=foot_sphere_name(foot, i),
+                type=mujoco.mjtGeom.mjGEOM_SPHERE,
+                size=[FOOT_SPHERE_RADIUS, 0.0, 0.0],
+                pos=list(pos),
+                contype=c.ROBOT_CONTYPE,
+                conaffinity=c.ROBOT_CONAFFINITY | FLOOR_CONTYPE,
+                condim=3,
+                group=1,
+                density=0.0,  # contact points only; the foot's inertial is unchanged
+                material="t1_black",
+            )
+
+    spec.add_sensor(
+        name=VELOCIMETER_SENSOR,
+        type=mujoco.mjtSensor.mjSENS_VELOCIMETER,
+        objtype=mujoco.mjtObj.mjOBJ_SITE,
+        objname=c.IMU_SITE,
+    )
+
+
 def _prm(*values: float) -> list[float]:
     """Pad a parameter vector to MuJoCo's mjNGAIN/mjNBIAS/mjNDYN = 10 entries."""
     out = [0.0] * 10
@@ -508,12 +605,24 @@ def resolve_ids(model: mujoco.MjModel, num_obstacles: int) -> SceneIds:
 
 
 __all__ = [
+    "FLOOR_CONTYPE",
+    "FLOOR_FRICTION",
+    "FOOT_SPHERE_POS",
+    "FOOT_SPHERE_RADIUS",
+    "FREE_ARMATURE",
+    "FREE_FRICTIONLOSS",
+    "FREE_JOINT_DAMPING",
+    "FREE_JOINT_KP",
+    "FREE_LS_ITERATIONS",
+    "FREE_SOLVER_ITERATIONS",
     "PARK_XY",
     "SCENE_MOUNTS",
     "Scene",
     "SceneIds",
+    "VELOCIMETER_SENSOR",
     "build_scene",
     "clear_scene_cache",
+    "foot_sphere_name",
     "resolve_ids",
     "scene_cache_info",
     "scene_spec",
