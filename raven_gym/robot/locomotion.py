@@ -1,7 +1,8 @@
 """The locomotion interface: body-velocity command -> motion of the T1 in MuJoCo.
 
 Every backend (``base``: planar mount + velocity servos; ``legged``: the free-floating 23-DoF
-T1 driven by a joint-level walking policy, see :mod:`raven_gym.robot.legged`) implements :class:`Locomotion`. The environment core only talks to this interface:
+T1 driven by a joint-level walking policy, see :mod:`raven_gym.robot.legged`) implements
+:class:`Locomotion`. The environment core only talks to this interface:
 
     loco = make_locomotion(LocomotionConfig(), num_obstacles=3)
     loco.set_obstacles(centers)            # (K, 2) world [m]

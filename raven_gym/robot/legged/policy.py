@@ -11,7 +11,8 @@ Formats accepted by :func:`load_policy` (chosen by the file suffix):
   ``w0, b0, ..., w{L}, b{L}`` (``w_i`` of shape (out, in)).
 * ``.pt`` / ``.ts`` / ``.torchscript`` -- a TorchScript module mapping a float32 tensor (1, 85)
   to (1, 23) (needs torch). A module exported by ``scripts/distill_walking.py`` (attribute
-  ``interface`` = :data:`INTERFACE` and the parameter names above) is run with numpy after a
+  ``interface`` = :data:`INTERFACE`, buffers ``obs_mean``, ``obs_std`` and parameters
+  ``layers.{i}.weight``, ``layers.{i}.bias``) is run with numpy after a
   numerical check that both give the same actions; any other module runs through torch.
 * ``.onnx`` -- an ONNX model with one float32 input of shape (1, 85) and an output of shape
   (1, 23) (the one named ``continuous_actions`` if there are several); needs onnxruntime.
@@ -178,12 +179,17 @@ def load_torchscript(path: Path) -> Policy:
         raise ValueError(f"{_arg(path)} is not a loadable TorchScript module: {exc}") from None
     runtime: Policy = TorchScriptPolicy(module)
     if getattr(module, "interface", None) == INTERFACE:
-        sd = {k: v.detach().cpu().numpy().astype(np.float64) for k, v in module.state_dict().items()}
-        n = sum(1 for k in sd if k.startswith("w") and k[1:].isdigit())
-        if n and "obs_mean" in sd and "obs_std" in sd:
+        sd = {
+            k: v.detach().cpu().numpy().astype(np.float64)
+            for k, v in module.state_dict().items()
+        }
+        n = sum(1 for k in sd if k.startswith("layers.") and k.endswith(".weight"))
+        keys = [f"layers.{i}.{p}" for i in range(n) for p in ("weight", "bias")]
+        if n and all(k in sd for k in (*keys, "obs_mean", "obs_std")):
             mlp = _checked_mlp(
                 path, sd["obs_mean"], sd["obs_std"],
-                [sd[f"w{i}"] for i in range(n)], [sd[f"b{i}"] for i in range(n)],
+                [sd[f"layers.{i}.weight"] for i in range(n)],
+                [sd[f"layers.{i}.bias"] for i in range(n)],
             )
             probe = np.random.default_rng(0).normal(size=(4, OBS_DIM))
             same = all(
