@@ -256,9 +256,11 @@ def test_tipped_trunk_is_a_fall() -> None:
         if fallen:
             assert backend.fall_reason == "tipped"
     backend.reset(np.zeros(3), np.random.default_rng(0))
-    backend.data.qpos[2] = 0.40
+    backend.data.qpos[2] = 0.40  # upright but low: legs raised forward, clear of the floor
+    hips = [7 + c.JOINT_NAMES.index(f"{s}_Hip_Pitch") for s in ("Left", "Right")]
+    backend.data.qpos[hips] = -1.57
     backend.step()
-    assert backend.fall_reason == "low"
+    assert backend.upright() > 0.99 and backend.fall_reason == "low"
     backend.reset(np.zeros(3), np.random.default_rng(0))
     assert not backend.fallen and backend.fall_reason is None
 
@@ -315,8 +317,7 @@ def test_non_finite_user_policy_file_reports_a_fall_in_info(tmp_path: Path) -> N
         if term:
             fell = info["fell"]
             break
-    assert fell
-    assert env.unwrapped.locomotion.fall_reason == "policy" or fell
+    assert fell and info["physics_warnings"] == ()
     env.close()
 
 
