@@ -394,8 +394,8 @@ def test_bad_config_raises(field: str, value: object, allowed: str) -> None:
 
 def test_backend_is_checked_against_the_registry_only() -> None:
     # The config accepts any name (the registry may grow later); make_locomotion checks it.
-    cfg = LocomotionConfig(backend="legged")
-    with pytest.raises(ValueError, match=r"registered locomotion backends.*'legged'"):
+    cfg = LocomotionConfig(backend="wheeled")
+    with pytest.raises(ValueError, match=r"registered locomotion backends.*'wheeled'"):
         make_locomotion(cfg, 3)
 
 

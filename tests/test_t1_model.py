@@ -215,14 +215,15 @@ def test_collision_primitives_never_self_collide_and_feet_touch_floor(
     mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
     mujoco.mj_forward(model, data)
     assert data.ncon == 0  # no self-collision, no floor in the standalone model
-    # The legged scene adds a colliding floor: in the home key the feet are 0.85 mm into it.
+    # The legged scene adds a floor that touches the four foot spheres per foot: in the home
+    # key they are 0.85 mm into it.
     scene = build_scene(0, "free")
     m = scene.model
     d = mujoco.MjData(m)
     mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
     mujoco.mj_forward(m, d)
     touching = {m.geom(g).name for g in d.contact.geom.ravel() if g != scene.ids.floor_geom}
-    assert touching == {"left_foot", "right_foot"}
+    assert touching == {f"{s}_foot_sphere_{i}" for s in ("left", "right") for i in range(4)}
     assert d.contact.dist.min() == pytest.approx(-0.000853, abs=2e-5)
 
 
