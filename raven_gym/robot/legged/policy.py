@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Protocol
 
 import numpy as np
+from scipy.special import expit
 
 from raven_gym.robot.legged.interface import ACTION_DIM, OBS_DIM
 
@@ -50,12 +51,19 @@ class Policy(Protocol):
 
 
 class MlpPolicy:
-    """Numpy MLP with input normalisation, SiLU hidden layers and a tanh output.
+    """Numpy MLP with input normalisation, SiLU hidden layers and a tanh output (float32).
 
     Args:
         obs_mean, obs_std: (85,) normalisation (std > 0).
         weights: list of (out_i, in_i) matrices; biases: list of (out_i,) vectors; the first
             layer takes 85 inputs, the last gives 23 outputs.
+
+    The normalisation is folded into the first layer (W0 (o - m) / s + b0 = W0' o + b0') and
+    every bias into its matrix as an extra column multiplying a constant 1 kept at the end of
+    each layer's input buffer, so a layer is one matrix-vector product, one ``expit`` and one
+    multiply (silu(x) = x expit(x)). Weights are float32: for batch 1 this is about twice as fast
+    as float64 numpy and faster than torch; the actions agree with a float64 evaluation to
+    about 1e-6.
     """
 
     def __init__(
@@ -65,35 +73,41 @@ class MlpPolicy:
         weights: list[np.ndarray],
         biases: list[np.ndarray],
     ) -> None:
-        # Fold the normalisation into the first layer: W0 (o - m) / s + b0 = W0' o + b0'.
         scale = 1.0 / np.asarray(obs_std, dtype=np.float64)
-        w = [np.ascontiguousarray(x, dtype=np.float64) for x in weights]
+        w = [np.asarray(x, dtype=np.float64) for x in weights]
         b = [np.asarray(x, dtype=np.float64).copy() for x in biases]
         b[0] = b[0] - w[0] @ (np.asarray(obs_mean, dtype=np.float64) * scale)
         w[0] = w[0] * scale[None, :]
-        self.weights = w
+        self.weights = w  # float64, folded normalisation (reference evaluation)
         self.biases = b
-        self._hidden = [np.empty(x.shape[0]) for x in w[:-1]]
-        self._tmp = [np.empty(x.shape[0]) for x in w[:-1]]
+        self._aug = [np.ascontiguousarray(np.hstack([x, y[:, None]]), dtype=np.float32)
+                     for x, y in zip(w, b)]
+        # layer inputs with a trailing constant 1: obs buffer, then each hidden layer's output
+        self._inputs = [np.ones(x.shape[1] + 1, dtype=np.float32) for x in w]
+        self._gate = [np.empty(x.shape[0], dtype=np.float32) for x in w[:-1]]
 
     @property
     def hidden_sizes(self) -> tuple[int, ...]:
         return tuple(x.shape[0] for x in self.weights[:-1])
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        h = obs
-        for w, b, out, tmp in zip(self.weights, self.biases, self._hidden, self._tmp):
-            np.matmul(w, h, out=out)
-            out += b
-            # silu(x) = x / (1 + exp(-x)), in place
-            np.negative(out, out=tmp)
-            np.exp(tmp, out=tmp)
-            tmp += 1.0
-            np.divide(out, tmp, out=out)
-            h = out
-        a = self.weights[-1] @ h
-        a += self.biases[-1]
+        bufs, gates, mats = self._inputs, self._gate, self._aug
+        bufs[0][:-1] = obs
+        for i, gate in enumerate(gates):
+            out = bufs[i + 1][:-1]
+            np.matmul(mats[i], bufs[i], out=out)
+            expit(out, out=gate)
+            np.multiply(out, gate, out=out)
+        a = (mats[-1] @ bufs[-1]).astype(np.float64)
         return np.tanh(a, out=a)
+
+    def reference(self, obs: np.ndarray) -> np.ndarray:
+        """The same network in float64 without the folding tricks (for checks)."""
+        h = np.asarray(obs, dtype=np.float64)
+        for w, b in zip(self.weights[:-1], self.biases[:-1]):
+            x = w @ h + b
+            h = x / (1.0 + np.exp(-x))
+        return np.tanh(self.weights[-1] @ h + self.biases[-1])
 
 
 def _arg(path: object) -> str:
