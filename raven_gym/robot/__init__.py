@@ -3,7 +3,7 @@
 Public names:
     T1_XML            path of the standalone T1 MJCF (free joint on Trunk, no floor)
     constants         the robot's names and default poses (``raven_gym.robot.constants``)
-    legged            what the future ``legged`` backend builds on (``raven_gym.robot.legged``)
+    legged            the ``legged`` backend: free-floating T1 + walking policy
     build_scene       compiled (cached) scene with K obstacles for a mount
     Locomotion        the locomotion interface every backend implements
     make_locomotion   backend registry by ``LocomotionConfig.backend``
