@@ -469,3 +469,14 @@ def test_env_same_seed_same_episode_with_legged() -> None:
         outs.append(np.concatenate(seq))
         env.close()
     np.testing.assert_array_equal(outs[0], outs[1])
+
+
+def test_scene_compiles_once_per_obstacle_count() -> None:
+    from raven_gym.robot.scene import clear_scene_cache, scene_cache_info
+
+    clear_scene_cache()
+    a = LeggedLocomotion(CFG, 2, policy=lambda o: np.zeros(23))
+    b = LeggedLocomotion(CFG, 2, policy=lambda o: np.zeros(23))
+    assert scene_cache_info().misses == 1 and a.model is not b.model
+    LeggedLocomotion(CFG, 4, policy=lambda o: np.zeros(23))
+    assert scene_cache_info().misses == 2
