@@ -37,7 +37,11 @@ import raven_gym  # noqa: F401
 from raven_gym.config import LocomotionConfig
 from raven_gym.robot.legged import LeggedLocomotion, load_policy
 
-REFERENCE = "/work/shared/reference/t1_joystick_policy.onnx"
+# The reference policy (MuJoCo Playground's T1 joystick policy, ONNX), not part of the package.
+REFERENCE = os.environ.get(
+    "RAVEN_REFERENCE_POLICY",
+    str(Path(__file__).resolve().parents[2] / "shared" / "reference" / "t1_joystick_policy.onnx"),
+)
 ROWS = [
     (0.25, 0.0, 0.0), (0.5, 0.0, 0.0), (0.75, 0.0, 0.0), (1.0, 0.0, 0.0),
     (0.0, 0.3, 0.0), (0.0, -0.3, 0.0), (0.0, 0.0, 0.5), (0.0, 0.0, -0.5),

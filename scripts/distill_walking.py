@@ -25,6 +25,10 @@ Steps:
    weights (``.npz``) and as a TorchScript module (``.pt``) carrying the same parameters
    (``obs_mean``, ``obs_std``, ``layers.{i}.weight``, ``layers.{i}.bias``).
 
+4. **Refinement** (``--refine N``): N rounds of iterative learning on the labelling map: the
+   student's own residual at each calibration target is added to g (gain 0.8), then one DAgger
+   round (student acting) is labelled with the new map and the student fine-tuned on it.
+
 Checkpoints (student + normalisation + calibration) go to ``--checkpoint`` after every
 iteration; ``--resume`` continues from there (the aggregated data is collected afresh).
 """
@@ -35,6 +39,7 @@ import argparse
 import itertools
 import json
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -51,6 +56,11 @@ from raven_gym.robot.legged import interface as jf
 from raven_gym.robot.legged.backend import LeggedLocomotion
 from raven_gym.robot.legged.policy import INTERFACE, MlpPolicy, load_policy
 
+# The reference policy (MuJoCo Playground's T1 joystick policy, ONNX), not part of the package.
+REFERENCE = os.environ.get(
+    "RAVEN_REFERENCE_POLICY",
+    str(Path(__file__).resolve().parents[2] / "shared" / "reference" / "t1_joystick_policy.onnx"),
+)
 CMD_LOW = np.array([-0.5, -0.5, -1.0])
 CMD_HIGH = np.array([1.0, 0.5, 1.0])
 # Teacher commands allowed by the calibration: its training range (vx, wz +-1, vy +-0.8) plus a
@@ -139,6 +149,30 @@ def calibrate(teacher, iterations: int = 3) -> Calibration:
                     cp = np.clip(cp + 0.8 * err, TEACHER_LOW, TEACHER_HIGH)
             table[axis].append((float(t), [float(x) for x in best[1] - target]))
     return Calibration(table)
+
+
+def refine_calibration(student_np, calib: Calibration, gain: float = 0.8) -> dict:
+    """One iterative-learning step on the labelling map from the student's own residuals.
+
+    For each calibration target c, the student (fed c) achieves v_s(c); the map's offset at c
+    moves by gain (c - v_s(c)) on all three axes, so the next labels ask the teacher for what
+    the student still lacks (its imitation bias, e.g. a yaw drift the teacher does not have).
+    """
+    loco = LeggedLocomotion(LocomotionConfig(accel_max=(100.0, 100.0, 100.0)), 0,
+                            policy=student_np)
+    worst = 0.0
+    for axis, entries in calib.table.items():
+        for j, (t, d) in enumerate(entries):
+            target = np.zeros(3)
+            target[axis] = t
+            v, fell, _ = mean_velocity(loco, target)
+            err = np.zeros(3) if fell else target - v
+            worst = max(worst, float(np.abs(err).max()))
+            new = np.clip(target + np.array(d) + gain * err, TEACHER_LOW, TEACHER_HIGH) - target
+            entries[j] = (t, [float(x) for x in new])
+            print(f"  refine axis {axis} target {t:+.2f} student v {np.round(v, 3)} "
+                  f"fell {fell}", flush=True)
+    return {"worst_residual": worst}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -306,7 +340,9 @@ def collect(loco: LeggedLocomotion, mixer: Mixer, ticks: int, rng) -> dict:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--teacher", default="/work/shared/reference/t1_joystick_policy.onnx")
+    ap.add_argument("--teacher", default=REFERENCE,
+                    help="reference ONNX (default: $RAVEN_REFERENCE_POLICY or "
+                    "../shared/reference/t1_joystick_policy.onnx beside the checkout)")
     ap.add_argument("--out", default="raven_gym/robot/policies/t1_walk")
     ap.add_argument("--checkpoint", default="runs/distill/checkpoint.pt")
     ap.add_argument("--minutes", type=float, default=25.0, help="wall-time budget")
@@ -315,6 +351,9 @@ def main() -> None:
     ap.add_argument("--hidden", default="256,256,128")
     ap.add_argument("--max-samples", type=int, default=700_000)
     ap.add_argument("--no-calibration", action="store_true")
+    ap.add_argument("--refine", type=int, default=0,
+                    help="iterations of labelling-map refinement from the student's residuals "
+                    "after DAgger (each: measure, collect --ticks, fine-tune)")
     ap.add_argument("--resume", action="store_true")
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
@@ -327,7 +366,8 @@ def main() -> None:
     hidden = tuple(int(h) for h in args.hidden.split(","))
     ckpt_path = Path(args.checkpoint)
     ckpt_path.parent.mkdir(parents=True, exist_ok=True)
-    log: dict = {"args": vars(args), "iterations": []}
+    log: dict = {"args": {k: v for k, v in vars(args).items() if k != "teacher"},
+                 "iterations": []}
 
     start_it = 0
     student = None
@@ -338,6 +378,9 @@ def main() -> None:
         student.load_state_dict(ck["state_dict"])
         start_it = ck["iteration"] + 1
         log = ck["log"]
+        # wall time of the run that wrote the checkpoint (its last iteration's elapsed time)
+        log["wall_seconds"] = log["iterations"][-1]["elapsed_s"] if log["iterations"] else 0.0
+        log["resume_args"] = {k: v for k, v in vars(args).items() if k != "teacher"}
         print(f"resumed at iteration {start_it}", flush=True)
     elif args.no_calibration:
         calib = Calibration()
@@ -382,7 +425,31 @@ def main() -> None:
         export(student, Path(args.out), {"log": log})
         if last:
             break
-    log["wall_seconds"] = time.perf_counter() - t_start
+    refine_obs: list[np.ndarray] = []
+    refine_act: list[np.ndarray] = []
+    for r in range(args.refine):
+        t_it = time.perf_counter()
+        stats = refine_calibration(student.numpy_policy(), calib)
+        mixer = Mixer(teacher, student.numpy_policy(), calib, rng, 1.0)
+        loco = LeggedLocomotion(cfg, 0, policy=mixer)
+        stats.update(collect(loco, mixer, args.ticks, rng))
+        refine_obs.append(np.array(mixer.obs, dtype=np.float32))
+        refine_act.append(np.array(mixer.labels, dtype=np.float32))
+        t_fit = time.perf_counter()
+        loss = fit(student, np.concatenate(refine_obs), np.concatenate(refine_act),
+                   epochs=3.0, lr=3e-4, seed=args.seed + 100 + r)
+        entry = {"refine": r, **stats, "loss": loss, "collect_s": t_fit - t_it,
+                 "fit_s": time.perf_counter() - t_fit,
+                 "elapsed_s": time.perf_counter() - t_start}
+        log["calibration"] = calib.to_json()
+        log.setdefault("refine", []).append(entry)
+        print(json.dumps(entry), flush=True)
+        torch.save({"iteration": args.iterations - 1, "state_dict": student.state_dict(),
+                    "obs_mean": student.obs_mean.numpy(), "obs_std": student.obs_std.numpy(),
+                    "calibration": calib.to_json(), "log": log},
+                   ckpt_path.with_name(ckpt_path.stem + "_refined.pt"))
+        export(student, Path(args.out), {"log": log})
+    log["wall_seconds"] += time.perf_counter() - t_start
     export(student, Path(args.out), {"log": log})
     print(f"done in {log['wall_seconds']:.0f} s -> {args.out}.npz / .pt", flush=True)
 

@@ -8,6 +8,7 @@ sensors and contact filter rule, rigid-body kinematics, and closed-loop behaviou
 from __future__ import annotations
 
 import math
+import os
 import warnings
 from pathlib import Path
 
@@ -25,7 +26,14 @@ from raven_gym.robot.legged import interface as jf
 from raven_gym.robot.legged.policy import DEFAULT_POLICY, DEFAULT_POLICY_TORCHSCRIPT
 from raven_gym.robot.scene import build_scene
 
-REFERENCE_ONNX = Path("/work/shared/reference/t1_joystick_policy.onnx")
+# The reference policy (MuJoCo Playground's T1 joystick policy): $RAVEN_REFERENCE_POLICY or
+# ../shared/reference beside the checkout; the test using it is skipped without it.
+REFERENCE_ONNX = Path(
+    os.environ.get(
+        "RAVEN_REFERENCE_POLICY",
+        Path(__file__).resolve().parents[2] / "shared" / "reference" / "t1_joystick_policy.onnx",
+    )
+)
 CFG = LocomotionConfig(backend="legged")
 
 # Fact sheet: kp [N m/rad], force range [N m], damping [N m s/rad] per joint group.
