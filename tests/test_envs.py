@@ -916,3 +916,21 @@ def test_gymnasium_check_env_with_render_check(env_id: str) -> None:
         warnings.simplefilter("ignore")
         gym_check_env(env.unwrapped)
     env.close()
+
+
+def test_fall_reason_reported_in_info() -> None:
+    # Walk straight into a cylinder 1.6 m ahead: the physical contact is the fall, and info
+    # says why; before it, no reason.
+    env = gym.make("DirectNav-v0", num_obstacles=1, delay=0.0, sigma_pos=0.0, sigma_psi=0.0,
+                   sigma_obs=0.0)
+    _, info = env.reset(seed=0, options={"start": [0.0, 0.0, 0.0], "goal": [6.0, 0.0, 0.0],
+                                         "obstacles": [[1.6, 0.0]]})
+    assert info["fall_reason"] is None
+    for _ in range(300):
+        _, _, terminated, _, info = env.step(np.array([1.0, 0.0, 0.0], dtype=np.float32))
+        if terminated:
+            break
+    assert info["fell"] and info["obstacle_contact"]
+    assert info["fall_reason"] == "obstacle"
+    # The robot's trunk centre stops short of the cylinder by at least part of its depth.
+    assert 0.5 < info["pose"][0] < 1.6

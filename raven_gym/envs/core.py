@@ -484,6 +484,7 @@ class NavigationEnv(gym.Env):
         info: dict[str, Any] = {
             "is_success": self._success,
             "fell": self._fell,
+            "fall_reason": self.robot.fall_reason if self._fell else None,
             "obstacle_contact": bool(self.robot.obstacle_contact),
             "penetration_depth": penetration,
             "min_clearance": clearance,

@@ -125,6 +125,13 @@ class Locomotion(abc.ABC):
     def obstacle_contact(self) -> bool:
         """True if a robot geom touches an obstacle geom after the last tick."""
 
+    @property
+    def fall_reason(self) -> str | None:
+        """Why the robot fell (``None`` while it has not): ``"obstacle"`` by default; a backend
+        with more ways to fall (``legged``: ``"tipped"``, ``"low"``, ``"policy"``, ``"physics"``)
+        overrides this."""
+        return "obstacle" if self.fallen else None
+
     def physics_warnings(self) -> tuple[str, ...]:
         """Names of simulator warnings since the last reset (none by default)."""
         return ()
