@@ -252,6 +252,18 @@ def test_train_py_end_to_end_and_resume(tmp_path, env_id):
     res = _run_train(["--resume", str(out), "--seed", "4"])
     assert res.returncode != 0 and "only --timesteps" in res.stderr
 
+    # The trained directory is what eval.py loads (in a fresh process, as a user would).
+    method = "rl" if env_id == "DirectNav-v0" else "raven"
+    res = subprocess.run(
+        [sys.executable, "eval.py", "--method", method, "--model", str(out), "--episodes", "1",
+         "--delay", "0", "--scenario", "paper", "--json", str(tmp_path / "eval.json")],
+        cwd=ROOT, capture_output=True, text=True, timeout=240, env=_env_with_project(),
+    )
+    assert res.returncode == 0, res.stderr[-3000:]
+    result = json.loads((tmp_path / "eval.json").read_text())
+    assert "Average Path Length" in res.stdout
+    assert len(json.dumps(result)) > 100 and str(out) in json.dumps(result)
+
 
 def test_train_py_rejects_bad_arguments(tmp_path):
     res = _run_train(["--env", "DirectNav-v0", "--env-kwargs", "[1]", "--out", str(tmp_path)])
