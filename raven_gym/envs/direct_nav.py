@@ -129,4 +129,4 @@ class DirectNavEnv(NavigationEnv):
         )
 
 
-DirectNavEnv.__doc__ = (DirectNavEnv.__doc__ or "") + COMMON_ARGUMENTS
+DirectNavEnv.__doc__ = (DirectNavEnv.__doc__ or "").rstrip(" ") + COMMON_ARGUMENTS

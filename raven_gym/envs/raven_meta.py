@@ -83,11 +83,11 @@ class RavenMetaEnv(NavigationEnv):
     ``r_max`` (1.5)            radius at a_i = +1 [m], >= r_min; ``action_config.r_max``.
     ``planner_shape``          ``"circle"`` (exact tangent graph) or ``"polygon"``;
     ("circle")                 ``planner_config.shape``.
-    ``planner_sides`` (6)      polygon sides, 3..64; ``planner_config.sides``.
+    ``planner_sides`` (6)      polygon sides, 3..32; ``planner_config.sides``.
     ``turn_weight`` (0.3)      w_turn [m/rad] of the path cost; ``planner_config``.
     ``prune`` (False)          DAVG active-obstacle pruning; ``planner_config.prune``.
-    ``mpc_solver`` ("osqp")    ``"osqp"``, ``"daqp-native"`` or a qpsolvers name;
-                               ``mpc_config.solver``.
+    ``mpc_solver``             ``"daqp-native"`` (default, condensed QP), ``"osqp"`` or a
+    ("daqp-native")            qpsolvers name; ``mpc_config.solver``.
     ``action_config``          :class:`~raven_gym.config.RavenActionConfig` or dict.
     ``planner_config``         :class:`~raven_gym.config.PlannerConfig` or dict.
     ``mpc_config``             :class:`~raven_gym.config.MpcConfig` or dict (horizon, dt,
@@ -221,4 +221,4 @@ class RavenMetaEnv(NavigationEnv):
         }
 
 
-RavenMetaEnv.__doc__ = (RavenMetaEnv.__doc__ or "") + COMMON_ARGUMENTS
+RavenMetaEnv.__doc__ = (RavenMetaEnv.__doc__ or "").rstrip(" ") + COMMON_ARGUMENTS

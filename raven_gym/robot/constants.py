@@ -3,9 +3,9 @@
 Everything a backend needs to address the robot: the MJCF path, body / joint / site / sensor
 names, the 23-DoF joint order (Menagerie = Playground = Booster Gym serial), joint ranges and
 force limits, the home pose, and the names that ``scene.py`` adds to the world. What only the
-free-floating ``legged`` backend needs (Booster Gym's leg order, default pose, PD gains) lives
-in :mod:`raven_gym.robot.legged`. Names are resolved to integer ids once, at scene build time,
-never inside a tick.
+free-floating ``legged`` backend needs (full-physics actuation, the joystick interface, the
+walking policy) lives in :mod:`raven_gym.robot.legged`. Names are resolved to integer ids
+once, at scene build time, never inside a tick.
 """
 
 from __future__ import annotations
