@@ -155,9 +155,11 @@ def plot_episode_grid(
     *,
     ncols: int = 2,
     n_circles: int = 6,
+    circles: Sequence[str] | None = None,
 ) -> Path:
     """Panels of :func:`draw_episode` (panel title -> {method label -> trace}), ``ncols`` per
-    row, with one colour per method across all panels; returns the path."""
+    row, with one colour per method across all panels; ``circles`` as in
+    :func:`draw_episode` (default: every method whose radii vary); returns the path."""
     if not panels:
         raise ValueError("panels must hold at least one panel")
     labels: list[str] = []
@@ -171,7 +173,7 @@ def plot_episode_grid(
     for ax in axes.ravel()[len(panels) :]:
         ax.axis("off")
     for ax, (title, traces) in zip(axes.ravel(), panels.items()):
-        draw_episode(ax, traces, n_circles=n_circles, colors=colors)
+        draw_episode(ax, traces, n_circles=n_circles, colors=colors, circles=circles)
         ax.set_title(title, fontsize=9)
     fig.tight_layout()
     return _save(fig, png)

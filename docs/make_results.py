@@ -1,0 +1,111 @@
+"""Regenerate the README's results section (the paper's Table I) with one command.
+
+    python docs/make_results.py                          # base backend, 200 episodes per column
+    python docs/make_results.py --locomotion base legged # every backend, one after the other
+    python docs/make_results.py --quick                  # a few episodes, seconds (smoke test)
+
+Per backend B it tunes the best fixed radius and the heuristic's gain on the tuning seeds,
+evaluates MPC 1.0 m, the best fixed radius, the heuristic and, when ``models/direct_nav_B`` and
+``models/raven_meta_B`` exist, RL and RAVEN on the evaluation seeds at every delay without and
+with the training-default noise, runs the fixed-radius curve, checks the goals and writes
+``docs/results/B/`` (``table1.md``, raw per-episode JSON, figures). See
+:mod:`raven_gym.evaluation.table1` for the protocol and the selection rule.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+if str(ROOT) not in sys.path:  # run from anywhere: the checkout's package first
+    sys.path.insert(0, str(ROOT))
+
+from raven_gym.evaluation import table1 as t1  # noqa: E402
+
+#: --quick: the whole pipeline on a few episodes and a coarse sweep.
+QUICK = {
+    "episodes": 2,
+    "tuning_episodes": 2,
+    "sweep_radii": (1.0, 1.2),
+    "curve_radii": (1.0, 1.2),
+    "heuristic_gains": (1.0, 2.0),
+    "delays": (0.0, 0.06),
+    "curve_delays": (0.06,),
+    "chunk": 1,
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        description="Regenerate Table I (docs/results/<backend>/) for every backend given."
+    )
+    p.add_argument("--locomotion", nargs="+", default=["base"], help="backends (default base)")
+    p.add_argument("--episodes", type=int, default=None, help="episodes per column (200)")
+    p.add_argument("--tuning-episodes", type=int, default=None, help="per candidate (200)")
+    p.add_argument("--eval-seed", type=int, default=t1.EVAL_SEED)
+    p.add_argument("--tuning-seed", type=int, default=t1.TUNING_SEED)
+    p.add_argument("--delays", type=float, nargs="+", default=None, help="[s] (0 0.06 0.12)")
+    p.add_argument("--sweep-radii", type=float, nargs="+", default=None, help="[m] (0.9..1.4)")
+    p.add_argument("--curve-radii", type=float, nargs="+", default=None, help="[m] (= sweep)")
+    p.add_argument("--curve-delays", type=float, nargs="+", default=None, help="[s] (0.06 0.12)")
+    p.add_argument("--heuristic-gains", type=float, nargs="+", default=None)
+    p.add_argument("--pen-ratio", type=float, default=0.25, help="selection bar ρ (0.25)")
+    p.add_argument("--models", default=str(ROOT / "models"), help="folder of the model dirs")
+    p.add_argument("--out", default=str(ROOT / "docs" / "results"), help="output folder")
+    p.add_argument("--workers", type=int, default=2, help="worker processes (2)")
+    p.add_argument("--chunk", type=int, default=None, help="episodes per task (10)")
+    p.add_argument("--quick", action="store_true", help="a few episodes: a smoke test")
+    return p
+
+
+def configs(argv: Sequence[str] | None = None) -> list[t1.Table1Config]:
+    p = build_parser()
+    a = p.parse_args(argv)
+    base = dict(QUICK) if a.quick else {}
+    for name in ("episodes", "tuning_episodes", "delays", "sweep_radii", "curve_radii",
+                 "curve_delays", "heuristic_gains", "chunk"):  # fmt: skip
+        v = getattr(a, name)
+        if v is not None:
+            base[name] = tuple(v) if isinstance(v, list) else v
+    if "sweep_radii" in base and "curve_radii" not in base:
+        base["curve_radii"] = base["sweep_radii"]
+    command = shlex.join(["python", "docs/make_results.py", *(sys.argv[1:] if argv is None
+                                                               else argv)])  # fmt: skip
+    out = []
+    for loco in a.locomotion:
+        models = {
+            "rl": Path(a.models) / f"direct_nav_{loco}",
+            "raven": Path(a.models) / f"raven_meta_{loco}",
+        }
+        try:
+            cfg = t1.Table1Config(
+                locomotion=loco,
+                out=Path(a.out) / loco,
+                eval_seed=a.eval_seed,
+                tuning_seed=a.tuning_seed,
+                pen_ratio=a.pen_ratio,
+                models=models,
+                workers=a.workers,
+                command=command,
+                **base,
+            )
+        except ValueError as exc:
+            p.error(str(exc))
+        out.append(cfg)
+    return out
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    for cfg in configs(argv):
+        print(f"== {cfg.locomotion} backend -> {cfg.out}", flush=True)
+        cache = ROOT / "runs" / f"table1_{cfg.locomotion}.pkl"
+        t1.run_table1(cfg, log=lambda s: print(s, flush=True), cache=cache)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

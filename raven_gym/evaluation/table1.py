@@ -1,0 +1,708 @@
+"""The paper's Table I, end to end: tuning, evaluation, goals, tables and figures.
+
+Protocol (all numbers are the defaults of :class:`Table1Config`):
+
+1. **Tuning** on seeds ``tuning_seed + i`` (200000, 200001, ...), in the tuning setting (delay
+   0.06 s, the training-default estimation noise σ = 0.02 m / 0.02 rad / 0.02 m):
+
+   * a fixed-radius sweep (MPC with every planning radius r, r = 0.90, 0.95, ..., 1.40 m);
+   * the delay-aware inflation heuristic for every gain k of a grid.
+
+   Each candidate c gets its mean max penetration P_c, mean path length L_c, success rate S_c and
+   fall rate F_c. With P_ref the penetration of MPC 1.0 m on the same seeds, the selection rule
+   (:func:`select_best`) is
+
+       admissible(c)  ⇔  P_c ≤ ρ · P_ref  and  S_c ≥ S_min  and  F_c ≤ F_max
+       best           =  argmin_{admissible c} L_c      (ties: the smaller parameter)
+
+   with ρ = 0.25, S_min = 0.99, F_max = 0.01 — the safety and reliability bars RAVEN must clear
+   itself — so the "best fixed radius" is the *cheapest fixed radius that is as safe as RAVEN
+   has to be*, and RAVEN can only beat it by a shorter path. When no candidate is admissible the
+   rule falls back to the smallest P_c among those meeting the success and fall bars (then among
+   all), and says so.
+
+2. **Evaluation** on seeds ``eval_seed + i`` (100000, ...), disjoint from the tuning seeds and
+   from the trainer's seeds (training envs start at seed 0 + env index; its periodic
+   evaluations use 1000000 + i): every method at every delay, without and with the noise, each
+   column on the same seeds so that columns compare pair by pair.
+
+3. **The fixed-radius curve** on the evaluation seeds at the curve delays (0.06, 0.12 s, with
+   noise): mean (P, L) of every swept radius, against which every method's point is placed.
+
+4. **Goals** (:func:`check_goals`), figures (:mod:`raven_gym.viz.figures`), Markdown and the raw
+   per-episode JSON.
+
+Episodes are independent (each is reset with its own seed), so they run in a process pool
+(:func:`run_jobs`); results are put back in seed order and are bit-identical to a serial run.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import multiprocessing
+import pickle
+import shutil
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from raven_gym._validation import require_int, require_non_negative, require_positive
+from raven_gym.evaluation.runner import Column, EpisodeResult, episode_seeds, run_column
+
+#: First evaluation seed (episode i of every column is reset with EVAL_SEED + i).
+EVAL_SEED = 100_000
+#: First tuning seed (disjoint from the evaluation seeds for any episode count below 100000).
+TUNING_SEED = 200_000
+#: Command delays of the table [s].
+DELAYS = (0.0, 0.06, 0.12)
+#: The training-default estimation noise (σ_pos [m], σ_ψ [rad], σ_obs [m]).
+TRAINING_NOISE = (0.02, 0.02, 0.02)
+#: Fixed radii of the sweep [m].
+SWEEP_RADII = tuple(round(0.9 + 0.05 * i, 2) for i in range(11))
+#: Gains k of the heuristic tried on the tuning seeds.
+HEURISTIC_GAINS = (0.5, 1.0, 1.5, 2.0, 3.0, 4.0)
+#: Label of the reference column of the paired differences and the goals.
+REFERENCE = "MPC 1.0 m"
+RAVEN = "RAVEN"
+RL = "RL"
+
+
+# --------------------------------------------------------------------------------------------
+# Methods as picklable specifications (built inside the worker processes)
+
+
+@dataclass(frozen=True)
+class MethodSpec:
+    """A method to build in a worker: ``kind`` is ``"mpc"`` (``radius``), ``"heuristic"``
+    (``gain`` and the other :class:`~raven_gym.evaluation.methods.InflationHeuristic`
+    arguments), ``"rl"`` or ``"raven"`` (``model_dir``); ``label`` names its column."""
+
+    kind: str
+    label: str
+    params: tuple[tuple[str, Any], ...] = ()
+
+    def build(self) -> Any:
+        from raven_gym.evaluation.methods import FixedRadiusMpc, InflationHeuristic, LearnedPolicy
+
+        p = dict(self.params)
+        if self.kind == "mpc":
+            return FixedRadiusMpc(p["radius"], name=self.label)
+        if self.kind == "heuristic":
+            return InflationHeuristic(**p, name=self.label)
+        if self.kind in ("rl", "raven"):
+            env_id = "RavenMeta-v0" if self.kind == "raven" else "DirectNav-v0"
+            return LearnedPolicy(p["model_dir"], env_id, name=self.label)
+        raise ValueError(f"method kind must be mpc, heuristic, rl or raven, got {self.kind!r}")
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"kind": self.kind, "label": self.label, **dict(self.params)}
+
+
+def mpc_spec(radius: float, label: str | None = None) -> MethodSpec:
+    from raven_gym.evaluation.methods import format_radius
+
+    radius = require_positive("radius", radius)
+    return MethodSpec("mpc", label or f"MPC {format_radius(radius)} m", (("radius", radius),))
+
+
+def heuristic_spec(gain: float, label: str | None = None, **kwargs: float) -> MethodSpec:
+    gain = require_non_negative("gain", gain)
+    params = (("gain", gain), *sorted(kwargs.items()))
+    return MethodSpec("heuristic", label or f"Heuristic k={gain:g}", params)
+
+
+# --------------------------------------------------------------------------------------------
+# Parallel execution
+
+
+@dataclass(frozen=True)
+class Job:
+    """``spec`` run at ``env_kwargs`` (its delay included) on ``seeds``."""
+
+    spec: MethodSpec
+    env_kwargs: tuple[tuple[str, Any], ...]
+    seeds: tuple[int, ...]
+
+    @staticmethod
+    def make(spec: MethodSpec, env_kwargs: Mapping[str, Any], seeds: Sequence[int]) -> Job:
+        return Job(spec, tuple(sorted(env_kwargs.items())), tuple(int(s) for s in seeds))
+
+
+_WORKER_METHODS: dict[MethodSpec, Any] = {}
+
+
+def _run_chunk(task: tuple[int, MethodSpec, tuple[tuple[str, Any], ...], tuple[int, ...]]):
+    """Worker: run one chunk of a job's seeds; returns (job index, results)."""
+    index, spec, env_kwargs, seeds = task
+    method = _WORKER_METHODS.get(spec)
+    if method is None:
+        method = _WORKER_METHODS[spec] = spec.build()
+    kwargs = dict(env_kwargs)
+    column = Column(method, float(kwargs["delay"]), {**kwargs, **method.env_kwargs()})
+    try:
+        run_column(column, seeds)
+    finally:
+        if column.env is not None:
+            column.env.close()
+    return index, column.results
+
+
+def run_jobs(
+    jobs: Sequence[Job],
+    *,
+    workers: int = 2,
+    chunk: int = 10,
+    progress: Callable[[int, int], None] | None = None,
+    pool: Any = None,
+) -> list[list[EpisodeResult]]:
+    """Run every job; returns, per job, its results in the order of ``job.seeds``.
+
+    Each job is cut into chunks of ``chunk`` seeds that run in ``workers`` processes (a
+    ``spawn`` pool, or ``pool`` if given); ``workers=1`` runs them here, one after the other.
+    Every episode is reset with its own seed, so the results do not depend on the chunking or
+    the number of workers. ``progress(done, total)`` is called after every chunk (episodes).
+    """
+    workers = require_int("workers", workers, minimum=1)
+    chunk = require_int("chunk", chunk, minimum=1)
+    tasks = []
+    for i, job in enumerate(jobs):
+        for k in range(0, len(job.seeds), chunk):
+            tasks.append((i, job.spec, job.env_kwargs, job.seeds[k : k + chunk]))
+    # Longest first would need timings; interleaving jobs keeps the two workers balanced.
+    total = sum(len(j.seeds) for j in jobs)
+    got: list[dict[int, EpisodeResult]] = [{} for _ in jobs]
+    done = 0
+
+    def take(index: int, results: list[EpisodeResult]) -> None:
+        nonlocal done
+        for r in results:
+            got[index][r.seed] = r
+        done += len(results)
+        if progress is not None:
+            progress(done, total)
+
+    if workers == 1 and pool is None:
+        for t in tasks:
+            take(*_run_chunk(t))
+    else:
+        own = pool is None
+        if own:
+            pool = multiprocessing.get_context("spawn").Pool(workers)
+        try:
+            for index, results in pool.imap_unordered(_run_chunk, tasks):
+                take(index, results)
+        finally:
+            if own:
+                pool.close()
+                pool.join()
+    out = []
+    for job, results in zip(jobs, got):
+        missing = [s for s in job.seeds if s not in results]
+        if missing:
+            raise RuntimeError(f"{job.spec.label}: no result for seeds {missing[:5]}")
+        out.append([results[s] for s in job.seeds])
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# Summaries, selection rule and goals
+
+
+@dataclass(frozen=True)
+class Summary:
+    """Means over one column: path length L [m], max penetration P [m], success and fall rates,
+    over ``n`` episodes."""
+
+    path_length: float
+    max_penetration: float
+    success: float
+    fall: float
+    n: int
+
+    @staticmethod
+    def of(results: Sequence[EpisodeResult]) -> Summary:
+        if not results:
+            raise ValueError("a summary needs at least one episode")
+        ms = [r.metrics for r in results]
+        return Summary(
+            float(np.mean([m.path_length for m in ms])),
+            float(np.mean([m.max_penetration for m in ms])),
+            float(np.mean([m.success for m in ms])),
+            float(np.mean([m.fell for m in ms])),
+            len(ms),
+        )
+
+
+@dataclass(frozen=True)
+class Selection:
+    """Outcome of :func:`select_best`: the chosen parameter, why, and which were admissible."""
+
+    value: float
+    reason: str
+    admissible: tuple[float, ...]
+    reference_penetration: float
+
+
+def select_best(
+    candidates: Mapping[float, Summary],
+    reference: Summary,
+    *,
+    pen_ratio: float = 0.25,
+    min_success: float = 0.99,
+    max_fall: float = 0.01,
+) -> Selection:
+    """The selection rule of the module docstring.
+
+    Args:
+        candidates: parameter (radius [m] or gain) -> its summary on the tuning seeds.
+        reference: MPC 1.0 m's summary on the same seeds and setting.
+        pen_ratio: ρ, the largest admissible P_c / P_ref.
+        min_success, max_fall: the reliability bars (rates in [0, 1]).
+    """
+    if not candidates:
+        raise ValueError("candidates must hold at least one candidate")
+    bound = pen_ratio * reference.max_penetration
+    reliable = [c for c, s in candidates.items() if s.success >= min_success and s.fall <= max_fall]
+    admissible = sorted(c for c in reliable if candidates[c].max_penetration <= bound)
+    if admissible:
+        best = min(admissible, key=lambda c: (candidates[c].path_length, c))
+        reason = (
+            f"shortest mean path among the {len(admissible)} candidates with mean max "
+            f"penetration <= {pen_ratio:g} x {reference.max_penetration:.4f} m = {bound:.4f} m, "
+            f"success >= {min_success:.0%} and falls <= {max_fall:.0%}"
+        )
+    else:
+        pool = reliable or list(candidates)
+        best = min(pool, key=lambda c: (candidates[c].max_penetration, c))
+        bars = "meeting the success and fall bars" if reliable else "(none meets the bars)"
+        reason = (
+            f"no candidate reaches mean max penetration <= {bound:.4f} m; fallback: the "
+            f"smallest penetration among those {bars}"
+        )
+    return Selection(float(best), reason, tuple(float(c) for c in admissible), bound)
+
+
+def curve_path_at(curve: Mapping[float, Summary], penetration: float) -> float:
+    """Shortest mean path length of the fixed-radius curve at mean penetration <= ``penetration``.
+
+    The curve joins the radii's (P, L) points in radius order by straight segments; the value is
+    the minimum of L over every curve point (vertices and points on segments) with
+    P <= ``penetration``, ``inf`` when the whole curve is less safe. A method at (P, L) lies
+    strictly below the curve when L < ``curve_path_at(curve, P)``.
+    """
+    pts = [(curve[r].max_penetration, curve[r].path_length) for r in sorted(curve)]
+    best = math.inf
+    for p, length in pts:
+        if p <= penetration:
+            best = min(best, length)
+    for (p1, l1), (p2, l2) in itertools.pairwise(pts):
+        lo, hi = min(p1, p2), max(p1, p2)
+        if lo < penetration < hi:
+            t = (penetration - p1) / (p2 - p1)
+            best = min(best, l1 + t * (l2 - l1))
+    return best
+
+
+@dataclass(frozen=True)
+class GoalCheck:
+    """One goal in one setting: ``status`` is ``"met"``, ``"missed"`` or ``"not evaluated"``."""
+
+    goal: str
+    setting: str
+    status: str
+    detail: str
+
+    def line(self) -> str:
+        mark = {"met": "MET", "missed": "MISSED"}.get(self.status, "n/a")
+        return f"[{mark:6s}] {self.goal} — {self.setting}: {self.detail}"
+
+
+def _pct(x: float) -> str:
+    return f"{100.0 * x:.1f} %"
+
+
+def check_goals(
+    table: Mapping[tuple[str, float], Mapping[str, Summary]],
+    curves: Mapping[tuple[str, float], Mapping[float, Summary]],
+    *,
+    raven: str = RAVEN,
+    rl: str = RL,
+    reference: str = REFERENCE,
+    goal_delays: Sequence[float] = (0.06, 0.12),
+) -> list[GoalCheck]:
+    """The results' goals, each checked on the point estimates of every setting.
+
+    Args:
+        table: (setting name, delay [s]) -> method label -> summary.
+        curves: (setting name, delay) -> radius -> summary of the fixed-radius curve (same seeds).
+
+    Goals: RAVEN success >= 99 % and falls <= 1 % (every setting); at ``goal_delays`` RAVEN's
+    P <= 25 % of MPC 1.0 m's with L <= 1.01 x MPC 1.0 m's; RAVEN strictly below the fixed-radius
+    curve (:func:`curve_path_at`); RL success >= 90 % and falls <= 5 %. A goal whose method is
+    missing from a setting is ``"not evaluated"``.
+    """
+    out: list[GoalCheck] = []
+
+    def name(key: tuple[str, float]) -> str:
+        return f"{key[0]}, {key[1]:g} s"
+
+    def rates(goal: str, label: str, s_min: float, f_max: float) -> None:
+        for key, cols in table.items():
+            s = cols.get(label)
+            if s is None:
+                out.append(GoalCheck(goal, name(key), "not evaluated", f"no {label} column"))
+                continue
+            ok = s.success >= s_min and s.fall <= f_max
+            detail = f"success {_pct(s.success)}, falls {_pct(s.fall)} (n = {s.n})"
+            out.append(GoalCheck(goal, name(key), "met" if ok else "missed", detail))
+
+    rates("RAVEN success >= 99 %, falls <= 1 %", raven, 0.99, 0.01)
+    goal = "RAVEN penetration <= 25 % of MPC 1.0 m, path <= +1 %"
+    for key, cols in table.items():
+        if not any(abs(key[1] - d) < 1e-9 for d in goal_delays):
+            continue
+        s, ref = cols.get(raven), cols.get(reference)
+        if s is None or ref is None:
+            missing = raven if s is None else reference
+            out.append(GoalCheck(goal, name(key), "not evaluated", f"no {missing} column"))
+            continue
+        ratio = s.max_penetration / ref.max_penetration if ref.max_penetration > 0 else math.inf
+        if s.max_penetration == 0.0:
+            ratio = 0.0
+        dl = s.path_length / ref.path_length - 1.0
+        ok = ratio <= 0.25 and dl <= 0.01
+        detail = (
+            f"P {s.max_penetration:.4f} m = {_pct(ratio)} of {ref.max_penetration:.4f} m; "
+            f"L {s.path_length:.3f} m = {100 * dl:+.2f} % vs {ref.path_length:.3f} m"
+        )
+        out.append(GoalCheck(goal, name(key), "met" if ok else "missed", detail))
+    goal = "RAVEN strictly below the fixed-radius curve"
+    for key, curve in curves.items():
+        s = table.get(key, {}).get(raven)
+        if s is None or not curve:
+            out.append(GoalCheck(goal, name(key), "not evaluated", f"no {raven} column"))
+            continue
+        bound = curve_path_at(curve, s.max_penetration)
+        if math.isinf(bound):
+            detail = (
+                f"P {s.max_penetration:.4f} m is below every radius's "
+                f"(min {min(c.max_penetration for c in curve.values()):.4f} m)"
+            )
+            out.append(GoalCheck(goal, name(key), "met", detail))
+            continue
+        ok = s.path_length < bound
+        detail = (
+            f"L {s.path_length:.3f} m vs {bound:.3f} m of the curve at P <= "
+            f"{s.max_penetration:.4f} m"
+        )
+        out.append(GoalCheck(goal, name(key), "met" if ok else "missed", detail))
+    rates("RL success >= 90 %, falls <= 5 %", rl, 0.90, 0.05)
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# The pipeline
+
+
+@dataclass
+class Table1Config:
+    """Everything one backend's Table I depends on (see the module docstring).
+
+    ``models`` maps ``"rl"`` / ``"raven"`` to a model directory; a missing directory skips that
+    method with a note. ``out`` is the folder of this backend's outputs.
+    """
+
+    locomotion: str = "base"
+    out: Path = Path("docs/results/base")
+    episodes: int = 200
+    tuning_episodes: int = 200
+    eval_seed: int = EVAL_SEED
+    tuning_seed: int = TUNING_SEED
+    delays: tuple[float, ...] = DELAYS
+    noise: tuple[float, float, float] = TRAINING_NOISE
+    tuning_delay: float = 0.06
+    sweep_radii: tuple[float, ...] = SWEEP_RADII
+    curve_radii: tuple[float, ...] = SWEEP_RADII
+    curve_delays: tuple[float, ...] = (0.06, 0.12)
+    heuristic_gains: tuple[float, ...] = HEURISTIC_GAINS
+    pen_ratio: float = 0.25
+    models: dict[str, Path | None] = field(default_factory=dict)
+    paper_scenario: str = "paper"
+    confidence: float = 0.95
+    workers: int = 2
+    chunk: int = 10
+    command: str = ""
+
+    def __post_init__(self) -> None:
+        self.out = Path(self.out)
+        self.episodes = require_int("episodes", self.episodes, minimum=1)
+        self.tuning_episodes = require_int("tuning_episodes", self.tuning_episodes, minimum=1)
+        eval_seeds = set(episode_seeds(self.eval_seed, self.episodes))
+        if eval_seeds & set(episode_seeds(self.tuning_seed, self.tuning_episodes)):
+            raise ValueError(
+                f"tuning seeds {self.tuning_seed}.. overlap the evaluation seeds "
+                f"{self.eval_seed}..{self.eval_seed + self.episodes - 1}"
+            )
+        for name in ("delays", "curve_delays", "sweep_radii", "curve_radii", "heuristic_gains"):
+            values = tuple(float(v) for v in getattr(self, name))
+            if not values:
+                raise ValueError(f"{name} must hold at least one value")
+            if len(set(values)) != len(values):
+                raise ValueError(f"{name} has duplicates: {values}")
+            setattr(self, name, values)
+        if 1.0 not in self.sweep_radii:
+            raise ValueError(
+                f"sweep_radii must contain the reference 1.0 m, got {self.sweep_radii}"
+            )
+        for d in self.curve_delays:
+            if d not in self.delays:
+                raise ValueError(f"curve delay {d} is not one of the delays {self.delays}")
+        self.tuning_delay = require_non_negative("tuning_delay", self.tuning_delay)
+        self.pen_ratio = require_positive("pen_ratio", self.pen_ratio)
+        self.workers = require_int("workers", self.workers, minimum=1)
+        self.chunk = require_int("chunk", self.chunk, minimum=1)
+
+    def settings(self) -> dict[str, dict[str, Any]]:
+        """Setting name -> env kwargs (delay excluded) of the two table halves."""
+        from raven_gym.evaluation.runner import setting_env_kwargs
+
+        loco = {"locomotion": self.locomotion}
+        return {
+            "no noise": setting_env_kwargs("random", (0.0, 0.0, 0.0), **loco),
+            "noise": setting_env_kwargs("random", self.noise, **loco),
+        }
+
+
+@dataclass
+class Table1Result:
+    """Everything :func:`run_table1` computed (results keyed like :func:`check_goals`'s input)."""
+
+    config: Table1Config
+    tuning_radii: dict[float, list[EpisodeResult]]
+    tuning_gains: dict[float, list[EpisodeResult]]
+    radius: Selection
+    gain: Selection
+    methods: list[MethodSpec]
+    table: dict[tuple[str, float], dict[str, list[EpisodeResult]]]
+    curves: dict[tuple[str, float], dict[float, list[EpisodeResult]]]
+    notes: list[str]
+    goals: list[GoalCheck]
+    files: list[Path]
+    wall_s: float
+
+
+def learned_specs(models: Mapping[str, Path | None], notes: list[str]) -> list[MethodSpec]:
+    """RL and RAVEN specs for the model directories that exist (a note for each one skipped)."""
+    from raven_gym.evaluation.methods import LearnedMethodUnavailable, load_policy
+
+    out = []
+    for kind, label in (("rl", RL), ("raven", RAVEN)):
+        d = models.get(kind)
+        if d is None or not Path(d).is_dir():
+            notes.append(f"{label} skipped: no model directory {d}")
+            continue
+        try:
+            load_policy(d)
+        except LearnedMethodUnavailable as exc:
+            notes.append(f"{label} skipped: {exc}")
+            continue
+        out.append(MethodSpec(kind, label, (("model_dir", str(d)),)))
+    return out
+
+
+def _summaries(groups: Mapping[Any, Mapping[Any, list[EpisodeResult]]]):
+    return {k: {m: Summary.of(r) for m, r in v.items()} for k, v in groups.items()}
+
+
+def run_table1(
+    config: Table1Config,
+    *,
+    log: Callable[[str], None] = print,
+    cache: Path | None = None,
+) -> Table1Result:
+    """Run the whole protocol of the module docstring and write every artifact to
+    ``config.out``; returns what was computed (``files`` lists what was written). With
+    ``cache``, the result is pickled there before the artifacts are written (so that
+    :func:`raven_gym.evaluation.report.write_all` can redo them without rerunning)."""
+    t0 = time.perf_counter()
+    cfg = config
+    notes: list[str] = []
+    settings = cfg.settings()
+    noisy = settings["noise"]
+    tuning_seeds = episode_seeds(cfg.tuning_seed, cfg.tuning_episodes)
+    eval_seeds = episode_seeds(cfg.eval_seed, cfg.episodes)
+
+    def progress(phase: str) -> Callable[[int, int], None]:
+        last = [0.0]
+
+        def report(done: int, total: int) -> None:
+            now = time.perf_counter()
+            if done == total or now - last[0] > 30.0:
+                last[0] = now
+                log(f"  {phase}: {done}/{total} episodes, {now - t0:.0f} s")
+
+        return report
+
+    import gymnasium as gym
+
+    for name, kwargs in settings.items():  # bad settings fail here, before any worker starts
+        try:
+            gym.make("RavenMeta-v0", **kwargs, delay=max(cfg.delays)).close()
+        except ValueError as exc:
+            raise ValueError(f"setting {name!r}: {exc}") from None
+    ctx = multiprocessing.get_context("spawn")
+    pool = ctx.Pool(cfg.workers) if cfg.workers > 1 else None
+    try:
+        # 1. Tuning.
+        tune_kwargs = {**noisy, "delay": cfg.tuning_delay}
+        radius_specs = {r: mpc_spec(r) for r in cfg.sweep_radii}
+        gain_specs = {k: heuristic_spec(k) for k in cfg.heuristic_gains}
+        jobs = [Job.make(s, tune_kwargs, tuning_seeds) for s in radius_specs.values()]
+        jobs += [Job.make(s, tune_kwargs, tuning_seeds) for s in gain_specs.values()]
+        log(f"tuning: {len(jobs)} candidates x {len(tuning_seeds)} episodes")
+        res = run_jobs(jobs, workers=cfg.workers, chunk=cfg.chunk, pool=pool,
+                       progress=progress("tuning"))  # fmt: skip
+        n_r = len(radius_specs)
+        tuning_radii = dict(zip(radius_specs, res[:n_r]))
+        tuning_gains = dict(zip(gain_specs, res[n_r:]))
+        ref = Summary.of(tuning_radii[1.0])
+        radius = select_best(
+            {r: Summary.of(v) for r, v in tuning_radii.items() if r != 1.0} or {1.0: ref},
+            ref,
+            pen_ratio=cfg.pen_ratio,
+        )
+        gain = select_best(
+            {k: Summary.of(v) for k, v in tuning_gains.items()}, ref, pen_ratio=cfg.pen_ratio
+        )
+        log(f"best fixed radius {radius.value:g} m ({radius.reason})")
+        log(f"heuristic gain {gain.value:g} ({gain.reason})")
+
+        # 2. Evaluation and 3. the curve, in one batch (shared columns run once).
+        from raven_gym.evaluation.methods import format_radius
+
+        methods = [
+            mpc_spec(1.0, REFERENCE),
+            mpc_spec(radius.value, f"Best fixed {format_radius(radius.value)} m"),
+            heuristic_spec(gain.value, f"Heuristic k={gain.value:g}"),
+            *learned_specs(cfg.models, notes),
+        ]
+        for n in notes:
+            log(f"note: {n}")
+        wanted: dict[Job, list[tuple[str, tuple[str, float], Any]]] = {}
+        for sname, skw in settings.items():
+            for d in cfg.delays:
+                for spec in methods:
+                    job = Job.make(spec, {**skw, "delay": d}, eval_seeds)
+                    wanted.setdefault(_job_id(job), []).append(("table", (sname, d), spec.label))
+        curve_radii = sorted({*cfg.curve_radii, radius.value})
+        for d in cfg.curve_delays:
+            for r in curve_radii:
+                job = Job.make(mpc_spec(r), {**noisy, "delay": d}, eval_seeds)
+                wanted.setdefault(_job_id(job), []).append(("curve", ("noise", d), r))
+        job_list = list(wanted)
+        log(f"evaluation: {len(job_list)} columns x {len(eval_seeds)} episodes")
+        res = run_jobs(job_list, workers=cfg.workers, chunk=cfg.chunk, pool=pool,
+                       progress=progress("evaluation"))  # fmt: skip
+    finally:
+        if pool is not None:
+            pool.close()
+            pool.join()
+    table: dict[tuple[str, float], dict[str, list[EpisodeResult]]] = {}
+    curves: dict[tuple[str, float], dict[float, list[EpisodeResult]]] = {}
+    for job, results in zip(job_list, res):
+        for kind, key, name in wanted[job]:
+            if kind == "table":
+                table.setdefault(key, {})[name] = results
+            else:
+                curves.setdefault(key, {})[name] = results
+    # Columns in method order.
+    order = [m.label for m in methods]
+    table = {k: {m: v[m] for m in order if m in v} for k, v in table.items()}
+    goals = check_goals(_summaries(table), _summaries(curves))
+    result = Table1Result(
+        cfg, tuning_radii, tuning_gains, radius, gain, methods, table, curves, notes, goals,
+        [], 0.0,
+    )  # fmt: skip
+    result.wall_s = time.perf_counter() - t0
+    if cache is not None:  # the episodes survive a failure while the artifacts are written
+        cache.parent.mkdir(parents=True, exist_ok=True)
+        cache.write_bytes(pickle.dumps(result))
+        log(f"results cached in {cache}")
+    log("figures: paper scenario traces")
+    from raven_gym.evaluation import report
+
+    result.files = report.write_all(result, log=log)
+    return result
+
+
+def _job_id(job: Job) -> Job:
+    """Jobs equal up to the method's label run the same episodes: key them without it."""
+    return Job(MethodSpec(job.spec.kind, "", job.spec.params), job.env_kwargs, job.seeds)
+
+
+def copy_learning_curves(models: Mapping[str, Path | None], out: Path) -> dict[str, Path]:
+    """Copy ``curves.png`` of every existing model directory to ``out/curves_<kind>.png``."""
+    got = {}
+    for kind, d in models.items():
+        if d is None:
+            continue
+        src = Path(d) / "curves.png"
+        if src.is_file():
+            dst = out / f"curves_{kind}.png"
+            shutil.copyfile(src, dst)
+            got[kind] = dst
+    return got
+
+
+def dump_json(path: Path, data: Any) -> Path:
+    """Strict JSON (NaN -> null, ±inf -> "inf"/"-inf")."""
+    path.write_text(json.dumps(_jsonable(data), allow_nan=False, separators=(",", ":")) + "\n")
+    return path
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, float):
+        if math.isnan(x):
+            return None
+        if math.isinf(x):
+            return "inf" if x > 0 else "-inf"
+        return x
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, Path):
+        return str(x)
+    if hasattr(x, "item") and callable(x.item):
+        return _jsonable(x.item())
+    return x
+
+
+__all__ = [
+    "DELAYS",
+    "EVAL_SEED",
+    "HEURISTIC_GAINS",
+    "SWEEP_RADII",
+    "TRAINING_NOISE",
+    "TUNING_SEED",
+    "GoalCheck",
+    "Job",
+    "MethodSpec",
+    "Selection",
+    "Summary",
+    "Table1Config",
+    "Table1Result",
+    "check_goals",
+    "curve_path_at",
+    "heuristic_spec",
+    "mpc_spec",
+    "run_jobs",
+    "run_table1",
+    "select_best",
+]
