@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import shlex
+import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -99,7 +100,12 @@ def configs(argv: Sequence[str] | None = None) -> list[t1.Table1Config]:
     return out
 
 
+def _terminate(signum: int, frame: object) -> None:
+    raise SystemExit(128 + signum)  # unwinds, so the worker processes are terminated
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    signal.signal(signal.SIGTERM, _terminate)
     for cfg in configs(argv):
         print(f"== {cfg.locomotion} backend -> {cfg.out}", flush=True)
         cache = ROOT / "runs" / f"table1_{cfg.locomotion}.pkl"

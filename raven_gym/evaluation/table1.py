@@ -197,6 +197,10 @@ def run_jobs(
         try:
             for index, results in pool.imap_unordered(_run_chunk, tasks):
                 take(index, results)
+        except BaseException:
+            if own:
+                pool.terminate()
+            raise
         finally:
             if own:
                 pool.close()
@@ -609,6 +613,10 @@ def run_table1(
         log(f"evaluation: {len(job_list)} columns x {len(eval_seeds)} episodes")
         res = run_jobs(job_list, workers=cfg.workers, chunk=cfg.chunk, pool=pool,
                        progress=progress("evaluation"))  # fmt: skip
+    except BaseException:  # interrupted or failed: stop the workers now, not after their queue
+        if pool is not None:
+            pool.terminate()
+        raise
     finally:
         if pool is not None:
             pool.close()

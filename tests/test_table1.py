@@ -1,0 +1,246 @@
+"""Table I pipeline: the selection rule and the curve on hand-built sweeps (answers worked out by
+hand), the goals checker on hand-made summaries, parallel runs against the serial runner, and
+the one-command script's quick mode writing every artifact."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from raven_gym.evaluation import Evaluation, FixedRadiusMpc, InflationHeuristic, setting_env_kwargs
+from raven_gym.evaluation.table1 import (
+    Job,
+    Summary,
+    Table1Config,
+    check_goals,
+    curve_path_at,
+    heuristic_spec,
+    mpc_spec,
+    run_jobs,
+    select_best,
+)
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def S(path: float, pen: float, success: float = 1.0, fall: float = 0.0, n: int = 200) -> Summary:
+    return Summary(path, pen, success, fall, n)
+
+
+# ---------------------------------------------------------------- selection rule
+
+
+REF = S(6.00, 0.040)  # MPC 1.0 m: bound 0.25 x 0.040 = 0.010 m
+
+
+def test_select_best_shortest_admissible_path():
+    sweep = {
+        0.9: S(5.90, 0.080),  # too much penetration
+        1.1: S(6.10, 0.012),  # 0.012 > 0.010: not admissible
+        1.2: S(6.25, 0.009),  # admissible
+        1.3: S(6.20, 0.004),  # admissible and shorter than 1.2 (the rule minimises L, not r)
+        1.4: S(6.50, 0.000),  # admissible, longer
+    }
+    sel = select_best(sweep, REF)
+    assert sel.value == 1.3
+    assert sel.admissible == (1.2, 1.3, 1.4)
+    assert sel.reference_penetration == pytest.approx(0.010)
+
+
+def test_select_best_bound_is_inclusive_and_ties_go_to_the_smaller():
+    sweep = {1.1: S(6.10, 0.010), 1.2: S(6.10, 0.001)}
+    sel = select_best(sweep, REF)
+    assert sel.admissible == (1.1, 1.2) and sel.value == 1.1
+
+
+def test_select_best_excludes_unreliable_candidates():
+    sweep = {
+        1.2: S(6.05, 0.000, success=0.985),  # safe and short, but fails too often
+        1.3: S(6.10, 0.000, fall=0.015),  # falls too often
+        1.4: S(6.40, 0.002),
+    }
+    assert select_best(sweep, REF).value == 1.4
+
+
+def test_select_best_fallback_smallest_penetration():
+    sweep = {1.1: S(6.1, 0.030), 1.2: S(6.2, 0.020), 1.3: S(6.3, 0.001, success=0.5)}
+    sel = select_best(sweep, REF)
+    # 1.3 is safest but unreliable; among the reliable ones 1.2 has the least penetration.
+    assert sel.value == 1.2 and sel.admissible == () and "fallback" in sel.reason
+    # With no reliable candidate at all: the least penetration overall.
+    assert select_best({1.3: S(6.3, 0.001, success=0.5), 1.4: S(6.4, 0.002, success=0.5)},
+                       REF).value == 1.3  # fmt: skip
+    # A looser ratio changes the admissible set: 0.030 <= 0.75 x 0.040.
+    assert select_best(sweep, REF, pen_ratio=0.75).value == 1.1
+    with pytest.raises(ValueError, match="candidates"):
+        select_best({}, REF)
+
+
+# ---------------------------------------------------------------- the fixed-radius curve
+
+
+CURVE = {1.0: S(6.0, 0.04), 1.2: S(6.4, 0.02), 1.4: S(7.0, 0.00)}
+
+
+def test_curve_path_at_interpolates_between_radii():
+    # Between (0.04, 6.0) and (0.02, 6.4): at P = 0.03 the segment gives 6.2 m.
+    assert curve_path_at(CURVE, 0.03) == pytest.approx(6.2)
+    # Between (0.02, 6.4) and (0.0, 7.0): at P = 0.005, 7.0 - 0.25 x 0.6 = 6.85 m.
+    assert curve_path_at(CURVE, 0.005) == pytest.approx(6.85)
+    assert curve_path_at(CURVE, 0.02) == pytest.approx(6.4)  # a vertex
+    assert curve_path_at(CURVE, 0.10) == pytest.approx(6.0)  # less safe than all: shortest
+    assert math.isinf(curve_path_at({1.0: S(6.0, 0.04)}, 0.01))
+
+
+def test_curve_path_at_non_monotone_curve_takes_the_lower_envelope():
+    # A sweep where a larger radius is noisily shorter: the envelope takes the best point.
+    curve = {1.0: S(6.0, 0.04), 1.2: S(6.5, 0.01), 1.3: S(6.3, 0.005)}
+    assert curve_path_at(curve, 0.01) == pytest.approx(6.3)
+
+
+# ---------------------------------------------------------------- goals
+
+
+def _table(raven: Summary | None, rl: Summary | None, ref: Summary = REF):
+    out = {}
+    for setting in ("no noise", "noise"):
+        for d in (0.0, 0.06, 0.12):
+            cols = {"MPC 1.0 m": ref}
+            if raven is not None:
+                cols["RAVEN"] = raven
+            if rl is not None:
+                cols["RL"] = rl
+            out[(setting, d)] = cols
+    return out
+
+
+def _status(goals, prefix):
+    return {g.status for g in goals if g.goal.startswith(prefix)}
+
+
+def test_goals_all_met():
+    raven = S(6.05, 0.008, success=0.995, fall=0.005)  # 20 % penetration, +0.83 % path
+    goals = check_goals(_table(raven, S(6.3, 0.1, 0.92, 0.04)), {("noise", 0.06): CURVE})
+    assert {g.status for g in goals} == {"met"}
+    # rates at 6 settings, penetration at 4 (0.06 and 0.12 s twice), one curve, RL at 6.
+    assert len(goals) == 6 + 4 + 1 + 6
+    # Below the curve: at P = 0.008 the curve needs 7.0 - 0.4 x 0.6 = 6.76 m > 6.05 m.
+    curve_goal = next(g for g in goals if "curve" in g.goal)
+    assert "6.760" in curve_goal.detail
+
+
+@pytest.mark.parametrize(
+    ("raven", "missed"),
+    [
+        (S(6.05, 0.008, success=0.985), "RAVEN success"),  # success below 99 %
+        (S(6.05, 0.008, fall=0.02), "RAVEN success"),  # falls above 1 %
+        (S(6.05, 0.0101), "RAVEN penetration"),  # 25.25 % of MPC 1.0 m
+        (S(6.07, 0.002), "RAVEN penetration"),  # path +1.17 %
+    ],
+)
+def test_goals_missed(raven, missed):
+    goals = check_goals(_table(raven, None), {})
+    assert _status(goals, missed) == {"missed"}
+    others = {g.status for g in goals if not g.goal.startswith(missed) and g.goal[:2] == "RA"}
+    assert others <= {"met"}
+
+
+def test_goal_curve_missed_and_rl_missed():
+    # At P = 0.02 the curve offers 6.4 m; a RAVEN path of 6.4 m is not strictly below it.
+    goals = check_goals(_table(S(6.4, 0.02), S(6.3, 0.1, 0.89, 0.0)), {("noise", 0.12): CURVE})
+    assert _status(goals, "RAVEN strictly below") == {"missed"}
+    assert _status(goals, "RL") == {"missed"}
+    goals = check_goals(_table(S(6.39, 0.02), S(6.3, 0.1, 0.95, 0.06)), {("noise", 0.12): CURVE})
+    assert _status(goals, "RAVEN strictly below") == {"met"}
+    assert _status(goals, "RL") == {"missed"}  # falls 6 % > 5 %
+
+
+def test_goals_without_learned_models_are_not_evaluated():
+    goals = check_goals(_table(None, None), {("noise", 0.06): CURVE})
+    assert {g.status for g in goals} == {"not evaluated"}
+    assert all(g.line().startswith("[n/a") for g in goals)
+
+
+# ---------------------------------------------------------------- parallel == serial
+
+
+def test_parallel_results_equal_the_serial_runner():
+    """Two worker processes, one seed per task (so consecutive seeds run in different
+    processes), against the runner's own serial loop over one env per column."""
+    kwargs = setting_env_kwargs("random", (0.02, 0.02, 0.02), locomotion="base")
+    seeds = [100000, 100001, 100002]
+    ev = Evaluation(
+        [FixedRadiusMpc(1.2), InflationHeuristic(gain=2.0)], [0.06], episodes=3,
+        seed=seeds[0], env_kwargs=kwargs,
+    )  # fmt: skip
+    ev.run()
+    serial = [c.results for c in ev.columns]
+    ev.close()
+    jobs = [
+        Job.make(mpc_spec(1.2), {**kwargs, "delay": 0.06}, seeds),
+        Job.make(heuristic_spec(2.0), {**kwargs, "delay": 0.06}, seeds),
+    ]
+    parallel = run_jobs(jobs, workers=2, chunk=1)
+    assert parallel == serial  # EpisodeResult equality: every float bit for bit
+    assert [r.seed for r in parallel[0]] == seeds
+    assert parallel[0] != parallel[1]  # the methods differ, so the check has teeth
+
+
+def test_config_rejects_overlapping_seeds_and_bad_sweeps():
+    with pytest.raises(ValueError, match="overlap"):
+        Table1Config(eval_seed=0, episodes=200, tuning_seed=150, tuning_episodes=10)
+    with pytest.raises(ValueError, match=r"1\.0 m"):
+        Table1Config(sweep_radii=(1.1, 1.2))
+    with pytest.raises(ValueError, match="curve delay"):
+        Table1Config(delays=(0.0,), curve_delays=(0.06,))
+    with pytest.raises(ValueError, match="duplicates"):
+        Table1Config(heuristic_gains=(1.0, 1.0))
+
+
+# ---------------------------------------------------------------- the script, quick mode
+
+
+def _script():
+    spec = importlib.util.spec_from_file_location("make_results", ROOT / "docs" / "make_results.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.mark.slow
+def test_quick_mode_writes_every_artifact(tmp_path, capsys):
+    models = tmp_path / "models"
+    models.mkdir()
+    out = tmp_path / "results"
+    assert _script().main(["--quick", "--out", str(out), "--models", str(models)]) == 0
+    text = capsys.readouterr().out
+    assert "RAVEN skipped" in text and "RL skipped" in text and "goals:" in text
+    d = out / "base"
+    names = {p.name for p in d.iterdir()}
+    assert names == {
+        "tuning.json", "table_no_noise.json", "table_noise.json", "curve.json", "goals.json",
+        "table1.md", "paper_scenario.png", "tradeoff_0.06s.png",
+    }  # fmt: skip
+    for p in d.glob("*.png"):
+        assert p.stat().st_size > 15_000
+    table = json.loads((d / "table_noise.json").read_text())
+    labels = {(c["label"], c["delay"]) for c in table["columns"]}
+    assert len(labels) == 3 * 2  # three methods x the quick delays 0, 0.06
+    for c in table["columns"]:
+        assert [e["seed"] for e in c["episodes"]] == [100000, 100001]
+        assert c["paired_reference"] == "MPC 1.0 m"
+    ref = next(c for c in table["columns"] if c["label"] == "MPC 1.0 m" and c["delay"] == 0.06)
+    assert ref["paired_differences"]["path_length"]["estimate"] == 0.0
+    tuning = json.loads((d / "tuning.json").read_text())
+    assert [e["seed"] for e in tuning["radii"]["1"]["episodes"]] == [200000, 200001]
+    assert tuning["best_radius"]["value"] in (1.0, 1.2)
+    md = (d / "table1.md").read_text()
+    for part in ("## Goals", "## Tuning", "## Table I, no noise", "## Table I, noise",
+                 "Paired differences", "(paper_scenario.png)", "(tradeoff_0.06s.png)"):  # fmt: skip
+        assert part in md
+    goals = json.loads((d / "goals.json").read_text())
+    assert {g["status"] for g in goals["goals"]} == {"not evaluated"}
