@@ -6,7 +6,11 @@
   episodes, episode i reset with ``seed + i``) and trajectory traces;
 * :mod:`~raven_gym.evaluation.stats` — 95 % confidence intervals (Wilson, t, bootstrap) and
   paired differences;
-* :mod:`~raven_gym.evaluation.tables` — the paper-style tables with intervals.
+* :mod:`~raven_gym.evaluation.tables` — the paper-style tables with intervals;
+* :mod:`~raven_gym.evaluation.table1` — the whole Table I protocol (tuning the best fixed
+  radius and the heuristic on tuning seeds, the evaluation in a process pool, the fixed-radius
+  curve, the goal checks) and :mod:`~raven_gym.evaluation.report`, its Markdown, JSON and
+  figures (``docs/make_results.py`` is its command line).
 
 ``eval.py`` is the command line over this package.
 """
