@@ -49,6 +49,10 @@ def test_select_best_shortest_admissible_path():
     assert sel.value == 1.3
     assert sel.admissible == (1.2, 1.3, 1.4)
     assert sel.reference_penetration == pytest.approx(0.010)
+    assert "edge" not in sel.reason
+    # The best at the end of the grid: said so (the optimum may lie beyond it).
+    assert "edge of the candidate grid" in select_best({1.2: S(6.2, 0.0), 1.3: S(6.3, 0.0)},
+                                                       REF).reason  # fmt: skip
 
 
 def test_select_best_bound_is_inclusive_and_ties_go_to_the_smaller():

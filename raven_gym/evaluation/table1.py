@@ -66,7 +66,7 @@ TRAINING_NOISE = (0.02, 0.02, 0.02)
 #: Fixed radii of the sweep [m].
 SWEEP_RADII = tuple(round(0.9 + 0.05 * i, 2) for i in range(11))
 #: Gains k of the heuristic tried on the tuning seeds.
-HEURISTIC_GAINS = (0.5, 1.0, 1.5, 2.0, 3.0, 4.0)
+HEURISTIC_GAINS = (0.1, 0.25, 0.5, 1.0, 2.0, 3.0)
 #: Label of the reference column of the paired differences and the goals.
 REFERENCE = "MPC 1.0 m"
 RAVEN = "RAVEN"
@@ -289,6 +289,8 @@ def select_best(
             f"no candidate reaches mean max penetration <= {bound:.4f} m; fallback: the "
             f"smallest penetration among those {bars}"
         )
+    if len(candidates) > 1 and best in (min(candidates), max(candidates)):
+        reason += "; it lies at the edge of the candidate grid, so extend the grid past it"
     return Selection(float(best), reason, tuple(float(c) for c in admissible), bound)
 
 
