@@ -227,6 +227,10 @@ def _sweep_table(
     return markdown(rows)
 
 
+def _values(xs: Sequence[float]) -> str:
+    return ", ".join(f"{x:g}" for x in xs)
+
+
 def _goal_lines(goals: Sequence[GoalCheck]) -> list[str]:
     return [f"- {g.line()}" for g in goals]
 
@@ -266,6 +270,12 @@ def write_markdown(result: Table1Result, figures: Mapping[str, Path]) -> Path:
         f"paired differences are t intervals of the per-seed differences. Wall time "
         f"{result.wall_s / 60:.1f} min with {cfg.workers} worker processes; raven_gym "
         f"{raven_gym.__version__}.",
+        "",
+        f"Parameters: delays {_values(cfg.delays)} s; sweep radii {_values(cfg.sweep_radii)} m; "
+        f"heuristic gains {_values(cfg.heuristic_gains)}; curve radii "
+        f"{_values(sorted({*cfg.curve_radii, result.radius.value}))} m at "
+        f"{_values(cfg.curve_delays)} s; tuning delay {cfg.tuning_delay:g} s; ρ = "
+        f"{cfg.pen_ratio:g}.",
         "",
     ]
     if result.notes:
@@ -335,7 +345,12 @@ def write_markdown(result: Table1Result, figures: Mapping[str, Path]) -> Path:
     if "paper" in figures:
         lines += [
             "The paper scenario at the tuning delay (one episode, seed "
-            f"{cfg.eval_seed}); planning circles of RAVEN over time, light → dark:",
+            f"{cfg.eval_seed}); planning circles over time, light → dark, of "
+            + (
+                "RAVEN:"
+                if any(m.kind == "raven" for m in result.methods)
+                else "the heuristic (no RAVEN model yet):"
+            ),
             "",
             f"![paper scenario]({figures['paper'].name})",
             "",
