@@ -2,8 +2,8 @@
 
 A second, independent implementation of ``shape="circle"`` used only by the tests: the same
 graph as :mod:`raven_gym.planning.davg.circles`, built with numpy's vectorised geometry
-(:func:`~raven_gym.planning.geometry.bitangents`, ``circle_blocked_intervals``,
-``segments_enter_any_disc``) and searched exhaustively (no A*, no laziness) over a dense state
+(``bitangents``, ``circle_blocked_intervals``, ``segments_enter_any_disc`` of
+``geometry_reference.py``) and searched exhaustively (no A*, no laziness) over a dense state
 layout. Production code never imports this module.
 
 It does no pruning and no removal of duplicate discs: a disc inside another simply has no
@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from geometry_reference import bitangents, circle_blocked_intervals, segments_enter_any_disc
 
 from raven_gym.planning.davg.path import (
     MIN_SEGMENT,
@@ -28,15 +29,7 @@ from raven_gym.planning.davg.path import (
     build_path,
     path_status,
 )
-from raven_gym.planning.geometry import (
-    ANGLE_TOL,
-    GEOM_TOL,
-    TWO_PI,
-    bitangents,
-    circle_blocked_intervals,
-    segments_enter_any_disc,
-    wrap_angle,
-)
+from raven_gym.planning.geometry import ANGLE_TOL, GEOM_TOL, TWO_PI, wrap_angle
 
 _SIGNS = np.array([1.0, -1.0])  # direction index 0 = CCW (+1), 1 = CW (-1)
 _HALF_PI = 0.5 * np.pi

@@ -1,7 +1,12 @@
-"""Geometry primitives vs brute-force sampling (independent oracles, fixed seeds)."""
+"""Geometry primitives vs brute-force sampling (independent oracles, fixed seeds).
+
+Covers the production polygon primitives of :mod:`raven_gym.planning.geometry` and the
+vectorised disc primitives of ``geometry_reference.py`` (the circle-mode oracle's geometry).
+"""
 
 from __future__ import annotations
 
+import geometry_reference as gref
 import numpy as np
 import pytest
 
@@ -28,7 +33,7 @@ def test_wrap_angle_range_and_equivalence() -> None:
     k = (a - w) / (2 * np.pi)
     assert np.allclose(k, np.round(k), atol=1e-9)
     assert gm.wrap_angle(np.pi) == pytest.approx(-np.pi)
-    w2 = gm.wrap_to_2pi(a)
+    w2 = gref.wrap_to_2pi(a)
     assert np.all(w2 >= 0.0) and np.all(w2 < 2 * np.pi)
     assert np.allclose(np.cos(w2), np.cos(a)) and np.allclose(np.sin(w2), np.sin(a))
 
@@ -44,7 +49,7 @@ def test_tangent_points_touch_the_circle_and_label_directions() -> None:
     r = rng.uniform(0.1, 2.0, 200)
     ang = rng.uniform(-np.pi, np.pi, 200)
     p = c + (r * rng.uniform(1.05, 5.0, 200))[:, None] * np.stack((np.cos(ang), np.sin(ang)), 1)
-    theta, pts, valid = gm.tangent_points(p, c, r)
+    theta, pts, valid = gref.tangent_points(p, c, r)
     assert valid.all()
     for k in range(2):
         t = pts[:, k]
@@ -60,7 +65,7 @@ def test_tangent_points_touch_the_circle_and_label_directions() -> None:
         assert np.all(side > 0) if k == 0 else np.all(side < 0)
     ang_pts = np.arctan2(pts[..., 1] - c[:, None, 1], pts[..., 0] - c[:, None, 0])
     assert np.allclose(gm.wrap_angle(theta - ang_pts), 0.0, atol=1e-9)
-    _, _, valid_in = gm.tangent_points(c + 0.5 * r[:, None] * np.array([1.0, 0.0]), c, r)
+    _, _, valid_in = gref.tangent_points(c + 0.5 * r[:, None] * np.array([1.0, 0.0]), c, r)
     assert not valid_in.any()
 
 
@@ -77,7 +82,7 @@ def test_bitangents_vs_brute_force() -> None:
     for _ in range(60):
         c1, c2 = rng.uniform(-2, 2, (2, 2))
         r1, r2 = rng.uniform(0.1, 1.5, 2)
-        th1, th2, length, valid = gm.bitangents(c1, r1, c2, r2)
+        th1, th2, length, valid = gref.bitangents(c1, r1, c2, r2)
         d = np.hypot(*(c2 - c1))
         if abs(d - abs(r1 - r2)) < 1e-3 or abs(d - (r1 + r2)) < 1e-3:
             continue
@@ -111,9 +116,9 @@ def test_point_segment_distance_vs_sampling() -> None:
     t = np.linspace(0.0, 1.0, 20001)
     seg = a[:, None] + t[None, :, None] * (b - a)[:, None]
     brute = np.min(np.hypot(*(seg - p[:, None]).transpose(2, 0, 1)), axis=1)
-    assert np.allclose(gm.point_segment_distance(a, b, p), brute, atol=1e-3)
-    assert np.all(gm.point_segment_distance(a, b, p) <= brute + 1e-12)
-    assert gm.point_segment_distance([1.0, 1.0], [1.0, 1.0], [4.0, 5.0]) == pytest.approx(5.0)
+    assert np.allclose(gref.point_segment_distance(a, b, p), brute, atol=1e-3)
+    assert np.all(gref.point_segment_distance(a, b, p) <= brute + 1e-12)
+    assert gref.point_segment_distance([1.0, 1.0], [1.0, 1.0], [4.0, 5.0]) == pytest.approx(5.0)
 
 
 def test_segment_enters_disc_vs_sampling() -> None:
@@ -124,12 +129,12 @@ def test_segment_enters_disc_vs_sampling() -> None:
     seg = a[:, None] + t[None, :, None] * (b - a)[:, None]
     dmin = np.min(np.hypot(*(seg - c[:, None]).transpose(2, 0, 1)), axis=1)
     clear_cut = np.abs(dmin - r) > 1e-3
-    got = gm.segment_enters_disc(a, b, c, r)
+    got = gref.segment_enters_disc(a, b, c, r)
     assert np.array_equal(got[clear_cut], (dmin < r)[clear_cut])
     assert clear_cut.sum() > 1900 and 0.1 < got.mean() < 0.9
     # Exactly tangent segments do not enter.
-    th, pts, _ = gm.tangent_points(np.array([3.0, 0.5]), np.zeros(2), 1.0)
-    assert not gm.segment_enters_disc(np.array([3.0, 0.5]), pts[0], np.zeros(2), 1.0)
+    th, pts, _ = gref.tangent_points(np.array([3.0, 0.5]), np.zeros(2), 1.0)
+    assert not gref.segment_enters_disc(np.array([3.0, 0.5]), pts[0], np.zeros(2), 1.0)
 
 
 def _inside_convex(x: np.ndarray, verts: np.ndarray, eps: float) -> np.ndarray:
@@ -171,11 +176,11 @@ def test_segment_enters_polygon_vs_sampling() -> None:
 
 
 def test_arc_sweep_length_points() -> None:
-    assert gm.arc_sweep(0.1, 0.4, 1.0) == pytest.approx(0.3)
-    assert gm.arc_sweep(0.1, 0.4, -1.0) == pytest.approx(2 * np.pi - 0.3)
-    assert gm.arc_sweep(1.0, 1.0 + 2 * np.pi, 1.0) == 0.0
-    assert gm.arc_length(2.0, -0.5) == pytest.approx(1.0)
-    pts = gm.arc_points(np.array([1.0, 2.0]), 2.0, 0.5, -1.2, 0.05)
+    assert gref.arc_sweep(0.1, 0.4, 1.0) == pytest.approx(0.3)
+    assert gref.arc_sweep(0.1, 0.4, -1.0) == pytest.approx(2 * np.pi - 0.3)
+    assert gref.arc_sweep(1.0, 1.0 + 2 * np.pi, 1.0) == 0.0
+    assert gref.arc_length(2.0, -0.5) == pytest.approx(1.0)
+    pts = gref.arc_points(np.array([1.0, 2.0]), 2.0, 0.5, -1.2, 0.05)
     assert np.allclose(pts[0], [1 + 2 * np.cos(0.5), 2 + 2 * np.sin(0.5)])
     assert np.allclose(pts[-1], [1 + 2 * np.cos(-0.7), 2 + 2 * np.sin(-0.7)])
     steps = np.hypot(*np.diff(pts, axis=0).T)
@@ -185,7 +190,7 @@ def test_arc_sweep_length_points() -> None:
     rel = pts - [1.0, 2.0]
     assert np.all(_cross(rel[:-1], rel[1:]) < 0)
     with pytest.raises(ValueError, match="ds"):
-        gm.arc_points(np.zeros(2), 1.0, 0.0, 1.0, 0.0)
+        gref.arc_points(np.zeros(2), 1.0, 0.0, 1.0, 0.0)
 
 
 def test_arc_enters_disc_vs_sampling() -> None:
@@ -202,7 +207,7 @@ def test_arc_enters_disc_vs_sampling() -> None:
     pts = c[:, None] + r[:, None, None] * np.stack((np.cos(ang), np.sin(ang)), -1)
     dmin = np.min(np.hypot(*(pts - cj[:, None]).transpose(2, 0, 1)), axis=1)
     sure = np.abs(dmin - rj) > 2e-3
-    got = gm.arc_enters_disc(c, r, th0, sw, cj, rj)
+    got = gref.arc_enters_disc(c, r, th0, sw, cj, rj)
     assert np.array_equal(got[sure], (dmin < rj)[sure])
     assert sure.sum() > 2800 and 0.1 < got.mean() < 0.9
 
@@ -213,7 +218,7 @@ def test_circle_blocked_intervals_vs_sampling() -> None:
         k = 4
         c = rng.uniform(-1.5, 1.5, (k, 2))
         r = rng.uniform(0.2, 1.2, k)
-        phi, alpha, inside = gm.circle_blocked_intervals(c, r)
+        phi, alpha, inside = gref.circle_blocked_intervals(c, r)
         th = np.linspace(-np.pi, np.pi, 20001)
         for i in range(k):
             p = c[i] + r[i] * np.stack((np.cos(th), np.sin(th)), 1)
@@ -264,8 +269,8 @@ def test_fast_variants_match_the_general_tests() -> None:
     a, b = rng.uniform(-3, 3, (2, 500, 2))
     c = rng.uniform(-2, 2, (4, 2))
     r = rng.uniform(0.3, 1.2, 4)
-    want = gm.segment_enters_disc(a[:, None], b[:, None], c, r).any(axis=1)
-    got = gm.segments_enter_any_disc(a[:, 0], a[:, 1], b[:, 0], b[:, 1], c, r)
+    want = gref.segment_enters_disc(a[:, None], b[:, None], c, r).any(axis=1)
+    got = gref.segments_enter_any_disc(a[:, 0], a[:, 1], b[:, 0], b[:, 1], c, r)
     np.testing.assert_array_equal(got, want)
     verts = gm.regular_polygon(c, r, 6)
     n, h = gm.polygon_halfplanes(verts)

@@ -87,7 +87,7 @@ class CircleSearch:
         K = len(cr)
         self.K = K
         self.Q = 2 * K
-        # Squared blocking radii max(r - tol, 0)², as segments_enter_any_disc.
+        # Squared blocking radii max(r - tol, 0)², as in _segment_enters.
         self.rr = [(ri - GEOM_TOL) ** 2 if ri > GEOM_TOL else 0.0 for ri in cr]
         self._pairs: dict[int, tuple[float, float]] = {}  # (d, φ) of c_j - c_i, i < j
         self._lines: dict[int, _Edge | None] = {}
@@ -119,8 +119,9 @@ class CircleSearch:
         return False
 
     def bitangent(self, i: int, ki: int, j: int, kj: int) -> _Edge | None:
-        """The directed bitangent from group ``(i, ki)`` to ``(j, kj)``, ``i < j`` (see
-        :func:`~raven_gym.planning.geometry.bitangents`): ``θ1 = φ - σi γ``,
+        """The directed bitangent from group ``(i, ki)`` to ``(j, kj)``, ``i < j``, leaving
+        disc ``i`` in direction σi and arriving on disc ``j`` in direction σj (``d, φ`` the
+        length and angle of ``cj - ci``): ``θ1 = φ - σi γ``,
         ``γ = arccos((ri - σi σj rj) / d)``, ``θ2 = θ1`` (+π for an inner tangent), length
         ``d sin γ``; ``None`` where it does not exist (``|ri - σi σj rj| >= d``). Cached."""
         key = (((i * self.K) + j) * 2 + ki) * 2 + kj
@@ -162,7 +163,8 @@ class CircleSearch:
         gx, gy = self.gx, self.gy
         Q1 = self.Q + 1
         out = []
-        # To the goal: leave at θ = β - σα (tangent_points), then turn in place at the goal.
+        # To the goal: leave at θ = β - σα (β the angle of goal - centre, α = acos(r / d)),
+        # then turn in place at the goal.
         dxg, dyg = gx - cxi, gy - cyi
         dg = math.hypot(dxg, dyg)
         beta = math.atan2(dyg, dxg)
@@ -293,8 +295,8 @@ class CircleSearch:
         heap: list[tuple[float, float, int]],
     ) -> None:
         """Push the arrivals on disc ``j`` along its two tangents from the start: arrival
-        angle ``θ = β + σα`` for direction σ (:func:`~raven_gym.planning.geometry.
-        tangent_points`), cost = initial turn + tangent length."""
+        angle ``θ = β + σα`` for direction σ (``β`` the angle of start - centre,
+        ``α = acos(r / d)``), cost = initial turn + tangent length ``sqrt(d² - r²)``."""
         sx, sy, gx, gy, w = self.sx, self.sy, self.gx, self.gy, self.w
         cxj, cyj, rj = self.cx[j], self.cy[j], self.cr[j]
         ddx, ddy = sx - cxj, sy - cyj
@@ -378,7 +380,8 @@ def direct_line(
 def _segment_enters(
     ax: float, ay: float, bx: float, by: float, cx: float, cy: float, r: float
 ) -> bool:
-    """:func:`~raven_gym.planning.geometry.segment_enters_disc` on floats."""
+    """Whether the segment ``[a, b]`` enters the open disc ``(c, r)``:
+    ``dist(c, [a, b]) < r - GEOM_TOL`` (tangent segments do not count)."""
     abx, aby = bx - ax, by - ay
     px, py = cx - ax, cy - ay
     den = abx * abx + aby * aby
@@ -391,7 +394,14 @@ def _segment_enters(
 
 
 def _arc_enters(arc: ArcSegment, cx: float, cy: float, rj: float) -> bool:
-    """:func:`~raven_gym.planning.geometry.arc_enters_disc` on floats."""
+    """Whether the arc enters the open disc ``(c, rj)`` (touching does not count).
+
+    With ``d, φ`` the distance and angle of ``c`` from the arc's centre, the arc's circle is
+    inside the disc on ``(φ - α, φ + α)``, ``cos α = (r² + d² - rj²) / (2 r d)`` (law of
+    cosines), shrunk by ``GEOM_TOL / r``; the arc covers ``[0, |sweep|]`` of travelled angle
+    from ``θ0`` and meets the interval centred at ``o = (s (φ - θ0)) mod 2π`` iff
+    ``o - α < |sweep|`` or ``o + α > 2π``. A circle wholly inside the disc always enters.
+    """
     (ax, ay), r, th0, sw = arc.center, arc.radius, arc.theta0, arc.sweep
     dx, dy = cx - ax, cy - ay
     d = math.hypot(dx, dy)
