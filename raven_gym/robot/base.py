@@ -174,7 +174,6 @@ class BaseLocomotion(SceneLocomotion):
         )
 
         h = self.ctrl_dt
-        self._slew_step = np.asarray(config.accel_max, dtype=np.float64) * h  # per-tick limit
         self._noise_std = np.asarray(config.velocity_noise, dtype=np.float64)
         self._noise_on = bool(np.any(self._noise_std > 0.0))
         self._freq = float(config.gait_frequency)
@@ -203,11 +202,8 @@ class BaseLocomotion(SceneLocomotion):
         affine[1::2, 7] = 0.5 * home - 0.5 * math.pi
         self._angle_map = affine
 
-        # Per-axis (vx, vy, wz) state as float tuples: u held command, s slewed, r lag input.
-        self._command_tuple = (0.0, 0.0, 0.0)
-        self._slewed_tuple = (0.0, 0.0, 0.0)
+        # Lag input r per axis (vx, vy, wz) as a float tuple, like u and s (SceneLocomotion).
         self._lag_tuple = (0.0, 0.0, 0.0)
-        self._slew_tuple = tuple(float(v) for v in self._slew_step)
         self._coeff = np.zeros(8)  # 7 gait coefficients and a constant 1
         self._coeff[7] = 1.0
         self._phase = 0.0
@@ -244,8 +240,6 @@ class BaseLocomotion(SceneLocomotion):
         d.qpos[self._qx] = p[0]
         d.qpos[self._qy] = p[1]
         d.qpos[self._qyaw] = wrap_angle(p[2])
-        self._command_tuple = (0.0, 0.0, 0.0)
-        self._slewed_tuple = (0.0, 0.0, 0.0)
         self._lag_tuple = (0.0, 0.0, 0.0)
         self._phase = 0.0
         self._walking = False
@@ -253,26 +247,10 @@ class BaseLocomotion(SceneLocomotion):
         self._write_limbs(np.zeros(3))
         mujoco.mj_forward(self.model, d)
 
-    def set_command(self, command: np.ndarray) -> None:
-        if type(command) is np.ndarray and command.shape == (3,):
-            # Per-tick fast path: three Python floats, checked with math.isfinite.
-            c = command.tolist()
-            if math.isfinite(c[0]) and math.isfinite(c[1]) and math.isfinite(c[2]):
-                self._command_tuple = (float(c[0]), float(c[1]), float(c[2]))
-                return
-        u = require_array("command", command, (3,))
-        self._command_tuple = (float(u[0]), float(u[1]), float(u[2]))
-
     def step(self) -> None:
         # Scalar Python arithmetic on the three axes: cheaper than numpy calls on 3-vectors.
-        u0, u1, u2 = self._command_tuple
-        s0, s1, s2 = self._slewed_tuple
-        d0, d1, d2 = self._slew_tuple
         # 1. slew limit (per tick, Booster deploy)
-        s0 += min(d0, max(-d0, u0 - s0))
-        s1 += min(d1, max(-d1, u1 - s1))
-        s2 += min(d2, max(-d2, u2 - s2))
-        self._slewed_tuple = (s0, s1, s2)
+        s0, s1, s2 = self._slew()
         walking = s0 * s0 + s1 * s1 + s2 * s2 > WALK_THRESHOLD * WALK_THRESHOLD
         # 2. lag input = slewed command + sway + noise, held for the tick
         r0, r1, r2 = s0, s1, s2
@@ -313,16 +291,6 @@ class BaseLocomotion(SceneLocomotion):
         return np.array([cs * xd + sn * yd, -sn * xd + cs * yd, v[self._dyaw]])
 
     # -- extras -------------------------------------------------------------------------------
-
-    @property
-    def command(self) -> np.ndarray:
-        """(3,) fresh copy of the held command u (vx, vy, wz)."""
-        return np.array(self._command_tuple)
-
-    @property
-    def slewed_command(self) -> np.ndarray:
-        """(3,) fresh copy of the slew-limited command s of the last tick."""
-        return np.array(self._slewed_tuple)
 
     @property
     def lag_input(self) -> np.ndarray:

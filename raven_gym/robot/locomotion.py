@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import abc
 import importlib
+import math
 from collections.abc import Callable
 
 import mujoco
@@ -138,11 +139,12 @@ class Locomotion(abc.ABC):
 
 
 class SceneLocomotion(Locomotion):
-    """Shared implementation over the ``scene.py`` world: obstacles, goal, contacts, validation.
+    """Shared implementation over the ``scene.py`` world: obstacles, goal, contacts, validation,
+    and the slew-limited body-velocity command.
 
-    Subclasses implement :meth:`reset`, :meth:`set_command`, :meth:`step`, :meth:`base_pose`,
-    :meth:`base_velocity`; they call :meth:`_update_contacts` after the physics of a tick and
-    :meth:`_reset_common` inside ``reset``. ``mount`` is the scene's mount (``"planar"`` or
+    Subclasses implement :meth:`reset`, :meth:`step`, :meth:`base_pose`, :meth:`base_velocity`;
+    they call :meth:`_slew` at the start of a tick, :meth:`_update_contacts` after its physics
+    and :meth:`_reset_common` inside ``reset``. ``mount`` is the scene's mount (``"planar"`` or
     ``"free"``, see ``raven_gym.robot.scene``).
 
     Instances hold MuJoCo buffers and views into them; they cannot be copied or pickled (a
@@ -184,6 +186,12 @@ class SceneLocomotion(Locomotion):
         self._contact = False
         # Warning counters of self.data, fetched once (each lookup builds a wrapper object).
         self._warning_stats = tuple((self.data.warning[i], name) for i, name in _WARNING_NAMES)
+        # Per-axis (vx, vy, wz) held command u and slewed command s as float tuples (scalar
+        # Python arithmetic on three axes is cheaper than numpy calls on 3-vectors), and the
+        # per-tick slew limit A_i h (A = accel_max, h = ctrl_dt).
+        self._command_tuple = (0.0, 0.0, 0.0)
+        self._slewed_tuple = (0.0, 0.0, 0.0)
+        self._slew_limit = tuple(float(a) * self.ctrl_dt for a in config.accel_max)
 
     # -- obstacles and goal ---------------------------------------------------------------
 
@@ -213,11 +221,52 @@ class SceneLocomotion(Locomotion):
     # -- common state -----------------------------------------------------------------------
 
     def _reset_common(self) -> None:
-        """Home keyframe (limbs, ctrl, act = 0), markers re-applied, latches cleared."""
+        """Home keyframe (limbs, ctrl, act = 0), markers re-applied, latches cleared, command
+        and slewed command 0."""
         mujoco.mj_resetDataKeyframe(self.model, self.data, self._key_id)
         self._apply_markers()
         self._fallen = False
         self._contact = False
+        self._command_tuple = (0.0, 0.0, 0.0)
+        self._slewed_tuple = (0.0, 0.0, 0.0)
+
+    # -- command --------------------------------------------------------------------------
+
+    def set_command(self, command: np.ndarray) -> None:
+        if type(command) is np.ndarray and command.shape == (3,):
+            # Per-tick fast path: three Python floats, checked with math.isfinite.
+            u = command.tolist()
+            if math.isfinite(u[0]) and math.isfinite(u[1]) and math.isfinite(u[2]):
+                self._command_tuple = (float(u[0]), float(u[1]), float(u[2]))
+                return
+        u = require_array("command", command, (3,))
+        self._command_tuple = (float(u[0]), float(u[1]), float(u[2]))
+
+    def _slew(self) -> tuple[float, float, float]:
+        """Advance the slewed command one tick and return it (Booster's deploy code)::
+
+            s_k = s_{k-1} + clip(u_k - s_{k-1}, -A_i h, +A_i h)   per axis i
+        """
+        u0, u1, u2 = self._command_tuple
+        s0, s1, s2 = self._slewed_tuple
+        d0, d1, d2 = self._slew_limit
+        s = (
+            s0 + min(d0, max(-d0, u0 - s0)),
+            s1 + min(d1, max(-d1, u1 - s1)),
+            s2 + min(d2, max(-d2, u2 - s2)),
+        )
+        self._slewed_tuple = s
+        return s
+
+    @property
+    def command(self) -> np.ndarray:
+        """(3,) fresh copy of the held command u (vx, vy, wz)."""
+        return np.array(self._command_tuple)
+
+    @property
+    def slewed_command(self) -> np.ndarray:
+        """(3,) fresh copy of the slew-limited command s of the last tick."""
+        return np.array(self._slewed_tuple)
 
     def _update_contacts(self) -> None:
         """Evaluate robot-obstacle contact from ``data.contact`` and latch the fall flag."""

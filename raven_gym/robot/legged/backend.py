@@ -95,14 +95,11 @@ class LeggedLocomotion(SceneLocomotion):
         self._lo = np.asarray(ids.joint_range[:, 0], dtype=np.float64)
         self._hi = np.asarray(ids.joint_range[:, 1], dtype=np.float64)
         h = self.ctrl_dt
-        self._slew = tuple(float(a) * h for a in config.accel_max)
         self._dphi = jf.phase_step(h)
         self._qpos, self._qvel, self._ctrl = self.data.qpos, self.data.qvel, self.data.ctrl
         self._obs = np.zeros(jf.OBS_DIM)
         self._rot = np.zeros(9)
         self._action = np.zeros(jf.ACTION_DIM)
-        self._command_tuple = (0.0, 0.0, 0.0)
-        self._slewed_tuple = (0.0, 0.0, 0.0)
         self._phase = jf.PHASE_START
         self._fall_reason: str | None = None
         self._rng = np.random.default_rng(0)
@@ -126,29 +123,12 @@ class LeggedLocomotion(SceneLocomotion):
         q[self._rq + 3 : self._rq + 7] = (math.cos(half), 0.0, 0.0, math.sin(half))
         self._ctrl[self._act] = self.home
         self._action[:] = 0.0
-        self._command_tuple = (0.0, 0.0, 0.0)
-        self._slewed_tuple = (0.0, 0.0, 0.0)
         self._phase = jf.PHASE_START
         self._fall_reason = None
         mujoco.mj_forward(self.model, self.data)
 
-    def set_command(self, command: np.ndarray) -> None:
-        if type(command) is np.ndarray and command.shape == (3,):
-            u = command.tolist()
-            if math.isfinite(u[0]) and math.isfinite(u[1]) and math.isfinite(u[2]):
-                self._command_tuple = (float(u[0]), float(u[1]), float(u[2]))
-                return
-        u = require_array("command", command, (3,))
-        self._command_tuple = (float(u[0]), float(u[1]), float(u[2]))
-
     def step(self) -> None:
-        u0, u1, u2 = self._command_tuple
-        s0, s1, s2 = self._slewed_tuple
-        d0, d1, d2 = self._slew
-        s0 += min(d0, max(-d0, u0 - s0))
-        s1 += min(d1, max(-d1, u1 - s1))
-        s2 += min(d2, max(-d2, u2 - s2))
-        self._slewed_tuple = (s0, s1, s2)
+        self._slew()
         obs = self._observe()
         action = self.policy(obs)
         if isinstance(action, np.ndarray) and action.shape == (jf.ACTION_DIM,):
@@ -199,16 +179,6 @@ class LeggedLocomotion(SceneLocomotion):
         return self._fall_reason
 
     # -- extras -------------------------------------------------------------------------------
-
-    @property
-    def command(self) -> np.ndarray:
-        """(3,) fresh copy of the held command u."""
-        return np.array(self._command_tuple)
-
-    @property
-    def slewed_command(self) -> np.ndarray:
-        """(3,) fresh copy of the slew-limited command fed to the policy at the last tick."""
-        return np.array(self._slewed_tuple)
 
     @property
     def gait_phase(self) -> tuple[float, float]:
