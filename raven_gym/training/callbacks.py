@@ -130,7 +130,30 @@ def _json_safe(x: Any) -> Any:
     return x
 
 
-class EvalCallback(BaseCallback):
+class _PeriodicCallback(BaseCallback):
+    """Calls :meth:`_fire` at the first step at or past each multiple of ``every`` env steps
+    (counted from the model's step count when training starts); never for ``every <= 0``."""
+
+    def __init__(self, every: int) -> None:
+        super().__init__()
+        self.every = every
+        self._next: int | None = None
+
+    def _fire(self) -> None:
+        raise NotImplementedError
+
+    def _init_callback(self) -> None:
+        if self.every > 0:
+            self._next = (self.model.num_timesteps // self.every + 1) * self.every
+
+    def _on_step(self) -> bool:
+        if self._next is not None and self.num_timesteps >= self._next:
+            self._fire()
+            self._next = (self.num_timesteps // self.every + 1) * self.every
+        return True
+
+
+class EvalCallback(_PeriodicCallback):
     """Every ``every`` env steps (and at the end via :meth:`run`): :func:`evaluate` on seeds
     ``eval_seed + i``; appends to ``eval.json`` (a list of ``{"step", ...}``) and logs
     ``eval/*``."""
@@ -144,24 +167,15 @@ class EvalCallback(BaseCallback):
         every: int,
         normalizer: Any,
     ) -> None:
-        super().__init__()
+        super().__init__(every)
         self.out_path = Path(out_path)
         self.env_id = env_id
         self.env_kwargs = env_kwargs
         self.seeds = seeds
-        self.every = every
         self.normalizer = normalizer
-        self._next: int | None = None
 
-    def _init_callback(self) -> None:
-        if self.every > 0:
-            self._next = (self.model.num_timesteps // self.every + 1) * self.every
-
-    def _on_step(self) -> bool:
-        if self._next is not None and self.num_timesteps >= self._next:
-            self.run()
-            self._next = (self.num_timesteps // self.every + 1) * self.every
-        return True
+    def _fire(self) -> None:
+        self.run()
 
     def run(self) -> dict[str, Any]:
         policy = ActorPolicy.from_model(self.model, self.normalizer)
@@ -175,24 +189,15 @@ class EvalCallback(BaseCallback):
         return res
 
 
-class CheckpointCallback(BaseCallback):
+class CheckpointCallback(_PeriodicCallback):
     """Every ``every`` env steps: ``save_fn()`` (model, normaliser, RNG state, step count)."""
 
     def __init__(self, every: int, save_fn: Any) -> None:
-        super().__init__()
-        self.every = every
+        super().__init__(every)
         self.save_fn = save_fn
-        self._next: int | None = None
 
-    def _init_callback(self) -> None:
-        if self.every > 0:
-            self._next = (self.model.num_timesteps // self.every + 1) * self.every
-
-    def _on_step(self) -> bool:
-        if self._next is not None and self.num_timesteps >= self._next:
-            self.save_fn()
-            self._next = (self.num_timesteps // self.every + 1) * self.every
-        return True
+    def _fire(self) -> None:
+        self.save_fn()
 
 
 __all__ = [
