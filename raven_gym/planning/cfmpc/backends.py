@@ -26,6 +26,7 @@ import osqp
 import qpsolvers
 import scipy.sparse as sp
 
+from raven_gym.planning.cfmpc import kernels
 from raven_gym.planning.cfmpc.problem import NO_BOUND, QpBuilder, TickData
 
 __all__ = [
@@ -114,15 +115,6 @@ def make_backend(name: str, builder: QpBuilder) -> QpBackend:
     return QpsolversBackend(builder, name[len(QPSOLVERS_PREFIX):])
 
 
-def relative_states(builder: QpBuilder, tick: TickData, inputs: np.ndarray, out: np.ndarray
-                    ) -> None:
-    """Write the model rollout ``x~_1..x~_N`` (N, 3) of ``inputs`` (N, 3) into ``out``."""
-    out[:] = inputs
-    out[:, :2].view(np.complex128)[:, 0] *= tick.rot.conjugate()  # world frame
-    np.add.accumulate(out, axis=0, out=out)
-    out *= builder.dt
-
-
 # ---------------------------------------------------------------------------------- DAQP
 
 
@@ -192,19 +184,17 @@ class CondensedDaqpBackend:
         self._psi_model: daqp.Model | None = None
         self._psi_fresh = True
 
-        # Planar part: H buffer with its constant blocks; the per-tick block is a view.
+        # Planar part: H buffer with its constant slack block (the rest is written per tick),
+        # the constant input weights of (v_x, v_y) and the position weights c_pos.
         n_w = n_p + n_k
         self._n_w = n_w
         h = np.zeros((n_w, n_w))
-        hp = h[:n_p, :n_p].reshape(n_h, 2, n_h, 2)
-        self._h_xx0 = input_weights(0)
-        self._h_yy0 = input_weights(1)
         h[n_p + np.arange(n_k), n_p + np.arange(n_k)] = 2.0 * cfg.slack_quadratic
-        self._h, self._hp = h, hp
+        self._h = h
+        self._h_xy0 = np.ascontiguousarray(np.stack([input_weights(0), input_weights(1)]))
         self._c_pos = 2.0 * dt * dt * cfg.q_pos * c_max
         self._f = np.zeros(n_w)
         self._f[n_p:] = cfg.slack_linear
-        self._f_p = self._f[:n_p].reshape(n_h, 2)
         # Rows: 2 (N - 1) rate rows (constant) then up to N K collision rows.
         n_rate = 2 * (n_h - 1)
         self._n_rate = n_rate
@@ -213,10 +203,6 @@ class CondensedDaqpBackend:
         a[r, r + 2] = 1.0
         a[r, r] = -1.0
         self._a = a
-        self._coll_delta = np.tile(np.eye(n_k), (n_h, 1))  # (N K, K) +delta_j of each row
-        self._coll_step = np.repeat(idx, n_k)  # (N K,) step index k of each row
-        #: (N, N) dt where input i moves p~ of row k (i <= k).
-        self._causal = (idx[None, :] <= idx[:, None]) * dt
         self._bu = np.full(n_w + a.shape[0], NO_BOUND)
         self._bl = np.full(n_w + a.shape[0], -NO_BOUND)
         self._bu[:n_p] = np.tile(builder.u_max[:2], n_h)
@@ -232,18 +218,23 @@ class CondensedDaqpBackend:
 
     def solve(self, tick: TickData) -> BackendSolution:
         """Both parts, and ``z`` rebuilt in the sparse layout (states = model rollout)."""
-        b, n_h = self.builder, self.builder.N
-        # f = S' q_x + q_u: suffix sums of q_x, planar part rotated into the body frame of i.
-        s = np.add.accumulate(tick.q_x[::-1], axis=0)[::-1]
-        s *= b.dt
-        s[:, :2].view(np.complex128)[:, 0] *= tick.rot
-        s += tick.q_u
-        lo0, hi0 = tick.u_lo[0], tick.u_hi[0]  # u_0: box and first-move bound
+        b = self.builder
+        # One compiled call writes f of both parts (f = S' q_x + q_u), the planar H, the
+        # reachable collision rows and the per-tick bounds.
+        rows = kernels.planar_qp(tick.q_x, tick.q_u, tick.rot, tick.normals, tick.offsets,
+                                 tick.floor, tick.u_lo, tick.u_hi, self._c_pos, self._h_xy0,
+                                 b.dt, self._n_rate, self._h, self._f, self._a, self._bl,
+                                 self._bu, self._psi_f)
         try:
-            w_psi, flag_psi, it_psi = self._solve_heading(s[:, 2], lo0[2], hi0[2])
+            w_psi, flag_psi, it_psi = self._solve_heading(tick.u_lo.item(0, 2),
+                                                          tick.u_hi.item(0, 2))
             if flag_psi <= 0:
                 return BackendSolution(None, "", f"daqp exitflag {flag_psi}", it_psi)
-            w_p, flag_p, it_p = self._solve_planar(tick, s[:, :2], lo0[:2], hi0[:2])
+            m = self._n_w + rows
+            w_p, _, flag_p, info = daqp.solve(self._h, self._f, self._a[:rows], self._bu[:m],
+                                              self._bl[:m], self._sense[:m],
+                                              iter_limit=self._iter_limit)
+            flag_p, it_p = int(flag_p), int(info.get("iterations", 0))
         except Exception as exc:  # any backend error is a runtime failure here
             self.reset()
             return BackendSolution(None, "", f"{type(exc).__name__}: {exc}", 0)
@@ -252,19 +243,11 @@ class CondensedDaqpBackend:
         raw = f"daqp exitflag {flag_p if flag_p != _DAQP_OPTIMAL else flag_psi}"
         if flag_p <= 0 or not math.isfinite(np.add.reduce(w_p) + np.add.reduce(w_psi)):
             return BackendSolution(None, "", raw, iters)
-        lay = b.layout
-        z = np.empty(lay.n)
-        u = z[lay.uu].reshape(n_h, 3)
-        u[:, :2] = w_p[: self._n_p].reshape(n_h, 2)
-        u[:, 2] = w_psi
-        z[lay.d] = w_p[self._n_p :]
-        relative_states(b, tick, u, z[lay.x].reshape(n_h, 3))
+        z = kernels.condensed_z(tick.rot, w_p, w_psi, b.dt)
         status = "solved" if flag == _DAQP_OPTIMAL else "solved_inaccurate"
         return BackendSolution(z, status, raw, iters)
 
-    def _solve_heading(self, f: np.ndarray, lo0: float, hi0: float
-                       ) -> tuple[np.ndarray, int, int]:
-        self._psi_f[:] = f
+    def _solve_heading(self, lo0: float, hi0: float) -> tuple[np.ndarray, int, int]:
         self._psi_bl[0], self._psi_bu[0] = lo0, hi0
         model = self._psi_model
         if model is None:
@@ -283,40 +266,6 @@ class CondensedDaqpBackend:
             raise RuntimeError(f"daqp setup/update exitflag {flag}")
         w, _, exitflag, info = model.solve()
         self._psi_fresh = exitflag <= 0  # restart the next solve from the empty working set
-        return np.asarray(w, dtype=np.float64), int(exitflag), int(info.get("iterations", 0))
-
-    def _solve_planar(self, tick: TickData, f: np.ndarray, lo0: np.ndarray, hi0: np.ndarray
-                      ) -> tuple[np.ndarray, int, int]:
-        b, n_w, n_rate = self.builder, self._n_w, self._n_rate
-        # Hessian: 2 dt^2 q_pos c_max(i,j) R(psi_bar_j - psi_bar_i) plus the constant weights.
-        e = np.multiply.outer(tick.rot, tick.rot.conjugate())  # e^{i (psi_bar_j - psi_bar_i)}
-        e *= self._c_pos
-        hp = self._hp
-        np.add(e.real, self._h_xx0, out=hp[:, 0, :, 0])
-        np.add(e.real, self._h_yy0, out=hp[:, 1, :, 1])
-        hp[:, 1, :, 0] = e.imag
-        np.negative(e.imag, out=hp[:, 0, :, 1])
-        self._f_p[:] = f
-        bl, bu = self._bl, self._bu
-        bl[:2], bu[:2] = lo0, hi0
-        bl[self._n_p : n_w] = tick.floor
-        rows = n_rate
-        if b.K:
-            keep = np.flatnonzero(b.reachable_rows(tick).ravel())
-            n_c = keep.size
-            if n_c:
-                rows += n_c
-                # (n_c, N) complex dt n_kj e^{-i psi_bar_i} on the inputs that move p_k; its
-                # float64 view is the row's (v_x,i, v_y,i) coefficients in order.
-                g = tick.normals.ravel()[keep, None] * tick.rot[None, :]
-                g *= self._causal[self._coll_step[keep]]
-                coll = self._a[n_rate:rows]
-                coll[:, : self._n_p] = g.view(np.float64)
-                coll[:, self._n_p :] = self._coll_delta[keep]
-                bl[n_w + n_rate : n_w + rows] = tick.offsets.ravel()[keep]
-        m = n_w + rows
-        w, _, exitflag, info = daqp.solve(self._h, self._f, self._a[:rows], bu[:m], bl[:m],
-                                          self._sense[:m], iter_limit=self._iter_limit)
         return np.asarray(w, dtype=np.float64), int(exitflag), int(info.get("iterations", 0))
 
 

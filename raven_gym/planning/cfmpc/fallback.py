@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 
+from raven_gym.planning.cfmpc import kernels
 from raven_gym.planning.cfmpc.problem import QpBuilder, TickData
 
 __all__ = ["brake_plan", "project_inputs", "rollout", "shifted_plan", "violation"]
@@ -24,27 +25,16 @@ def project_inputs(builder: QpBuilder, inputs: np.ndarray, u_prev: np.ndarray) -
     ``u_prev`` (in the box) fixed, so each step of the result is still within its bound. On a
     converged solution this moves the inputs by at most the solver's tolerance.
     """
-    steps = np.empty_like(inputs)
-    np.subtract(inputs[0], u_prev, out=steps[0])
-    np.subtract(inputs[1:], inputs[:-1], out=steps[1:])
-    # Clip every step to its bound (row 0: first move, rows 1..: MPC steps).
-    np.maximum(steps, builder.rate_lo, out=steps)
-    np.minimum(steps, builder.rate_hi, out=steps)
-    np.add.accumulate(steps, axis=0, out=steps)
-    steps += u_prev
-    np.maximum(steps, builder.u_min, out=steps)
-    return np.minimum(steps, builder.u_max, out=steps)
+    return kernels.project_steps(inputs, u_prev, builder.rate_lo, builder.rate_hi,
+                                 builder.box)
 
 
 def rollout(builder: QpBuilder, tick: TickData, inputs: np.ndarray) -> np.ndarray:
     """(N+1, 3) states of the QP's model driven by ``inputs`` (N, 3) from ``tick.x0``."""
-    steps = np.array(inputs, dtype=np.float64)
-    steps[:, :2].view(np.complex128)[:, 0] *= tick.rot.conjugate()  # world = e^{i psi_bar} body
     states = np.empty((builder.N + 1, 3))
-    states[0] = 0.0
-    np.cumsum(steps, axis=0, out=states[1:])
-    states *= builder.dt
-    states += tick.x0
+    states[0] = tick.x0
+    np.add(kernels.relative_states(tick.rot, np.ascontiguousarray(inputs, dtype=np.float64),
+                                   builder.dt), tick.x0, out=states[1:])
     return states
 
 

@@ -53,7 +53,6 @@ changes the solution:
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -62,6 +61,7 @@ import qpsolvers
 import scipy.sparse as sp
 
 from raven_gym.config import MpcConfig
+from raven_gym.planning.cfmpc import kernels
 
 __all__ = ["FLOOR_STEPS", "NO_BOUND", "OsqpForm", "QpBuilder", "QpLayout", "QpProblem",
            "TickData"]
@@ -70,12 +70,6 @@ __all__ = ["FLOOR_STEPS", "NO_BOUND", "OsqpForm", "QpBuilder", "QpLayout", "QpPr
 NO_BOUND = 1.0e30
 #: Steps ``k = 1..F`` whose unavoidable half-plane violation bounds each slack from below.
 FLOOR_STEPS = 3
-# Below this distance [m] the direction from an obstacle centre to a reference point is
-# undefined; the constraint normal then points from the centre to the robot instead.
-_NORMAL_EPS = 1.0e-9
-# Margin [m] by which a half-plane must be provably slack to be dropped (round-off guard).
-_PRUNE_MARGIN = 1.0e-9
-_TWO_PI = 2.0 * math.pi
 
 
 @dataclass(frozen=True)
@@ -156,7 +150,8 @@ class TickData(NamedTuple):
         q_x: (N, 3) linear cost of the relative states ``x~_1..x~_N``.
         q_u: (N, 3) linear cost of the inputs.
         u_lo, u_hi: (N, 3) the interval of each input reachable from ``u_prev``
-            (:meth:`QpBuilder.input_intervals`); row 0 is ``u_0``'s box and first-move bound.
+            (box and rate bounds chained from ``u_prev``); row 0 is ``u_0``'s box and
+            first-move bound.
     """
 
     x0: np.ndarray
@@ -271,7 +266,8 @@ class QpBuilder:
         ctrl_dt: control tick [s] (the first move's rate bound is ``du_max * ctrl_dt``).
 
     Attributes (all constant): ``layout`` (:class:`QpLayout`), ``u_min``, ``u_max`` (3,),
-    ``du_first`` (3,) first-move rate bound, ``du_step`` (3,) rate bound between MPC steps,
+    ``box`` (2, 3) both stacked, ``du_first`` (3,) first-move rate bound, ``du_step`` (3,)
+    rate bound between MPC steps,
     ``rate_lo`` / ``rate_hi`` (N, 3) bounds of each step ``u_k - u_{k-1}`` (row 0: first move),
     ``stage_weights`` (N, 3) ``w_k (q_pos, q_pos, q_psi)``, ``r_u``, ``r_du`` (3,),
     ``P_upper`` / ``P_full`` the cost Hessian (CSC), ``reach`` (N, 3) half-widths ``r_i`` of the
@@ -292,32 +288,18 @@ class QpBuilder:
         #: (N, 3) bounds of each input step ``u_k - u_{k-1}`` (row 0: the first move).
         self.rate_hi = np.vstack([self.du_first, np.broadcast_to(self.du_step, (n_h - 1, 3))])
         self.rate_lo = -self.rate_hi
-        # u_prev + [-reach, +reach] clipped into [u_min, u_max]: the reachable intervals.
-        self._reach_pm = np.stack([-self.reach, self.reach])
-        self._interval_min = np.stack([np.broadcast_to(self.u_min, (n_h, 3)),
-                                       np.full((n_h, 3), -np.inf)])
-        self._interval_max = np.stack([np.full((n_h, 3), np.inf),
-                                       np.broadcast_to(self.u_max, (n_h, 3))])
         stage = np.array([config.q_pos, config.q_pos, config.q_psi])
         self.stage_weights = np.tile(stage, (n_h, 1))
         self.stage_weights[-1] *= config.q_terminal
         self.r_u = np.asarray(config.r_u, dtype=np.float64)
         self.r_du = np.asarray(config.r_du, dtype=np.float64)
         self.P_upper, self.P_full = self._hessian()
-        # Nominal-heading envelope: times of the linearised steps, rows (upper, lower).
-        t = dt * np.arange(n_h)
-        w_lo, w_hi, acc = config.u_min[2], config.u_max[2], config.du_max[2]
-        self._t2 = np.vstack([t, t])
-        self._wt2 = np.vstack([w_hi * t, w_lo * t])
-        self._half_acc2 = np.array([[0.5 * acc], [-0.5 * acc]])
-        self._w_lo, self._w_hi, self._inv_acc = float(w_lo), float(w_hi), 1.0 / acc
+        self.box = np.ascontiguousarray(np.stack([self.u_min, self.u_max]))
+        self._params = np.array([dt, config.u_min[2], config.u_max[2], 1.0 / config.du_max[2],
+                                 config.du_max[2]], dtype=np.float64)
         self._qx_mult = -2.0 * self.stage_weights  # times (x_ref,k - x_0)
         self._qu_mult = -2.0 * self.r_u / dt  # times the clipped reference step
         self._qu0_mult = 2.0 * self.r_du  # times u_prev (rate term of u_0)
-        self._step_min = self.u_min * dt  # input box on a reference step (displacement)
-        self._step_max = self.u_max * dt
-        n_f = self._floor_steps = min(n_h, FLOOR_STEPS)
-        self._tri_half = (0.5 * dt * np.tril(np.ones((n_f, n_f))))[:, :, None, None]
 
     def _hessian(self) -> tuple[sp.csc_matrix, sp.csc_matrix]:
         """Constant cost Hessian: (upper triangle, full symmetric), ``1/2 z'Pz`` convention."""
@@ -344,115 +326,27 @@ class QpBuilder:
 
     def fill(self, x0: np.ndarray, ref: np.ndarray, centers: np.ndarray, radii: np.ndarray,
              u_prev: np.ndarray) -> TickData:
-        """This tick's data from checked float64 arrays (no Python loop over the horizon).
+        """This tick's data from checked float64 arrays (one compiled call).
 
         Args:
             x0: (3,) measured state. ref: (N+1, 3) reference states. centers: (K, 2) C-ordered.
             radii: (K,) >= 0. u_prev: (3,) previous command. All finite.
 
-        Planar vectors are complex numbers (``x + i y``), so a rotation or a batch of unit
-        normals is one numpy call.
+        ``u_prev`` is clipped into the box first (a previous command outside it would make the
+        box and the first-move bound infeasible). The heading envelope ``[lo_k, hi_k]``: the
+        yaw rate starts at ``u_prev[2]`` and moves at most ``a = du_max[2]`` per second towards
+        ``w_min`` or ``w_max`` (ramp, then cruise), ``w_b t + t_m (w0 - w_b +- a t_m / 2)``,
+        ``t_m = min(t, t_ramp)``. The slack floor ``delta_min_j``: ``n_kj . p~_k = dt sum_{i<k}
+        Re(n_kj e^{-i psi_bar_i}) v_x,i + Im(...) v_y,i`` is at most the sum of each input
+        interval's best end (the rate coupling between steps dropped), so ``max_k (offset_kj -
+        that)^+`` over the first ``FLOOR_STEPS`` steps bounds ``delta_j`` from below without
+        changing the optimum (with the robot inside an inflated circle the exact penalty's
+        large multiplier then sits on the slack's own bound).
         """
-        psi0 = x0.item(2)
-        rel = ref - x0  # (N+1, 3) reference relative to the measured state
-        turns = round((psi0 - ref.item(0, 2)) / _TWO_PI)  # same branch as the state
-        if turns:
-            rel[:, 2] += _TWO_PI * turns
-        # A previous command outside the box would make box and first-move bound infeasible.
-        # (np.maximum/np.minimum with out=: np.clip costs three times as much per call here.)
-        u_prev = np.maximum(u_prev, self.u_min)
-        np.minimum(u_prev, self.u_max, out=u_prev)
-        # Reachable input intervals (2, N, 3) [lo, hi] in one clip, shared by the slack floor,
-        # the row pruning and the condensed backend's first-move bound.
-        intervals = np.add(u_prev, self._reach_pm)
-        np.maximum(intervals, self._interval_min, out=intervals)
-        np.minimum(intervals, self._interval_max, out=intervals)
-        u_lo, u_hi = intervals
-
-        lo_turn, hi_turn = self._turn_envelope(u_prev.item(2))
-        psi_bar = np.maximum(rel[:-1, 2], lo_turn)
-        np.minimum(psi_bar, hi_turn, out=psi_bar)
-        psi_bar += psi0
-        rot = np.exp(psi_bar * -1j)  # (N,) cos - i sin
-
-        # Collision half-planes at steps 1..N, normals from o_j to the reference point;
-        # relative to the robot they read n . p~ + delta >= R + n . (o - p_0).
-        if self.K:
-            cc = centers.view(np.complex128)[:, 0]  # (K,) centres
-            diff = ref[1:, :2].view(np.complex128) - cc  # (N, K) centre -> reference point
-            dist = np.abs(diff)
-            co = cc - complex(x0[0], x0[1])  # (K,) centres relative to the robot
-            if np.minimum.reduce(dist, axis=None) < _NORMAL_EPS:
-                bad = dist < _NORMAL_EPS
-                toward = np.where(np.abs(co) < _NORMAL_EPS, 1.0 + 0.0j, -co)  # centre -> robot
-                diff = np.where(bad, toward, diff)
-                dist = np.abs(diff)
-            normals = diff / dist
-            offsets = np.add((normals * co.conjugate()).real, radii)
-            if np.minimum.reduce(radii) <= 0.0:
-                offsets[:, radii <= 0.0] = -NO_BOUND  # R_j = 0: obstacle j switched off
-            floor = self._slack_floor(offsets, normals, rot, u_lo, u_hi)
-        else:
-            normals = np.zeros((self.N, 0), dtype=np.complex128)
-            offsets = np.zeros((self.N, 0))
-            floor = np.zeros(0)
-
-        # Feed-forward input that moves the model exactly along the reference: the reference
-        # step rotated into the body frame, clipped to the input box (as a displacement).
-        step = ref[1:] - ref[:-1]  # (N, 3)
-        step[:, :2].view(np.complex128)[:, 0] *= rot
-        np.maximum(step, self._step_min, out=step)
-        np.minimum(step, self._step_max, out=step)
-        q_u = np.multiply(step, self._qu_mult, out=step)
-        q_u[0] -= self._qu0_mult * u_prev
-        q_x = np.multiply(rel[1:], self._qx_mult)
+        (u_prev, rot, normals, offsets, floor, q_x, q_u, u_lo, u_hi) = kernels.fill_tick(
+            x0, ref, centers, radii, u_prev, self.box, self.reach, self._qx_mult,
+            self._qu_mult, self._qu0_mult, self._params, FLOOR_STEPS)
         return TickData(x0, u_prev, rot, normals, offsets, floor, q_x, q_u, u_lo, u_hi)
-
-    def _turn_envelope(self, w0: float) -> tuple[np.ndarray, np.ndarray]:
-        """(N,) least and greatest heading change [rad] reachable by ``t_k = k dt``.
-
-        The yaw rate starts at the previous command ``w0`` and moves at most ``a = du_max[2]``
-        per second towards ``w_min`` or ``w_max`` (ramp, then cruise): ``w_b t + t_m (w0 - w_b
-        +- a t_m / 2)``, ``t_m = min(t, t_ramp)``, both bounds in one (2, N) computation.
-        """
-        ramp_offset = np.array([[max((self._w_hi - w0) * self._inv_acc, 0.0), w0 - self._w_hi],
-                                [max((w0 - self._w_lo) * self._inv_acc, 0.0), w0 - self._w_lo]])
-        tm = np.minimum(self._t2, ramp_offset[:, :1])
-        env = tm * self._half_acc2
-        env += ramp_offset[:, 1:]
-        env *= tm
-        env += self._wt2
-        return env[1], env[0]
-
-    def input_intervals(self, u_prev: np.ndarray, steps: int) -> tuple[np.ndarray, np.ndarray]:
-        """(steps, 3) ``lo, hi``: the interval of each input reachable from ``u_prev``."""
-        lo = np.maximum(u_prev - self.reach[:steps], self.u_min)
-        hi = np.minimum(u_prev + self.reach[:steps], self.u_max)
-        return lo, hi
-
-    def _slack_floor(self, offsets: np.ndarray, normals: np.ndarray, rot: np.ndarray,
-                     u_lo: np.ndarray, u_hi: np.ndarray) -> np.ndarray:
-        """(K,) implied lower bound on ``delta``: the violation no admissible input can avoid.
-
-        ``n_kj . p~_k = dt sum_{i<k} Re(n_kj e^{-i psi_bar_i}) v_x,i + Im(...) v_y,i`` is at most
-        the sum of each input interval's best end (a relaxation: the rate coupling between
-        steps is dropped), so ``max_k (offset_kj - that)^+`` over the first ``FLOOR_STEPS``
-        steps bounds ``delta_j`` from below without changing the optimum. It matters to ADMM:
-        with the robot inside an inflated circle the exact penalty's large multiplier then sits
-        on the slack's own bound row instead of travelling through the dynamics.
-        """
-        n_f = self._floor_steps
-        lo, hi = u_lo[:n_f], u_hi[:n_f]  # (F, 3) input intervals of the first F steps
-        mid = (lo + hi)[:, None, :2] * self._tri_half  # (F_k, F_i, 1, 2): 0 where i > k
-        half = (hi - lo)[:, None, :2] * self._tri_half
-        c = (normals[:n_f, None, :] * rot[None, :n_f, None]).view(np.float64).reshape(
-            n_f, n_f, -1, 2)  # (F_k, F_i, K, 2): (Re, Im) of n_kj e^{-i psi_bar_i}
-        gain = c * mid
-        np.abs(c, out=c)
-        c *= half
-        gain += c
-        floor = np.maximum.reduce(offsets[:n_f] - np.add.reduce(gain, axis=(1, 3)), axis=0)
-        return np.maximum(floor, 0.0, out=floor)
 
     def reachable_rows(self, tick: TickData) -> np.ndarray:
         """(N, K) bool: the half-planes some admissible trajectory could make active.
@@ -461,17 +355,8 @@ class QpBuilder:
         chained rate bounds (module docstring), so dropping it leaves the QP's solution
         unchanged. Conservative: ``True`` does not mean the row is active.
         """
-        lo, hi = tick.u_lo, tick.u_hi
-        mid = (lo[:, :2] + hi[:, :2]) * 0.5
-        width = hi - lo
-        half = np.hypot(width[:, 0], width[:, 1])  # 2 |h_i|
-        s = np.add.accumulate(tick.rot * (mid[:, 0] - 1j * mid[:, 1]))  # (N,) S_k
-        spread = np.add.accumulate(half)  # (N,) 2 sum |h_i|
-        spread *= 0.5
-        low = (tick.normals * s[:, None]).real  # (N, K)
-        low -= spread[:, None]
-        low *= self.dt
-        return low < tick.offsets + _PRUNE_MARGIN
+        return kernels.reachable(tick.rot, tick.normals, tick.offsets, tick.u_lo, tick.u_hi,
+                                 self.dt)
 
     # ------------------------------------------------------------------------------ assemble
 
