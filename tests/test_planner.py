@@ -20,6 +20,7 @@ import math
 import numpy as np
 import pytest
 from davg_reference import reference_plan
+from path_numpy_oracle import project_numpy, sample_numpy
 
 from raven_gym.config import PlannerConfig
 from raven_gym.planning.davg import (
@@ -623,9 +624,9 @@ def test_circle_planner_matches_reference_on_benchmark_like_scenes() -> None:
     _assert_same_path(a, b)
 
 
-def test_path_sample_and_project_python_match_numpy() -> None:
-    """The Python-float sample/project give the vectorised results (used for many samples
-    or segments)."""
+def test_path_sample_and_project_match_the_numpy_oracle() -> None:
+    """The compiled sample/project give the vectorised numpy results (the oracle), for single
+    samples, many samples and split batches."""
     rng = np.random.default_rng(11)
     planner = VisibilityGraphPlanner()
     checked = 0
@@ -638,15 +639,15 @@ def test_path_sample_and_project_python_match_numpy() -> None:
         ss = np.concatenate(([-1.0, 0.0, p.length, p.length + 1.0],
                              rng.uniform(0.0, p.length, 30), np.linspace(0, p.length, 14)))
         pts, head = p.sample(ss)
-        pts_np, head_np = p._sample_numpy(np.clip(ss, 0.0, p.length))
+        pts_np, head_np = sample_numpy(p, np.clip(ss, 0.0, p.length))
         np.testing.assert_allclose(pts, pts_np, rtol=0.0, atol=1e-12)
         np.testing.assert_allclose(np.cos(head - head_np), 1.0, rtol=0.0, atol=1e-12)
-        big, big_h = p.sample(np.linspace(0.0, p.length, 200))  # numpy branch
+        big, big_h = p.sample(np.linspace(0.0, p.length, 200))
         small = np.concatenate([p.sample(part)[0] for part in
                                 np.split(np.linspace(0.0, p.length, 200), 8)])
         np.testing.assert_allclose(big, small, rtol=0.0, atol=1e-12)
         for q in rng.uniform([-1.0, -3.0], [8.0, 3.0], (20, 2)):
-            assert p.project(q) == pytest.approx(p._project_numpy(q), abs=1e-12)
+            assert p.project(q) == pytest.approx(project_numpy(p, q), abs=1e-12)
         pt, _ = p.sample([p.length / 3])
         assert p.project(pt[0]) == pytest.approx(p.length / 3, abs=1e-9)
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from reference_numpy_oracle import numpy_reference
 
 from raven_gym.config import ReferenceConfig
 from raven_gym.planning.davg import VisibilityGraphPlanner
@@ -136,12 +137,11 @@ def test_bad_input_raises_naming_the_argument(kwargs: dict, name: str) -> None:
 
 
 @pytest.mark.parametrize("blend", [0.0, 0.8, 3.0])
-def test_python_float_sampling_matches_the_numpy_path(blend: float, monkeypatch) -> None:
-    """Short horizons are sampled on Python floats; the vectorised numpy path (forced here by
-    lowering the switch-over horizon) gives the same reference bit for bit: random scenes,
-    robot poses near and far from the goal (inside the heading-blend zone), both blend modes."""
-    import raven_gym.planning.reference as reference
-
+def test_compiled_reference_matches_the_numpy_oracle(blend: float) -> None:
+    """The compiled reference equals the numpy formulation (``reference_numpy_oracle``: the
+    projection and sampling of ``Path``, smoothstep blend, ``np.unwrap``): random scenes,
+    robot poses near and far from the goal (inside the heading-blend zone), both blend modes,
+    and a path without segments."""
     cfg = ReferenceConfig(heading_blend_distance=blend)
     rng = np.random.default_rng(11)
     checked = 0
@@ -153,13 +153,17 @@ def test_python_float_sampling_matches_the_numpy_path(blend: float, monkeypatch)
         pts = path.points(0.05)
         for state in (start, np.r_[pts[rng.integers(len(pts))] + rng.normal(0, 0.1, 2),
                                    rng.uniform(-9, 9)], np.r_[pts[-3], 2.0]):
-            fast = build_reference(path, state, goal, cfg, N, DT)
-            with monkeypatch.context() as m:
-                m.setattr(reference, "_PY_HORIZON_MAX", -1)
-                slow = build_reference(path, state, goal, cfg, N, DT)
-            np.testing.assert_array_equal(fast.states, slow.states)
-            np.testing.assert_array_equal(fast.s, slow.s)
-            assert (fast.speed, fast.s0) == (slow.speed, slow.s0)
-            assert not fast.states.flags.writeable and not fast.s.flags.writeable
+            got = build_reference(path, state, goal, cfg, N, DT)
+            states, s, speed, s0 = numpy_reference(path, state, goal, cfg, N, DT)
+            np.testing.assert_allclose(got.states, states, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(got.s, s, rtol=0, atol=1e-12)
+            assert got.speed == pytest.approx(speed, abs=1e-12)
+            assert got.s0 == pytest.approx(s0, abs=1e-12)
+            assert not got.states.flags.writeable and not got.s.flags.writeable
             checked += 1
     assert checked == 120
+    still = PLANNER.plan(GOAL, GOAL, CENTERS, np.full(3, 0.5))
+    assert not still.segments
+    got = build_reference(still, START, GOAL, cfg, N, DT)
+    states, s, _, _ = numpy_reference(still, START, GOAL, cfg, N, DT)
+    np.testing.assert_allclose(got.states, states, rtol=0, atol=1e-12)

@@ -31,21 +31,18 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numba import njit
 
 from raven_gym._validation import require_array, require_int, require_positive
 from raven_gym.config import ReferenceConfig
-from raven_gym.planning.geometry import wrap_angle
+from raven_gym.planning.davg.path_kernels import project_table, sample_table
 
 if TYPE_CHECKING:  # the planner module is only needed for the type
     from raven_gym.planning.davg import Path
 
 __all__ = ["Reference", "build_reference", "sample_reference"]
 
-_TWO_PI = 2.0 * np.pi
-_STEPS: dict[int, np.ndarray] = {}  # horizon -> arange(horizon + 1)
-# Up to this horizon the reference is sampled on Python floats (the path's own float path
-# covers up to 48 samples).
-_PY_HORIZON_MAX = 47
+_TWO_PI = 2.0 * math.pi
 
 
 @dataclass(frozen=True)
@@ -82,8 +79,8 @@ def build_reference(
     """Sample the reference of ``horizon + 1`` states from ``path`` (see the module docstring).
 
     Args:
-        path: planned path (anything with ``length``, ``project(p) -> s`` and
-            ``sample(s) -> (points (n, 2), tangent_heading (n,))``, ``s`` clamped to [0, L]).
+        path: planned :class:`~raven_gym.planning.davg.Path` (its segment table, length,
+            start and goal are read).
         state: (3,) robot pose ``(x, y, psi)`` [m, m, rad].
         goal: (3,) goal pose ``(x, y, psi)`` [m, m, rad].
         config: reference parameters (``v_max``, ``k_goal``, ``heading_blend_distance``).
@@ -117,110 +114,55 @@ def sample_reference(
     ``int`` and ``dt > 0`` finite; nothing is checked here. Same result as
     :func:`build_reference`.
     """
-    st, gl = state, goal
-    psi_goal = float(gl[2])
-
-    length = float(path.length)
-    s0 = min(max(float(path.project(st[:2])), 0.0), length)
-    remaining = length - s0
-    speed = min(config.v_max, config.k_goal * remaining)
-    if horizon <= _PY_HORIZON_MAX and path.segments and hasattr(path, "sample_floats"):
-        return _sample_floats(path, st, psi_goal, config, horizon, dt, length, s0, speed)
-
-    s = _steps(horizon) * (speed * dt)  # a fresh array
-    s += s0
-    np.minimum(s, length, out=s)
-    points, tangent = path.sample(s)
-    tangent = np.asarray(tangent, dtype=np.float64)
-
-    blend_distance = config.heading_blend_distance
-    if blend_distance > 0.0 and float(s[-1]) <= length - blend_distance:
-        # No sample in the blend zone (w = 0): psi = psi_g - wrap(psi_g - theta) is theta up to
-        # a multiple of 2 pi, which the unwrap below removes anyway.
-        psi = tangent
-    else:
-        blend = _blend_weight(length - s, blend_distance)
-        # Written as psi_g - (1 - w) * error so that w == 1 gives psi_g exactly (no round-off).
-        psi = psi_goal - (1.0 - blend) * wrap_angle(psi_goal - tangent)
-    states = np.empty((horizon + 1, 3))
-    states[:, :2] = points
-    # Unwrap: consecutive samples differ by far less than pi, so wrapping the steps and summing
-    # them gives the continuous sequence; then the branch nearest the robot heading.
-    first = float(psi[0])
-    first += _TWO_PI * round((float(st[2]) - first) / _TWO_PI)
-    step = psi[1:] - psi[:-1]  # contiguous scratch for the wrapped steps
-    step += math.pi
-    np.mod(step, _TWO_PI, out=step)
-    step -= math.pi
-    np.add.accumulate(step, out=step)  # the cumulative sum
-    states[0, 2] = 0.0 + first  # (0.0 + first: -0.0 becomes +0.0 as in a shifted sum)
-    np.add(step, first, out=states[1:, 2])
+    table, starts = path.segment_table
+    states, s, speed, s0 = _reference(
+        table, starts, float(path.length), path.start.item(0), path.start.item(1),
+        path.goal.item(2), state, goal.item(2), float(config.v_max), float(config.k_goal),
+        float(config.heading_blend_distance), horizon, dt)
     states.flags.writeable = False
     s.flags.writeable = False
-    return Reference(states=states, speed=float(speed), s0=s0, s=s)
+    return Reference(states=states, speed=speed, s0=s0, s=s)
 
 
-def _sample_floats(path: Path, st: np.ndarray, psi_goal: float, config: ReferenceConfig,
-                   horizon: int, dt: float, length: float, s0: float, speed: float
-                   ) -> Reference:
-    """The rest of :func:`sample_reference` on Python floats (a short horizon: numpy's
-    per-call overhead would dominate). Every step is the numpy path's elementwise operation in
-    the same order (``%`` is ``np.mod``'s floor modulo; ``np.add.accumulate`` is a sequential
-    sum), so the result is the same bit for bit."""
+@njit(cache=True)
+def _reference(table, starts, length, start_x, start_y, path_heading, state, psi_goal, v_max,
+               k_goal, blend_distance, horizon, dt):  # pragma: no cover - compiled
+    """``(states (N+1, 3), s (N+1,), v_ref, s_0)`` of the module docstring for a path given by
+    its segment table (:attr:`~raven_gym.planning.davg.Path.segment_table`)."""
+    pi = math.pi
+    s0 = 0.0
+    if table.shape[0]:
+        s0 = min(max(project_table(table, starts, length, state[0], state[1]), 0.0), length)
+    speed = min(v_max, k_goal * (length - s0))
     c = speed * dt
-    s = [min(float(k) * c + s0, length) for k in range(horizon + 1)]
-    xy, heads = path.sample_floats(s)
-    blend_distance = config.heading_blend_distance
-    pi, two_pi = math.pi, _TWO_PI
-    if blend_distance > 0.0 and s[-1] <= length - blend_distance:
-        psi = heads  # no sample in the blend zone (see sample_reference)
-    else:
-        psi = []
-        for sk, h in zip(s, heads):
-            d = length - sk
+    s = np.empty(horizon + 1)
+    for k in range(horizon + 1):
+        s[k] = min(k * c + s0, length)
+    xy = np.empty((horizon + 1, 2))
+    psi = np.empty(horizon + 1)
+    sample_table(table, starts, length, s, start_x, start_y, path_heading, xy, psi)
+    if not (blend_distance > 0.0 and s[horizon] <= length - blend_distance):
+        # Some sample lies in the blend zone: psi = psi_g - (1 - w) wrap(psi_g - theta),
+        # written so that w == 1 gives psi_g exactly. (Without one, psi = theta up to a
+        # multiple of 2 pi, which the unwrap below removes anyway.)
+        for k in range(horizon + 1):
+            d = length - s[k]
             if blend_distance <= 0.0:
                 w = 1.0 if d <= 0.0 else 0.0
             else:
                 t = min(max(1.0 - d / blend_distance, 0.0), 1.0)
                 w = t * t * (3.0 - 2.0 * t)
-            err = (psi_goal - h + pi) % two_pi - pi  # wrap_angle, [-pi, pi)
+            err = (psi_goal - psi[k] + pi) % _TWO_PI - pi  # wrap_angle, [-pi, pi)
             if err >= pi:
-                err -= two_pi
-            psi.append(psi_goal - (1.0 - w) * err)
-    first = psi[0]
-    first += two_pi * round((float(st[2]) - first) / two_pi)
-    flat = [xy[0], xy[1], 0.0 + first]
+                err -= _TWO_PI
+            psi[k] = psi_goal - (1.0 - w) * err
+    # Unwrap: consecutive samples differ by far less than pi, so wrapping the steps and summing
+    # them gives the continuous sequence; then the branch nearest the robot heading.
+    first = psi[0] + _TWO_PI * np.rint((state[2] - psi[0]) / _TWO_PI)
+    states = np.empty((horizon + 1, 3))
+    states[0, 0], states[0, 1], states[0, 2] = xy[0, 0], xy[0, 1], 0.0 + first
     acc = 0.0
-    prev = psi[0]
     for k in range(1, horizon + 1):
-        cur = psi[k]
-        step = (cur - prev + pi) % two_pi - pi
-        acc = step if k == 1 else acc + step
-        prev = cur
-        flat += (xy[2 * k], xy[2 * k + 1], acc + first)
-    states = np.array(flat, dtype=np.float64).reshape(horizon + 1, 3)
-    s_arr = np.array(s, dtype=np.float64)
-    states.flags.writeable = False
-    s_arr.flags.writeable = False
-    return Reference(states=states, speed=float(speed), s0=s0, s=s_arr)
-
-
-def _steps(horizon: int) -> np.ndarray:
-    """``arange(horizon + 1)`` as float64, cached and read-only (do not write into it)."""
-    base = _STEPS.get(horizon)
-    if base is None:
-        base = _STEPS[horizon] = np.arange(horizon + 1, dtype=np.float64)
-        base.flags.writeable = False
-    return base
-
-
-def _blend_weight(distance_to_end: np.ndarray, blend_distance: float) -> np.ndarray:
-    """Smoothstep weight: 0 more than ``blend_distance`` before the path end, 1 at the end.
-
-    ``3 t^2 - 2 t^3`` with ``t = 1 - d / D`` has zero slope at both ends, so the heading reference
-    has no kink where the blend starts or where it reaches the goal heading.
-    """
-    if blend_distance <= 0.0:
-        return (distance_to_end <= 0.0).astype(np.float64)
-    t = np.minimum(np.maximum(1.0 - distance_to_end / blend_distance, 0.0), 1.0)
-    return t * t * (3.0 - 2.0 * t)
+        acc += (psi[k] - psi[k - 1] + pi) % _TWO_PI - pi
+        states[k, 0], states[k, 1], states[k, 2] = xy[k, 0], xy[k, 1], acc + first
+    return states, s, speed, s0

@@ -1,16 +1,13 @@
-"""The planned path: straight and circular segments, parametrised by arc length (numpy only).
+"""The planned path: straight and circular segments, parametrised by arc length.
 
 :class:`Path` is what :class:`~raven_gym.planning.davg.VisibilityGraphPlanner` returns. Its
-:meth:`Path.sample` and :meth:`Path.project` run every control tick; for the handful of segments
-of a typical path they work on Python floats (numpy's per-call overhead, about 1 µs per
-operation, would be paid once per element), switching to vectorised numpy for many samples or
-segments. Both give the same numbers up to rounding.
+:meth:`Path.sample` and :meth:`Path.project` run every control tick: compiled loops over the
+path's segment table (:mod:`raven_gym.planning.davg.path_kernels`).
 """
 
 from __future__ import annotations
 
 import math
-from bisect import bisect_right
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -18,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from raven_gym.planning.geometry import TWO_PI, wrap_angle
+from raven_gym.planning.davg.path_kernels import project_table, sample_table
 
 __all__ = ["PATH_STATUSES", "ArcSegment", "LineSegment", "Path", "Segment", "build_path",
            "path_status"]
@@ -26,7 +23,6 @@ __all__ = ["PATH_STATUSES", "ArcSegment", "LineSegment", "Path", "Segment", "bui
 #: Every value :attr:`Path.status` can take.
 PATH_STATUSES = ("ok", "start_inside", "goal_inside", "start_goal_inside", "no_path")
 
-_HALF_PI = 0.5 * np.pi
 #: [m] segments shorter than this are dropped from a path.
 MIN_SEGMENT = 1e-12
 
@@ -97,11 +93,6 @@ Segment = LineSegment | ArcSegment
 
 _Row = tuple[bool, float, float, float, float, float, float, float, float, float, float]
 
-#: Up to this many samples (and segments, for ``project``) ``Path`` works on Python floats;
-#: above it the vectorised numpy code is cheaper (numpy's per-call overhead, ~1 µs per
-#: operation, is paid once per call instead of once per element).
-_PY_SAMPLE_MAX = 48
-_PY_PROJECT_MAX_SEGMENTS = 24
 
 
 @dataclass(frozen=True, eq=False)
@@ -210,6 +201,19 @@ class Path:
         """``status == "ok"``."""
         return self.status == "ok"
 
+    @cached_property
+    def segment_table(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(table, s0)``: (n, 11) rows ``(is_arc, x0, y0, dx, dy, L, r, theta0, sign,
+        |sweep|, heading)`` of the n segments (a line from ``(x0, y0)`` along the unit direction
+        ``(dx, dy)``; an arc about the centre ``(x0, y0)``) and (n,) the arc length [m] at each
+        segment start; read-only, built once per path."""
+        rows, s0 = self._rows
+        table = np.array(rows, dtype=np.float64).reshape(len(rows), 11)
+        starts = np.array(s0, dtype=np.float64)
+        table.setflags(write=False)
+        starts.setflags(write=False)
+        return table, starts
+
     def sample(self, s: Any) -> tuple[np.ndarray, np.ndarray]:
         """Points and tangent headings at arc lengths ``s``.
 
@@ -221,73 +225,13 @@ class Path:
             joint between segments the later segment's). A path without segments
             (``start == goal``) returns the start point and the goal heading.
         """
-        s_arr = np.atleast_1d(np.asarray(s, dtype=np.float64))
-        rows, s0 = self._rows
-        if not rows:
-            n = s_arr.shape[0]
-            pts = np.broadcast_to(self.start[:2], (n, 2)).copy()
-            return pts, np.full(n, float(self.goal[2]))
-        if s_arr.ndim != 1 or s_arr.shape[0] > _PY_SAMPLE_MAX:
-            return self._sample_numpy(np.clip(s_arr, 0.0, self.length))
-        xy, heads = self.sample_floats(s_arr.tolist())
-        return (np.array(xy, dtype=np.float64).reshape(-1, 2),
-                np.array(heads, dtype=np.float64))
-
-    def sample_floats(self, s: list[float]) -> tuple[list[float], list[float]]:
-        """:meth:`sample` on Python floats for a path with at least one segment: ``s`` a list
-        of arc lengths [m] (clamped to ``[0, length]``), returns the flat ``[x0, y0, x1, y1,
-        ...]`` points and the headings as lists (the same numbers as :meth:`sample` for up to
-        ``_PY_SAMPLE_MAX`` samples)."""
-        rows, s0 = self._rows
-        # Python floats: p = p0 + local·d on a line, c + r·u(θ0 + sign·local/r) on an arc.
-        # Segment index k = the last with s0[k] <= s (searchsorted 'right' - 1, clipped);
-        # sorted input (the reference's case) only ever walks forward.
-        length = self.length
-        last = len(rows) - 1
-        cos, sin, pi = math.cos, math.sin, math.pi
-        xy: list[float] = []
-        heads: list[float] = []
-        k = 0
-        for v in s:
-            v = 0.0 if v < 0.0 else (length if v > length else v)
-            if v < s0[k]:
-                k = max(bisect_right(s0, v) - 1, 0)
-            while k < last and s0[k + 1] <= v:
-                k += 1
-            is_arc, x0, y0, dx, dy, _, r, th0, sign, _, h = rows[k]
-            local = v - s0[k]
-            if is_arc:
-                theta = th0 + sign * local / r
-                xy.append(x0 + r * cos(theta))
-                xy.append(y0 + r * sin(theta))
-                heads.append((theta + sign * _HALF_PI + pi) % TWO_PI - pi)
-            else:
-                xy.append(x0 + local * dx)
-                xy.append(y0 + local * dy)
-                heads.append(h)
-        return xy, heads
-
-    def _sample_numpy(self, s_arr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Vectorised :meth:`sample` for clamped ``s_arr`` ``(n,)`` (at least one segment)."""
-        a = self._arrays
-        s0_arr = a["s0"]
-        n_seg = s0_arr.shape[0]
-        k = np.clip(np.searchsorted(s0_arr, s_arr, side="right") - 1, 0, n_seg - 1)
-        local = s_arr - s0_arr[k]
-        is_arc = a["is_arc"][k]
-        p0 = a["p0"][k]
-        # Lines: p = a + local · d.
-        d = a["dir"][k]
-        pts = p0 + local[:, None] * d
-        heading = np.arctan2(d[:, 1], d[:, 0])
-        if np.any(is_arc):
-            geo = a["geo"]
-            r, th0, sign = geo[k, 0], geo[k, 1], geo[k, 2]
-            theta = th0 + sign * local / np.where(r > 0.0, r, 1.0)
-            arc_pts = p0 + r[:, None] * np.stack((np.cos(theta), np.sin(theta)), axis=-1)
-            pts = np.where(is_arc[:, None], arc_pts, pts)
-            heading = np.where(is_arc, wrap_angle(theta + sign * _HALF_PI), heading)
-        return pts, heading
+        s_arr = np.ascontiguousarray(np.atleast_1d(np.asarray(s, dtype=np.float64)).ravel())
+        table, s0 = self.segment_table
+        pts = np.empty((s_arr.shape[0], 2))
+        heads = np.empty(s_arr.shape[0])
+        sample_table(table, s0, self.length, s_arr, self.start.item(0), self.start.item(1),
+                     self.goal.item(2), pts, heads)
+        return pts, heads
 
     def project(self, p: Any) -> float:
         """Arc length ``s`` [m] of the point of the path closest to ``p`` ``(2,)`` [m].
@@ -295,62 +239,10 @@ class Path:
         Ties are broken towards the smaller ``s``.
         """
         q = np.asarray(p, dtype=np.float64).reshape(-1)
-        rows, s0 = self._rows
-        if not rows:
+        table, s0 = self.segment_table
+        if not table.shape[0]:
             return 0.0
-        if len(rows) > _PY_PROJECT_MAX_SEGMENTS:
-            return self._project_numpy(q[:2])
-        qx, qy = float(q[0]), float(q[1])
-        best = math.inf
-        best_s = 0.0
-        for k, (is_arc, x0, y0, dx, dy, L, r, th0, sign, sweep, _) in enumerate(rows):
-            rx, ry = qx - x0, qy - y0
-            if is_arc:
-                # Angle of q about the centre in arc coordinates o = sign·(φ - θ0) mod 2π;
-                # inside [0, |sweep|] the closest point is radial, otherwise an end point.
-                o = (sign * (math.atan2(ry, rx) - th0)) % TWO_PI
-                if o <= sweep:
-                    dist = abs(math.hypot(rx, ry) - r)
-                    local = r * o
-                else:
-                    th1 = th0 + sign * sweep
-                    d_start = math.hypot(rx - r * math.cos(th0), ry - r * math.sin(th0))
-                    d_end = math.hypot(rx - r * math.cos(th1), ry - r * math.sin(th1))
-                    dist, local = (d_start, 0.0) if d_start <= d_end else (d_end, L)
-            else:
-                # t* = clip((q - a)·d, 0, L).
-                local = min(max(rx * dx + ry * dy, 0.0), L)
-                dist = math.hypot(rx - local * dx, ry - local * dy)
-            if dist < best:  # strict: the first (smallest s) of equal distances wins
-                best = dist
-                best_s = s0[k] + local
-        return min(best_s, self.length)
-
-    def _project_numpy(self, q: np.ndarray) -> float:
-        """Vectorised :meth:`project` for ``q`` ``(2,)`` (at least one segment)."""
-        a = self._arrays
-        p0, direction, lengths, is_arc = a["p0"], a["dir"], a["len"], a["is_arc"]
-        # Lines: t* = clip((q - a)·d, 0, L).
-        rel = q - p0
-        t_line = np.clip(np.sum(rel * direction, axis=1), 0.0, lengths)
-        foot = p0 + t_line[:, None] * direction
-        dist_line = np.hypot(q[0] - foot[:, 0], q[1] - foot[:, 1])
-        # Arcs: as in the Python loop of project().
-        r, th0, sign, sweep = a["geo"].T
-        phi = np.arctan2(rel[:, 1], rel[:, 0])
-        o = np.mod(sign * (phi - th0), TWO_PI)
-        rho = np.hypot(rel[:, 0], rel[:, 1])
-        d_radial = np.abs(rho - r)
-        th1 = th0 + sign * sweep
-        d_start = np.hypot(rel[:, 0] - r * np.cos(th0), rel[:, 1] - r * np.sin(th0))
-        d_end = np.hypot(rel[:, 0] - r * np.cos(th1), rel[:, 1] - r * np.sin(th1))
-        within = o <= sweep
-        arc_dist = np.where(within, d_radial, np.minimum(d_start, d_end))
-        arc_local = np.where(within, r * o, np.where(d_start <= d_end, 0.0, lengths))
-        dist = np.where(is_arc, arc_dist, dist_line)
-        local = np.where(is_arc, arc_local, t_line)
-        k = int(np.argmin(dist))
-        return float(min(a["s0"][k] + local[k], self.length))
+        return project_table(table, s0, self.length, q.item(0), q.item(1))
 
     def points(self, ds: float) -> np.ndarray:
         """Dense samples ``(n, 2)`` [m] along every segment with spacing at most ``ds`` [m].
