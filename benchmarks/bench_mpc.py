@@ -212,12 +212,19 @@ class RandomRadii:
 
     env_id = "RavenMeta-v0"
     name = "random radii"
+    key = "random_radii"
 
     def __init__(self, seed: int) -> None:
         self.seed = seed
         self.episode = 0
 
-    def reset(self, env) -> None:  # type: ignore[no-untyped-def]
+    def env_kwargs(self) -> dict:
+        return {}
+
+    def params(self) -> dict:
+        return {"method": "random_radii", "seed": self.seed}
+
+    def reset(self, env, info=None) -> None:  # type: ignore[no-untyped-def]
         self.rng = np.random.default_rng(self.seed + self.episode)
         self.episode += 1
 
@@ -227,21 +234,22 @@ class RandomRadii:
 
 def closed_loop(episodes: int = 50, seed: int = 0,
                 solvers: tuple[str, ...] = ("osqp", "daqp-native")) -> list[dict]:
-    """Closed-loop results per solver on the same seeded episodes (``run_episodes``).
+    """Closed-loop results per solver on the same seeded episodes (``run_column``, episode i
+    reset with ``seed + i``, the env's default delay and noise).
 
     Two methods: the paper's MPC baseline (every radius 1.0 m, ``FixedRadiusMpc``) and random
     radii every step. Rows: ``solver``, ``method``, ``success``, ``fell`` (rates),
     ``max_penetration``, ``path_length`` (means) [m].
     """
-    from raven_gym.evaluation import FixedRadiusMpc, run_episodes
+    from raven_gym.evaluation import Column, FixedRadiusMpc, episode_seeds, run_column
 
     rows = []
     for solver in solvers:
         for method in (FixedRadiusMpc(1.0), RandomRadii(seed + 1000)):
-            kwargs = dict(mpc_solver=solver)
-            if isinstance(method, FixedRadiusMpc):
-                kwargs.update(method.env_kwargs())
-            res = run_episodes(method, episodes, seed, kwargs)
+            kwargs = dict(mpc_solver=solver, **method.env_kwargs())
+            column = Column(method, 0.0, kwargs)
+            run_column(column, episode_seeds(seed, episodes))
+            res = column.metrics
             rows.append({
                 "solver": solver, "method": method.name,
                 "success": float(np.mean([m.success for m in res])),
