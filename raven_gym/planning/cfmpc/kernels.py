@@ -18,7 +18,7 @@ import numpy as np
 from numba import njit
 
 __all__ = ["condensed_z", "fill_tick", "planar_qp", "project_steps", "reachable",
-           "relative_states"]
+           "relative_states", "solved_plan"]
 
 _NORMAL_EPS = 1.0e-9
 _PRUNE_MARGIN = 1.0e-9
@@ -263,3 +263,23 @@ def project_steps(inputs, u_prev, rate_lo, rate_hi, box):  # pragma: no cover - 
             prev = inputs[k, c]
             out[k, c] = min(max(acc + u_prev[c], box[0, c]), box[1, c])
     return out
+
+
+@njit(cache=True)
+def solved_plan(z, x0, u_prev, rate_lo, rate_hi, box):  # pragma: no cover - compiled
+    """``(inputs (N, 3), states (N+1, 3), slack (K,))`` of a solved ``z``: the inputs projected
+    onto the bounds (:func:`project_steps`), the world states ``x0 + x~_k`` (row 0 the measured
+    state) and ``max(delta, 0)``."""
+    n_h = rate_lo.shape[0]
+    n_k = z.shape[0] - 6 * n_h
+    inputs = project_steps(z[3 * n_h : 6 * n_h].reshape(n_h, 3), u_prev, rate_lo, rate_hi, box)
+    states = np.empty((n_h + 1, 3))
+    for c in range(3):
+        states[0, c] = x0[c]
+    for k in range(n_h):
+        for c in range(3):
+            states[k + 1, c] = z[3 * k + c] + x0[c]
+    slack = np.empty(n_k)
+    for j in range(n_k):
+        slack[j] = max(z[6 * n_h + j], 0.0)
+    return inputs, states, slack

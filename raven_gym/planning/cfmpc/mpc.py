@@ -8,10 +8,10 @@ import numpy as np
 
 from raven_gym._validation import require_array, require_int, require_positive
 from raven_gym.config import MpcConfig
+from raven_gym.planning.cfmpc import kernels
 from raven_gym.planning.cfmpc.backends import BackendSolution, QpBackend, make_backend, parse_solver
 from raven_gym.planning.cfmpc.fallback import (
     brake_plan,
-    project_inputs,
     rollout,
     shifted_plan,
     violation,
@@ -195,15 +195,11 @@ class CfMpc:
         return self._result(tick, sol)
 
     def _result(self, tick: TickData, sol: BackendSolution) -> MpcResult:
-        lay, n_h = self.builder.layout, self.horizon
         status = sol.status
         if sol.z is not None:
-            z = sol.z
-            inputs = project_inputs(self.builder, z[lay.uu].reshape(n_h, 3), tick.u_prev)
-            states = np.empty((n_h + 1, 3))
-            states[0] = tick.x0
-            np.add(z[lay.x].reshape(n_h, 3), tick.x0, out=states[1:])
-            slack = np.maximum(z[lay.d], 0.0)
+            b = self.builder
+            inputs, states, slack = kernels.solved_plan(sol.z, tick.x0, tick.u_prev, b.rate_lo,
+                                                        b.rate_hi, b.box)
             self._last_plan = inputs
             self._plan_age = 0
         else:
