@@ -1,5 +1,6 @@
-"""Planning core (numpy only): geometry, DAVG visibility-graph planner, reference trajectory,
-cf-MPC and the DAVG + cf-MPC controller (the paper's MPC baseline at radius 1.0 m)."""
+"""Planning core: geometry, DAVG visibility-graph planner, reference trajectory, cf-MPC and the
+DAVG + cf-MPC controller (the paper's MPC baseline at radius 1.0 m). numpy, with the per-tick
+numerics compiled by numba."""
 
 from raven_gym.planning.cfmpc import CfMpc, MpcResult
 from raven_gym.planning.controller import DavgCfMpcController

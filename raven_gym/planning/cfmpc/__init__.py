@@ -7,6 +7,8 @@
 * :mod:`~raven_gym.planning.cfmpc.fallback`: projection onto the bounds and the plans used
   after a solver failure.
 * :mod:`~raven_gym.planning.cfmpc.mpc`: :class:`CfMpc`, the facade, and :class:`MpcResult`.
+* :mod:`~raven_gym.planning.cfmpc.kernels`: the per-tick numerics (fill, condensed planar QP,
+  pruning, rollout, projection) as compiled loops.
 """
 
 from raven_gym.planning.cfmpc.backends import BackendSolution, QpBackend

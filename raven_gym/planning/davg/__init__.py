@@ -1,4 +1,4 @@
-"""DAVG visibility-graph planner among circular obstacles (numpy only).
+"""DAVG visibility-graph planner among circular obstacles.
 
 Layout:
 
@@ -6,7 +6,8 @@ Layout:
   facade: argument checks, shrinking when the start or goal is inside an obstacle, removal of
   duplicate and nested obstacles, status, dispatch to a solver.
 * :mod:`~raven_gym.planning.davg.path` — :class:`Path` and its :class:`LineSegment` /
-  :class:`ArcSegment` pieces.
+  :class:`ArcSegment` pieces; :mod:`~raven_gym.planning.davg.path_kernels` its compiled
+  arc-length projection and sampling.
 * :mod:`~raven_gym.planning.davg.circles` — the exact tangent-graph solver (``shape="circle"``).
 * :mod:`~raven_gym.planning.davg.polygons` — the polygon vertex-graph solver
   (``shape="polygon"``).
