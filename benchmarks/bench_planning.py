@@ -144,13 +144,13 @@ def record_ravenmeta_ticks(seeds: int = 2, steps: int = 300) -> list[tuple[np.nd
     env = gym.make("RavenMeta-v0")
     planner = env.unwrapped.controller.planner
     ticks: list[tuple[np.ndarray, ...]] = []
-    plan = planner.plan
+    plan = planner.plan_checked  # the entry point the controller calls each tick
 
     def spy(*args: np.ndarray) -> object:
         ticks.append(tuple(np.array(a, dtype=np.float64) for a in args))
         return plan(*args)
 
-    planner.plan = spy
+    planner.plan_checked = spy
     for seed in range(seeds):
         env.reset(seed=seed)
         rng = np.random.default_rng(seed)
