@@ -384,6 +384,7 @@ class NavigationEnv(gym.Env):
         self.estimator.reset(np.random.default_rng(int(s_est)))
         self._pose = self.locomotion.base_pose()
         self._centers_list = [tuple(c) for c in sc.centers.tolist()]
+        self._goal_list = sc.goal.tolist()
         x, y = float(self._pose[0]), float(self._pose[1])
         self._dists = [math.hypot(cx - x, cy - y) for cx, cy in self._centers_list]
         self._measure()
@@ -415,28 +416,31 @@ class NavigationEnv(gym.Env):
 
         prev_pose = self._pose
         r_pen = self.task.r_pen
-        self._acc.clear()
+        acc, tracker, robot, locomotion = self._acc, self._tracker, self.robot, self.locomotion
+        centers_list, ctrl_dt = self._centers_list, self.ctrl_dt
+        hypot = math.hypot
+        acc.clear()
         self._prev_command = self._command
         terminated = False
+        px, py, _ = prev_pose.tolist()
         # The last step of an episode stops at the horizon (decimation need not divide it).
         for _ in range(min(self.decimation, self._max_ticks - self._ticks)):
             command = self._tick_command()
             self._command = command
-            self.locomotion.set_command(command)
-            self.locomotion.step()
+            locomotion.set_command(command)
+            locomotion.step()
             self._ticks += 1
-            pose = self.robot.base_pose()
-            x, y = float(pose[0]), float(pose[1])
-            step_len = math.hypot(x - self._pose[0], y - self._pose[1])
+            pose = robot.base_pose()
+            x, y, psi = pose.tolist()
+            step_len = hypot(x - px, y - py)
+            px, py = x, y
             self._pose = pose
-            self._dists = [math.hypot(cx - x, cy - y) for cx, cy in self._centers_list]
-            self._acc.add(step_len, self._dists, r_pen)
-            self._tracker.record(
-                x, y, min(self._dists, default=math.inf), self._ticks * self.ctrl_dt
-            )
+            dists = self._dists = [hypot(cx - x, cy - y) for cx, cy in centers_list]
+            acc.add(step_len, dists, r_pen)
+            tracker.record(x, y, min(dists, default=math.inf), self._ticks * ctrl_dt)
             self._measure()
-            self._fell = bool(self.robot.fallen)
-            self._success = self._at_goal(pose) and not self._fell
+            self._fell = bool(robot.fallen)
+            self._success = self._at_goal_xy(x, y, psi) and not self._fell
             if self._fell or self._success:
                 terminated = True
                 break
@@ -454,11 +458,11 @@ class NavigationEnv(gym.Env):
         self._estimate_pose = est.pose
         self._estimate_centers = est.centers
 
-    def _at_goal(self, pose: np.ndarray) -> bool:
-        g = self.scenario.goal
+    def _at_goal_xy(self, x: float, y: float, psi: float) -> bool:
+        gx, gy, gpsi = self._goal_list
         return (
-            math.hypot(pose[0] - g[0], pose[1] - g[1]) < self.task.eps_pos
-            and abs(wrap_scalar(float(pose[2] - g[2]))) < self.task.eps_psi
+            math.hypot(x - gx, y - gy) < self.task.eps_pos
+            and abs(wrap_scalar(psi - gpsi)) < self.task.eps_psi
         )
 
     def _observation(self) -> Any:

@@ -185,7 +185,10 @@ class RavenMetaEnv(NavigationEnv):
     def _decode_action(self, action: np.ndarray) -> None:
         self._prev_radii = self._radii
         self._action = action
-        self._radii = radii_from_action(action, self.r_min, self.r_max)
+        # radii_from_action on Python floats (the same operations in the same order; K is
+        # small, numpy's per-call overhead would dominate).
+        lo, span = self.r_min, self.r_max - self.r_min
+        self._radii = np.array([0.5 * (a + 1.0) * span + lo for a in action.tolist()])
 
     def _tick_command(self) -> np.ndarray:
         # The env builds and checks these arrays itself (float64, finite, radii >= r_min > 0).
