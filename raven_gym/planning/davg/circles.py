@@ -175,19 +175,19 @@ class CircleSearch:
         end_turn = self.w * min_turn(self.gpsi - (th + sig * _HALF_PI))
         out.append((th, e[2] + end_turn, 0.0, self.Q * Q1 + q + 1, e))
         # To every other disc, both directions (the reverse of j -> i with flipped senses).
+        bitangent, hypot, q1 = self.bitangent, math.hypot, q + 1
         for j in range(self.K):
             if j == i:
                 continue
             for kj in (0, 1):
                 if i < j:
-                    e = self.bitangent(i, k, j, kj)
+                    e = bitangent(i, k, j, kj)
                 else:
-                    f = self.bitangent(j, 1 - kj, i, 1 - k)
+                    f = bitangent(j, 1 - kj, i, 1 - k)
                     e = None if f is None else (f[1], f[0], f[2], f[5], f[6], f[3], f[4], i, j)
                 if e is None:
                     continue
-                h = math.hypot(gx - e[5], gy - e[6])
-                out.append((e[0], e[2], h, (2 * j + kj) * Q1 + q + 1, e))
+                out.append((e[0], e[2], hypot(gx - e[5], gy - e[6]), (2 * j + kj) * Q1 + q1, e))
         self._deps[q] = out
         return out
 
@@ -231,6 +231,7 @@ class CircleSearch:
         heap: list[tuple[float, float, int]] = []
         push, pop = heapq.heappush, heapq.heappop
         hypot, cx, cy, cr = math.hypot, self.cx, self.cy, self.cr
+        blocked, intervals, departures = self.blocked, self._intervals, self._departures
 
         # From the start: the direct line ...
         dx, dy = gx - sx, gy - sy
@@ -257,13 +258,13 @@ class CircleSearch:
             if closed[sid] or gc > best[sid]:
                 continue
             closed[sid] = True
-            if self.blocked(edge[sid]):
+            if blocked(edge[sid]):
                 continue
             if sid >= goal0:
                 return True, *self._backtrack(sid, pred, edge, goal0)
             q = sid // Q1
             i, k = divmod(q, 2)
-            blocks = self._intervals(i)
+            blocks = intervals(i)
             sig = 1.0 - 2.0 * k
             th_a = edge[sid][1]
             # First angle (travelled from θ_a in direction σ) that enters another disc.
@@ -273,8 +274,8 @@ class CircleSearch:
                 if entry < limit:
                     limit = entry
             limit += ANGLE_TOL
-            rate = self.cr[i] + w  # arc cost per radian: length r + turning w
-            for th_d, add, h, tid, e in self._departures(q):
+            rate = cr[i] + w  # arc cost per radian: length r + turning w
+            for th_d, add, h, tid, e in departures(q):
                 if closed[tid]:
                     continue
                 sw = (sig * (th_d - th_a)) % TWO_PI
