@@ -258,10 +258,10 @@ class BaseLocomotion(SceneLocomotion):
             phi_mid = self._phase + 0.5 * self._phase_step
             r1 += self._sway_gain * math.cos(2.0 * math.pi * phi_mid + self._sway_lead)
         if self._noise_on:
-            n0, n1, n2 = self._noise_std * self._rng.standard_normal(3)
-            r0 += float(n0)
-            r1 += float(n1)
-            r2 += float(n2)
+            n0, n1, n2 = (self._noise_std * self._rng.standard_normal(3)).tolist()
+            r0 += n0
+            r1 += n1
+            r2 += n2
         self._lag_tuple = (r0, r1, r2)
         self._ctrl[self._base_act_slice] = self._lag_tuple
         # limbs: kinematic gait pose from the phase and the lagged velocity
@@ -362,10 +362,11 @@ class BaseLocomotion(SceneLocomotion):
         Joint angles theta = home + B k (B = ``_gait_basis()``; |k_i| <= 1 keeps theta inside
         the joint ranges, checked at construction).
         """
-        full = GAIT_FULL_SPEED
-        gx = min(1.0, max(-1.0, float(lagged[0]) / full[0]))
-        gy = min(1.0, max(-1.0, float(lagged[1]) / full[1]))
-        gw = min(1.0, max(-1.0, float(lagged[2]) / full[2]))
+        f0, f1, f2 = GAIT_FULL_SPEED
+        a0, a1, a2 = lagged.tolist()
+        gx = min(1.0, max(-1.0, a0 / f0))
+        gy = min(1.0, max(-1.0, a1 / f1))
+        gw = min(1.0, max(-1.0, a2 / f2))
         lift = min(1.0, math.sqrt(gx * gx + gy * gy + gw * gw))
         if self._walking:
             lift = max(lift, GAIT_MIN_LIFT)
@@ -381,14 +382,8 @@ class BaseLocomotion(SceneLocomotion):
         cx = math.cos(x)
         lift_l = lift * max(0.0, cx) ** 2
         lift_r = lift * max(0.0, -cx) ** 2
-        k = self._coeff
-        k[0] = gx * math.sin(x)
-        k[1] = lift_l
-        k[2] = lift_r
-        k[3] = gy * lift_l
-        k[4] = gy * lift_r
-        k[5] = gw * lift_l
-        k[6] = gw * lift_r
+        self._coeff[:7] = (gx * math.sin(x), lift_l, lift_r, gy * lift_l, gy * lift_r,
+                           gw * lift_l, gw * lift_r)
         self._apply_pose()
 
     def _apply_pose(self) -> None:
