@@ -91,8 +91,6 @@ class ArcSegment:
 
 Segment = LineSegment | ArcSegment
 
-_Row = tuple[bool, float, float, float, float, float, float, float, float, float, float]
-
 
 
 @dataclass(frozen=True, eq=False)
@@ -136,34 +134,35 @@ class Path:
     _edges: Any = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
-        for name in ("waypoints", "radii", "start", "goal"):
-            value = getattr(self, name)
-            if isinstance(value, np.ndarray) and value.flags.writeable:
-                value.setflags(write=False)
+        for value in (self.waypoints, self.radii, self.start, self.goal):
+            if isinstance(value, np.ndarray):
+                value.flags.writeable = False
 
     # -- lazily built segment tables (cached_property writes the instance __dict__ directly,
     # -- which a frozen dataclass allows)
 
     @cached_property
-    def _rows(self) -> tuple[tuple[_Row, ...], tuple[float, ...]]:
-        """Per-segment rows (see ``_Row``) and the arc length at each segment start [m]."""
-        rows: list[_Row] = []
+    def _rows(self) -> tuple[list[float], list[float]]:
+        """The ``n`` per-segment rows (the columns of :attr:`segment_table`) flattened, ``n * 11``
+        floats (one flat list converts to an array faster than nested tuples), and the arc
+        length at each segment start [m]."""
+        flat: list[float] = []
         s0: list[float] = []
         acc = 0.0
         for seg in self.segments:
             s0.append(acc)
             if isinstance(seg, ArcSegment):
                 L = seg.length
-                rows.append((True, seg.center[0], seg.center[1], 0.0, 0.0, L, seg.radius,
-                             seg.theta0, 1.0 if seg.sweep >= 0.0 else -1.0, abs(seg.sweep), 0.0))
+                flat += (1.0, seg.center[0], seg.center[1], 0.0, 0.0, L, seg.radius,
+                         seg.theta0, 1.0 if seg.sweep >= 0.0 else -1.0, abs(seg.sweep), 0.0)
             else:
                 (x0, y0), (x1, y1) = seg.start, seg.end
                 L = seg.length
                 inv = 1.0 / L if L > 0.0 else 0.0
                 dx, dy = (x1 - x0) * inv, (y1 - y0) * inv
-                rows.append((False, x0, y0, dx, dy, L, 0.0, 0.0, 0.0, 0.0, math.atan2(dy, dx)))
+                flat += (0.0, x0, y0, dx, dy, L, 0.0, 0.0, 0.0, 0.0, math.atan2(dy, dx))
             acc += L
-        return tuple(rows), tuple(s0)
+        return flat, s0
 
     @cached_property
     def _arrays(self) -> dict[str, np.ndarray]:
@@ -171,9 +170,9 @@ class Path:
         ``is_arc`` (n,), ``s0`` (n,) [m], ``p0`` (n, 2) line start / arc centre [m], ``dir``
         (n, 2) line unit direction, ``geo`` (n, 4) arc radius, θ0, sign, |sweep|, ``len``
         (n,) [m]."""
-        rows, _ = self._rows
-        n = len(rows)
-        table = np.array([row[:10] for row in rows], dtype=np.float64).reshape(n, 10)
+        flat, s0_list = self._rows
+        n = len(s0_list)
+        table = np.array(flat, dtype=np.float64).reshape(n, 11)
         lengths = table[:, 5]
         s0 = np.zeros(n)
         if n > 1:
@@ -207,8 +206,8 @@ class Path:
         |sweep|, heading)`` of the n segments (a line from ``(x0, y0)`` along the unit direction
         ``(dx, dy)``; an arc about the centre ``(x0, y0)``) and (n,) the arc length [m] at each
         segment start; read-only, built once per path."""
-        rows, s0 = self._rows
-        table = np.array(rows, dtype=np.float64).reshape(len(rows), 11)
+        flat, s0 = self._rows
+        table = np.array(flat, dtype=np.float64).reshape(len(s0), 11)
         starts = np.array(s0, dtype=np.float64)
         table.setflags(write=False)
         starts.setflags(write=False)
