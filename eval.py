@@ -297,25 +297,6 @@ class StopFlag:
         return self.signum is not None
 
 
-def _jsonable(x: Any) -> Any:
-    """Strict JSON: NaN becomes null, ±inf the strings "inf"/"-inf", paths strings."""
-    if isinstance(x, float):
-        if math.isnan(x):
-            return None
-        if math.isinf(x):
-            return "inf" if x > 0 else "-inf"
-        return x
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, Path):
-        return str(x)
-    if hasattr(x, "item") and callable(x.item):  # numpy scalars
-        return _jsonable(x.item())
-    return x
-
-
 def _reference_labels(ev: Any, ref_method: Any) -> dict[str, str]:
     return {c.label: ev.column(ref_method, c.delay).label for c in ev.columns}
 
@@ -365,7 +346,9 @@ def write_json(path: Path, a: argparse.Namespace, ev: Any, refs: dict[str, str],
         "methods": {m.name: {"env_id": m.env_id, **m.params()} for m in ev.methods},
         "columns": columns,
     }
-    path.write_text(json.dumps(_jsonable(data), indent=1, allow_nan=False) + "\n")
+    from raven_gym.evaluation.table1 import jsonable
+
+    path.write_text(json.dumps(jsonable(data), indent=1, allow_nan=False) + "\n")
 
 
 def write_png(path: Path, a: argparse.Namespace, ev: Any, traces: dict[str, list]) -> bool:

@@ -672,11 +672,13 @@ def copy_learning_curves(models: Mapping[str, Path | None], out: Path) -> dict[s
 
 def dump_json(path: Path, data: Any) -> Path:
     """Strict JSON (NaN -> null, ±inf -> "inf"/"-inf")."""
-    path.write_text(json.dumps(_jsonable(data), allow_nan=False, separators=(",", ":")) + "\n")
+    path.write_text(json.dumps(jsonable(data), allow_nan=False, separators=(",", ":")) + "\n")
     return path
 
 
-def _jsonable(x: Any) -> Any:
+def jsonable(x: Any) -> Any:
+    """``x`` as strict-JSON data: NaN becomes null, ±inf the strings "inf"/"-inf", paths
+    strings, numpy scalars Python numbers (recursively through dicts, lists and tuples)."""
     if isinstance(x, float):
         if math.isnan(x):
             return None
@@ -684,13 +686,13 @@ def _jsonable(x: Any) -> Any:
             return "inf" if x > 0 else "-inf"
         return x
     if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
+        return {str(k): jsonable(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
+        return [jsonable(v) for v in x]
     if isinstance(x, Path):
         return str(x)
     if hasattr(x, "item") and callable(x.item):
-        return _jsonable(x.item())
+        return jsonable(x.item())
     return x
 
 
@@ -711,6 +713,7 @@ __all__ = [
     "check_goals",
     "curve_path_at",
     "heuristic_spec",
+    "jsonable",
     "mpc_spec",
     "run_jobs",
     "run_table1",
