@@ -295,3 +295,62 @@ def test_resume_drops_history_logged_after_the_checkpoint(tmp_path):
     steps = [json.loads(x)["step"] for x in (tmp_path / "curves.jsonl").read_text().splitlines()]
     assert steps == [100, 200]
     assert json.loads((tmp_path / "eval.json").read_text()) == [{"step": 200}]
+
+
+def test_curriculum_config_selects_stages_and_validates():
+    stages = [
+        {"until": 100, "env_kwargs": {"scenario_config": {"num_obstacles": 0}, "sigma_pos": 0.0}},
+        {"until": 300, "env_kwargs": {"scenario_config": {"start_goal_distance": [1.0, 3.0]}}},
+    ]
+    full = {"scenario_config": {"num_obstacles": 3, "clearance": 0.3}, "sigma_pos": 0.02}
+    cfg = TrainConfig(env_id="DirectNav-v0", env_kwargs=full, curriculum=stages)
+    assert [cfg.stage_at(s) for s in (0, 99, 100, 299, 300, 10**6)] == [0, 0, 1, 1, 2, 2]
+    # Dict values are updated key by key, other keys replaced; the full task after the last.
+    assert cfg.env_kwargs_at(0) == {
+        "scenario_config": {"num_obstacles": 0, "clearance": 0.3}, "sigma_pos": 0.0}
+    assert cfg.env_kwargs_at(299) == {
+        "scenario_config": {"num_obstacles": 3, "clearance": 0.3,
+                            "start_goal_distance": [1.0, 3.0]}, "sigma_pos": 0.02}
+    assert cfg.env_kwargs_at(300) == full and cfg.env_kwargs == full
+    for bad, match in (
+        ({"until": 5}, "curriculum\\[0\\]"),
+        ({"until": 0, "env_kwargs": {}}, "until"),
+        ({"until": 5.0, "env_kwargs": {}}, "until"),
+        ({"until": 5, "env_kwargs": []}, "env_kwargs"),
+    ):
+        with pytest.raises(ValueError, match=match):
+            TrainConfig(curriculum=[bad])
+    with pytest.raises(ValueError, match="strictly increasing"):
+        TrainConfig(curriculum=[{"until": 5, "env_kwargs": {}}, {"until": 5, "env_kwargs": {}}])
+
+
+def test_curriculum_switches_the_training_envs(tmp_path):
+    """Stage 0: 0.5 s episodes (25 ticks) up to step 256; then the full task, 1 s (50 ticks).
+    Episode lengths come from the envs' Monitor, independent of the curriculum code."""
+    from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+
+    from raven_gym.training.runner import CurriculumCallback, build_venv
+
+    cfg = _small("DirectNav-v0", env_kwargs={"max_episode_seconds": 1.0},
+                 curriculum=[{"until": 256, "env_kwargs": {"max_episode_seconds": 0.5}}])
+    lengths: list[tuple[int, int]] = []
+
+    class Lengths(BaseCallback):
+        def _on_step(self) -> bool:
+            for info in self.locals["infos"]:
+                if "episode" in info:
+                    lengths.append((self.num_timesteps, info["episode"]["l"]))
+            return True
+
+    venv = build_venv(cfg, cfg.seed)
+    model = build_model(cfg, venv)
+    model.learn(640, callback=CallbackList([CurriculumCallback(cfg, venv, 0), Lengths()]))
+    before = [n for t, n in lengths if t <= 256]
+    after = [n for t, n in lengths if t > 256]
+    assert before and max(before) == 25, lengths
+    assert after.count(50) >= 2 and max(after) == 50, lengths
+    # Resuming inside the full task builds the full-task envs directly.
+    resumed = build_venv(cfg, cfg.seed, step=300)
+    assert [t.max_episode_seconds for t in resumed.get_attr("task")] == [1.0, 1.0]
+    resumed.close()
+    venv.close()

@@ -50,6 +50,12 @@ class TrainConfig:
         eval_episodes: episodes per evaluation (seeds ``eval_seed + i``, deterministic actions).
         eval_seed: first evaluation seed.
         checkpoint_every: environment steps between checkpoints (0: only at the end).
+        curriculum: training stages before the full task, a list of
+            ``{"until": N, "env_kwargs": {...}}`` with strictly increasing ``N``: while the step
+            count is below a stage's ``N`` (and above the previous one's), the training envs use
+            ``env_kwargs`` updated by the stage's (dict values such as ``scenario_config`` or
+            ``reward_weights`` updated key by key); from the last ``N`` on, ``env_kwargs`` as
+            given. Evaluations always use the full ``env_kwargs``. Empty: no curriculum.
     """
 
     env_id: str = "RavenMeta-v0"
@@ -73,6 +79,7 @@ class TrainConfig:
     eval_episodes: int = 10
     eval_seed: int = 1_000_000
     checkpoint_every: int = 100_000
+    curriculum: list[dict[str, Any]] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         for name in (
@@ -99,6 +106,21 @@ class TrainConfig:
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:
                 raise ValueError(f"{name} must be a positive number, got {v!r}")
 
+        _check_curriculum(self.curriculum)
+
+    def env_kwargs_at(self, step: int) -> dict[str, Any]:
+        """The training envs' ``gymnasium.make`` keywords at env step ``step`` (curriculum)."""
+        for stage in self.curriculum:
+            if step < stage["until"]:
+                return _update(self.env_kwargs, stage["env_kwargs"])
+        return dict(self.env_kwargs)
+
+    def stage_at(self, step: int) -> int:
+        """Index of the curriculum stage at ``step``; ``len(curriculum)`` for the full task."""
+        return next(
+            (i for i, st in enumerate(self.curriculum) if step < st["until"]), len(self.curriculum)
+        )
+
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
 
@@ -112,6 +134,33 @@ class TrainConfig:
 
     def replace(self, **changes: Any) -> TrainConfig:
         return dataclasses.replace(self, **changes)
+
+
+def _update(base: dict[str, Any], changes: dict[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for k, v in changes.items():
+        out[k] = {**out[k], **v} if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def _check_curriculum(stages: Any) -> None:
+    if not isinstance(stages, list):
+        raise ValueError(f"curriculum must be a list of stages, got {stages!r}")
+    last = 0
+    for i, st in enumerate(stages):
+        if not isinstance(st, dict) or set(st) != {"until", "env_kwargs"}:
+            raise ValueError(
+                f"curriculum[{i}] must be {{'until': N, 'env_kwargs': {{...}}}}, got {st!r}"
+            )
+        until = st["until"]
+        if not isinstance(until, int) or isinstance(until, bool) or until <= last:
+            raise ValueError(
+                f"curriculum[{i}]['until'] must be an int > {last} (strictly increasing), "
+                f"got {until!r}"
+            )
+        if not isinstance(st["env_kwargs"], dict):
+            raise ValueError(f"curriculum[{i}]['env_kwargs'] must be a dict, got {st!r}")
+        last = until
 
 
 def shipped_configs() -> list[str]:

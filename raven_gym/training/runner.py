@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 import torch as th
-from stable_baselines3.common.callbacks import CallbackList
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.logger import HumanOutputFormat, Logger
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecNormalize
 
@@ -203,14 +203,52 @@ def _model_card(out: Path, cfg: TrainConfig, meta: dict[str, Any], steps: int, w
     return "\n".join(lines)
 
 
-def build_venv(cfg: TrainConfig, seed: int, normalizer: Path | None = None) -> VecNormalize:
-    """The training VecEnv of ``cfg``: ``n_envs`` seeded envs, optional reward scale, and the
-    VecNormalize (new, or loaded from ``normalizer`` to continue its statistics)."""
+def build_raw_venv(cfg: TrainConfig, seed: int, step: int = 0) -> VecEnv:
+    """The ``n_envs`` seeded training envs of ``cfg`` at env step ``step`` (its curriculum
+    stage), with the optional reward scale; no normaliser."""
     raw = make_vec_env(
-        cfg.env_id, env_objects(cfg.env_kwargs), cfg.n_envs, cfg.vec_env, cfg.n_workers, seed=seed
+        cfg.env_id, env_objects(cfg.env_kwargs_at(step)), cfg.n_envs, cfg.vec_env,
+        cfg.n_workers, seed=seed,
     )
     if cfg.reward_scale != 1.0:
         raw = VecRewardScale(raw, cfg.reward_scale)
+    return raw
+
+
+class CurriculumCallback(BaseCallback):
+    """Swaps the training envs under the normaliser when the step count enters the next
+    curriculum stage (checked before each rollout). The new envs are seeded
+    ``seed + step`` and start fresh episodes; the normaliser keeps its statistics (its
+    discounted-return accumulator restarts with the episodes)."""
+
+    def __init__(self, cfg: TrainConfig, venv: VecNormalize, step: int) -> None:
+        super().__init__()
+        self.cfg, self.venv, self.stage = cfg, venv, cfg.stage_at(step)
+
+    def _on_rollout_start(self) -> None:
+        step = int(self.model.num_timesteps)
+        stage = self.cfg.stage_at(step)
+        if stage == self.stage:
+            return
+        old = self.venv.venv
+        self.venv.venv = build_raw_venv(self.cfg, self.cfg.seed + step, step)
+        old.close()
+        self.stage = stage
+        self.model._last_obs = self.venv.reset()
+        self.model._last_episode_starts = np.ones((self.venv.num_envs,), dtype=bool)
+        self.logger.record("train/curriculum_stage", stage)
+
+    def _on_step(self) -> bool:
+        return True
+
+
+def build_venv(
+    cfg: TrainConfig, seed: int, normalizer: Path | None = None, step: int = 0
+) -> VecNormalize:
+    """The training VecEnv of ``cfg`` at env step ``step``: ``n_envs`` seeded envs of that
+    curriculum stage, optional reward scale, and the VecNormalize (new, or loaded from
+    ``normalizer`` to continue its statistics)."""
+    raw = build_raw_venv(cfg, seed, step)
     if normalizer is not None:
         venv = VecNormalize.load(str(normalizer), raw)
         venv.training = True
@@ -279,7 +317,9 @@ def train(
     env_kwargs = env_objects(cfg.env_kwargs)
     start_step = int(state["num_timesteps"]) if state else 0
     # Resumed segments start new episodes with seeds that continue after the earlier ones.
-    venv = build_venv(cfg, cfg.seed + start_step, ckpt / NORMALIZER_FILE if resume else None)
+    venv = build_venv(
+        cfg, cfg.seed + start_step, ckpt / NORMALIZER_FILE if resume else None, start_step
+    )
 
     writer = CurveWriter(out)
     text_log = HumanOutputFormat(str(out / "train.log"))
@@ -309,6 +349,7 @@ def train(
             TorchThreadsCallback(cfg.torch_threads, cfg.update_threads),
             EpisodeMetricsCallback(),
             evaluator,
+            CurriculumCallback(cfg, venv, start_step),
             CheckpointCallback(cfg.checkpoint_every, checkpoint),
         ])
         remaining = cfg.total_timesteps - int(model.num_timesteps)
@@ -340,8 +381,10 @@ def train(
 
 
 __all__ = [
+    "CurriculumCallback",
     "VecRewardScale",
     "build_model",
+    "build_raw_venv",
     "build_venv",
     "env_objects",
     "read_state",
