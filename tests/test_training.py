@@ -354,3 +354,16 @@ def test_curriculum_switches_the_training_envs(tmp_path):
     assert [t.max_episode_seconds for t in resumed.get_attr("task")] == [1.0, 1.0]
     resumed.close()
     venv.close()
+
+
+def test_every_shipped_config_and_curriculum_stage_builds_its_env():
+    from raven_gym.training.config import shipped_configs
+
+    for name in shipped_configs():
+        cfg = shipped_config(name)
+        steps = [0, *(st["until"] for st in cfg.curriculum)]
+        for step in steps:
+            env = gym.make(cfg.env_id, **env_objects(cfg.env_kwargs_at(step)))
+            obs, _ = env.reset(seed=0)
+            assert env.observation_space.contains(obs), (name, step)
+            env.close()

@@ -172,7 +172,9 @@ def shipped_configs() -> list[str]:
 def shipped_config(name: str) -> TrainConfig:
     """A shipped config by name: ``"RavenMeta-v0"``, ``"DirectNav-v0"`` (the defaults) or
     ``"DirectNav-v0-easy"`` (no obstacles, a close goal, a progress reward: learns in ~20k
-    steps; used by the learning test and the action-distribution comparison)."""
+    steps; used by the learning test and the action-distribution comparison) or
+    ``"DirectNav-v0-shaped"`` (re-weighted reward terms and a curriculum from close, unblocked
+    goals to the full task: the settings of the shipped DirectNav model)."""
     names = shipped_configs()
     if name not in names:
         raise ValueError(f"config name must be one of {names}, got {name!r}")
