@@ -323,12 +323,7 @@ class OsqpBackend:
         lay, cfg, n_h, n_k = builder.layout, builder.config, builder.N, builder.K
         q_base = np.zeros(lay.n)
         q_base[lay.d] = cfg.slack_linear
-        l_base = np.zeros(lay.m)
-        u_base = np.zeros(lay.m)
-        l_base[lay.box] = np.tile(builder.u_min, n_h)
-        u_base[lay.box] = np.tile(builder.u_max, n_h)
-        l_base[lay.rate] = np.tile(-builder.du_step, n_h)
-        u_base[lay.rate] = np.tile(builder.du_step, n_h)
+        l_base, u_base = builder.constant_bounds()
         l_base[lay.coll] = -NO_BOUND
         u_base[lay.coll] = NO_BOUND
         u_base[lay.slack] = NO_BOUND

@@ -360,6 +360,19 @@ class QpBuilder:
 
     # ------------------------------------------------------------------------------ assemble
 
+    def constant_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(l, u)`` (m,) of the OSQP form with the rows that never change filled in: the
+        input box ``u_min <= u_k <= u_max`` and the rate bounds ``|u_k - u_{k-1}| <= du_max dt``
+        (the first-move, collision and slack rows are 0, for the caller to set)."""
+        lay, n_h = self.layout, self.N
+        lo = np.zeros(lay.m)
+        hi = np.zeros(lay.m)
+        lo[lay.box] = np.tile(self.u_min, n_h)
+        hi[lay.box] = np.tile(self.u_max, n_h)
+        lo[lay.rate] = np.tile(-self.du_step, n_h)
+        hi[lay.rate] = np.tile(self.du_step, n_h)
+        return lo, hi
+
     def assemble(self, tick: TickData, prune: bool = False) -> QpProblem:
         """Both forms of the QP from one tick's data (fresh arrays).
 
@@ -377,12 +390,7 @@ class QpBuilder:
         ax[lay.pos_n] = tick.normals.view(np.float64)
         a_osqp = lay.A_pattern.copy()
         a_osqp.data = ax
-        lo = np.zeros(lay.m)
-        hi = np.zeros(lay.m)
-        lo[lay.box] = np.tile(self.u_min, n_h)
-        hi[lay.box] = np.tile(self.u_max, n_h)
-        lo[lay.rate] = np.tile(-self.du_step, n_h)
-        hi[lay.rate] = np.tile(self.du_step, n_h)
+        lo, hi = self.constant_bounds()
         r0 = lay.rate.start
         lo[r0 : r0 + 3] = tick.u_prev - self.du_first
         hi[r0 : r0 + 3] = tick.u_prev + self.du_first
