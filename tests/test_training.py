@@ -379,3 +379,26 @@ def test_every_shipped_config_and_curriculum_stage_builds_its_env():
             obs, _ = env.reset(seed=0)
             assert env.observation_space.contains(obs), (name, step)
             env.close()
+
+
+def test_curve_writer_compacts_the_recording_on_close(tmp_path):
+    """Dumps logged live, seconds apart, each become a small chunk; ``close`` rewrites the
+    recording from ``curves.jsonl`` so the same scalars take several times less space."""
+    import time
+
+    from raven_gym.training.logging import CurveWriter, read_curves
+
+    writer = CurveWriter(tmp_path)
+    for i in range(60):
+        writer.write({f"train/k{j}": float(i * j) for j in range(20)}, {}, step=1024 * i)
+        time.sleep(0.02)  # longer than the batcher's flush interval: one chunk per dump
+    writer.rec.flush()
+    live = (tmp_path / "train.rrd").stat().st_size
+    writer.close()
+    writer.close()  # idempotent
+    closed = (tmp_path / "train.rrd").stat().st_size
+    assert closed < live / 2, (live, closed)
+    assert not list(tmp_path.glob("*.tmp"))
+    steps = [r["step"] for r in read_curves(tmp_path / "curves.jsonl")]
+    assert steps == [1024 * i for i in range(60)]
+    _verify_rrd(tmp_path / "train.rrd")

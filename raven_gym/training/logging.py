@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from pathlib import Path
 from typing import Any
 
@@ -41,27 +42,36 @@ class CurveWriter(KVWriter):
     """Writes each logger dump to ``curves.jsonl`` and to a rerun recording.
 
     Every scalar ``key`` (e.g. ``train/approx_kl``) becomes the entity ``curves/<key>`` on the
-    ``env_step`` sequence timeline. ``replay`` first re-logs the stored history, so a resumed run
-    rewrites one complete recording.
+    ``env_step`` sequence timeline. The stored history is re-logged first, so a resumed run
+    rewrites one complete recording. Logged live, every dump becomes its own small chunk (a long
+    run's file grows to tens of MB); :meth:`close` therefore rewrites ``train.rrd`` from
+    ``curves.jsonl`` in one pass, which batches the same scalars into a few large chunks.
     """
 
     def __init__(self, out_dir: str | Path, application_id: str = "raven_gym_train") -> None:
         import rerun as rr
 
         self._rr = rr
+        self.application_id = application_id
         self.out_dir = Path(out_dir)
         self.curves_path = self.out_dir / "curves.jsonl"
-        history = read_curves(self.curves_path)
-        self.rec = rr.RecordingStream(application_id)
-        self.rec.save(str(self.out_dir / "train.rrd"))
-        for row in history:
-            self._log(row["step"], row["values"])
+        self.rrd_path = self.out_dir / "train.rrd"
+        self.rec = self._replay(self.rrd_path)
         self._file = self.curves_path.open("a")
 
-    def _log(self, step: int, values: dict[str, float]) -> None:
-        self.rec.set_time(TIMELINE, sequence=int(step))
+    def _replay(self, path: Path) -> Any:
+        """A recording stream saving to ``path`` with the stored history logged."""
+        rec = self._rr.RecordingStream(self.application_id)
+        rec.save(str(path))
+        for row in read_curves(self.curves_path):
+            self._log(row["step"], row["values"], rec)
+        return rec
+
+    def _log(self, step: int, values: dict[str, float], rec: Any = None) -> None:
+        rec = self.rec if rec is None else rec
+        rec.set_time(TIMELINE, sequence=int(step))
         for k, v in values.items():
-            self.rec.log(f"curves/{k}", self._rr.Scalars(v))
+            rec.log(f"curves/{k}", self._rr.Scalars(v))
 
     def write(
         self, key_values: dict[str, Any], key_excluded: dict[str, Any], step: int = 0
@@ -74,9 +84,17 @@ class CurveWriter(KVWriter):
         self._file.flush()
 
     def close(self) -> None:
-        if not self._file.closed:
-            self._file.close()
+        """Close ``curves.jsonl`` and rewrite ``train.rrd`` compactly from it."""
+        if self._file.closed:
+            return
+        self._file.close()
         self.rec.flush()
+        self.rec.disconnect()
+        tmp = self.rrd_path.with_name(self.rrd_path.name + ".tmp")
+        rec = self._replay(tmp)
+        rec.flush()
+        rec.disconnect()
+        os.replace(tmp, self.rrd_path)
 
 
 #: (title, logger key) of the curves PNG panels.
