@@ -56,6 +56,10 @@ class TrainConfig:
             ``env_kwargs`` updated by the stage's (dict values such as ``scenario_config`` or
             ``reward_weights`` updated key by key); from the last ``N`` on, ``env_kwargs`` as
             given. Evaluations always use the full ``env_kwargs``. Empty: no curriculum.
+        imitation: warm start of a fresh run by imitation of a teacher before the first PPO
+            update (:mod:`raven_gym.training.imitation`): ``{"teacher": "heuristic" | "mpc",
+            "teacher_kwargs": {...}, "steps": N, "epochs": E, "batch_size": B,
+            "learning_rate": lr, "value_coef": c}`` (defaults filled in). Empty: none.
     """
 
     env_id: str = "RavenMeta-v0"
@@ -80,6 +84,7 @@ class TrainConfig:
     eval_seed: int = 1_000_000
     checkpoint_every: int = 100_000
     curriculum: list[dict[str, Any]] = field(default_factory=list)
+    imitation: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         for name in (
@@ -107,6 +112,9 @@ class TrainConfig:
                 raise ValueError(f"{name} must be a positive number, got {v!r}")
 
         _check_curriculum(self.curriculum)
+        from raven_gym.training.imitation import check_imitation
+
+        object.__setattr__(self, "imitation", check_imitation(self.imitation))
 
     def env_kwargs_at(self, step: int) -> dict[str, Any]:
         """The training envs' ``gymnasium.make`` keywords at env step ``step`` (curriculum)."""

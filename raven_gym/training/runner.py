@@ -175,6 +175,15 @@ def _model_card(out: Path, cfg: TrainConfig, meta: dict[str, Any], steps: int, w
         f"Env kwargs: `{json.dumps(cfg.env_kwargs)}`",
         "",
     ]
+    imit = meta.get("imitation")
+    if imit:
+        lines += [
+            f"Warm start: imitation of `{imit['teacher']}` `{json.dumps(imit['teacher_kwargs'])}`"
+            f" on {int(imit['steps']):,} teacher steps ({imit['wall_time']:.0f} s; actor MSE "
+            f"{imit['actor_mse_first']:.3g} -> {imit['actor_mse_last']:.3g}), then "
+            f"{cfg.algo.upper()}.",
+            "",
+        ]
     if final_eval is not None:
         lines += [
             f"Last evaluation ({final_eval['episodes_run']} episodes, seeds from "
@@ -279,6 +288,23 @@ def build_model(cfg: TrainConfig, venv: VecEnv) -> Any:
         raise ValueError(f"algo_kwargs / policy_kwargs: {exc}") from None
 
 
+def _imitate(cfg: TrainConfig, model: Any, venv: VecNormalize, env_kwargs: dict[str, Any],
+             logger: Logger) -> dict[str, Any]:
+    """The imitation warm start of ``cfg.imitation`` (logged at env step 0)."""
+    from raven_gym.training.imitation import collect, warm_start
+
+    t0 = time.perf_counter()
+    data = collect(cfg.env_id, env_kwargs, cfg.imitation, cfg.seed)
+    gamma = float(cfg.algo_kwargs.get("gamma", 0.99))
+    stats = warm_start(model, venv, data, cfg.imitation, gamma, cfg.seed)
+    stats["wall_time"] = time.perf_counter() - t0
+    for k, v in stats.items():
+        logger.record(f"imitation/{k}", v)
+    logger.dump(0)
+    return {"teacher": cfg.imitation["teacher"],
+            "teacher_kwargs": dict(cfg.imitation["teacher_kwargs"]), **stats}
+
+
 def train(
     cfg: TrainConfig,
     out_dir: str | Path,
@@ -341,6 +367,13 @@ def train(
         def checkpoint() -> None:
             save_run(model, venv, ckpt, wall())
             plot_curves(writer.curves_path, out / "curves.png", f"{cfg.algo} {cfg.env_id}")
+
+        if not resume and cfg.imitation:
+            meta["imitation"] = _imitate(cfg, model, venv, env_kwargs, logger)
+            (out / CONFIG_FILE).write_text(
+                json.dumps({**cfg.to_dict(), "meta": meta}, indent=2, default=str)
+            )
+            checkpoint()  # the warm-started policy at step 0, before any PPO update
 
         seeds = [cfg.eval_seed + i for i in range(cfg.eval_episodes)]
         evaluator = EvalCallback(out / "eval.json", cfg.env_id, env_kwargs, seeds,

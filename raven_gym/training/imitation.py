@@ -1,0 +1,260 @@
+"""Imitation warm start: fit the actor and the critic to a teacher before reinforcement learning.
+
+A hand-made controller that already does the task reasonably (for ``RavenMeta-v0`` the
+delay-aware inflation heuristic, or a fixed planning radius) is a much better starting point for
+PPO than a random network: PPO then only has to *improve* a sensible behaviour instead of finding
+one, which on two CPU cores is the difference between minutes and days. The warm start runs once,
+before the first PPO update of a fresh run (``TrainConfig.imitation``; a resumed run skips it):
+
+1. **Rollouts.** The teacher acts for ``steps`` environment steps in the training env (the full
+   task, the training ``env_kwargs``: the same delay and noise distributions as PPO sees), one
+   episode after the other, episode ``j`` reset with seed ``seed + SEED_OFFSET + j``. The raw
+   observations (both keys), the teacher's actions and the rewards are recorded.
+2. **Normaliser.** The ``VecNormalize`` statistics are updated with these observations and, as
+   the normaliser does online, with the discounted returns ret_t = γ ret_{t−1} + r_t (reset at
+   each episode start), so that PPO starts with statistics of the states it will visit.
+3. **Regression.** Over ``epochs`` shuffled passes in minibatches of ``batch_size``, Adam
+   (``learning_rate``) minimises
+
+       L = mean ||mode π(o) − a_teacher||² + value_coef · mean (V(o) − G)²
+
+   where ``mode π(o)`` is the deterministic action (tanh of the mean for the squashed Gaussian,
+   the mean for the clipped one), ``a_teacher`` the teacher's action clipped to the action box and
+   G_t = Σ_k γ^k r̃_{t+k} the discounted return of the *normalised* rewards r̃ (what PPO's critic
+   regresses on), summed to the end of the episode. The log standard deviation is not changed
+   (it keeps ``log_std_init``), so PPO explores around the imitated behaviour.
+
+Teachers are the evaluation's methods (:mod:`raven_gym.evaluation.methods`), built from
+``{"teacher": name, "teacher_kwargs": {...}}``; they act on the actor observation only, and
+their radii are clipped to the training env's [r_min, r_max] by their own action map.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch as th
+
+#: Episode j of the teacher rollouts is reset with ``seed + SEED_OFFSET + j`` (disjoint from the
+#: training envs' ``seed + i``, the trainer's evaluations ``1000000 + i`` for seeds < 500000,
+#: and the Table I seeds 100000+ / 200000+).
+SEED_OFFSET = 500_000
+
+#: Keys of ``TrainConfig.imitation`` and their defaults (``teacher`` is required).
+IMITATION_DEFAULTS: dict[str, Any] = {
+    "teacher": None,
+    "teacher_kwargs": {},
+    "steps": 20_000,
+    "epochs": 20,
+    "batch_size": 256,
+    "learning_rate": 1e-3,
+    "value_coef": 1.0,
+}
+
+
+def teacher_names() -> tuple[str, ...]:
+    """Names accepted as ``imitation["teacher"]``."""
+    return tuple(_teacher_classes())
+
+
+def _teacher_classes() -> dict[str, Any]:
+    from raven_gym.evaluation.methods import FixedRadiusMpc, InflationHeuristic
+
+    return {"heuristic": InflationHeuristic, "mpc": FixedRadiusMpc}
+
+
+def check_imitation(spec: Any) -> dict[str, Any]:
+    """``TrainConfig.imitation`` with its defaults filled in; ``{}`` stays ``{}`` (no warm
+    start). Raises ``ValueError`` naming the key for unknown keys or bad values."""
+    if not isinstance(spec, Mapping):
+        raise ValueError(f"imitation must be a dict, got {spec!r}")
+    if not spec:
+        return {}
+    unknown = sorted(set(spec) - set(IMITATION_DEFAULTS))
+    if unknown:
+        raise ValueError(
+            f"imitation: unknown keys {unknown}; allowed: {sorted(IMITATION_DEFAULTS)}"
+        )
+    out = {**IMITATION_DEFAULTS, **spec}
+    names = teacher_names()
+    if out["teacher"] not in names:
+        raise ValueError(f"imitation.teacher must be one of {names}, got {out['teacher']!r}")
+    if not isinstance(out["teacher_kwargs"], Mapping):
+        raise ValueError(f"imitation.teacher_kwargs must be a dict, got {out['teacher_kwargs']!r}")
+    for key in ("steps", "epochs", "batch_size"):
+        v = out[key]
+        if not isinstance(v, int) or isinstance(v, bool) or v < 1:
+            raise ValueError(f"imitation.{key} must be a positive int, got {v!r}")
+    for key in ("learning_rate", "value_coef"):
+        v = out[key]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not v >= 0:
+            raise ValueError(f"imitation.{key} must be a number >= 0, got {v!r}")
+    if not out["learning_rate"] > 0:
+        raise ValueError(f"imitation.learning_rate must be > 0, got {out['learning_rate']!r}")
+    return out
+
+
+def make_teacher(spec: Mapping[str, Any]) -> Any:
+    """The teacher method of a checked ``imitation`` spec."""
+    cls = _teacher_classes()[spec["teacher"]]
+    try:
+        return cls(**dict(spec["teacher_kwargs"]))
+    except TypeError as exc:
+        raise ValueError(f"imitation.teacher_kwargs: {exc}") from None
+
+
+@dataclass
+class TeacherData:
+    """Teacher rollouts: ``obs`` key -> (T, d) float32 raw observations (the training envs'
+    ``Dict`` observation), ``actions`` (T, m),
+    ``rewards`` (T,), ``starts`` (T,) True at the first step of each episode, and per-episode
+    metrics (``episode_metrics`` of the last step of each finished episode)."""
+
+    obs: dict[str, np.ndarray]
+    actions: np.ndarray
+    rewards: np.ndarray
+    starts: np.ndarray
+    episodes: list[Any]
+
+
+def collect(env_id: str, env_kwargs: Mapping[str, Any], spec: Mapping[str, Any],
+            seed: int) -> TeacherData:
+    """Roll the teacher out for ``spec["steps"]`` env steps (the module docstring, step 1)."""
+    teacher = make_teacher(spec)
+    env = gym.make(env_id, **dict(env_kwargs))
+    low, high = env.action_space.low, env.action_space.high
+    obs_rows: dict[str, list[np.ndarray]] = {}
+    actions, rewards, starts, episodes = [], [], [], []
+    try:
+        episode = 0
+        while len(actions) < spec["steps"]:
+            obs, info = env.reset(seed=seed + SEED_OFFSET + episode)
+            teacher.reset(env, info)
+            first = True
+            while len(actions) < spec["steps"]:
+                action = np.clip(np.asarray(teacher.act(obs, env), dtype=np.float32), low, high)
+                for key, value in obs.items():
+                    obs_rows.setdefault(key, []).append(np.asarray(value, dtype=np.float32))
+                actions.append(action)
+                starts.append(first)
+                first = False
+                obs, reward, terminated, truncated, info = env.step(action)
+                rewards.append(float(reward))
+                if terminated or truncated:
+                    episodes.append(info.get("episode_metrics"))
+                    break
+            episode += 1
+    finally:
+        env.close()
+    return TeacherData(
+        obs={k: np.stack(v) for k, v in obs_rows.items()},
+        actions=np.stack(actions),
+        rewards=np.asarray(rewards, dtype=np.float64),
+        starts=np.asarray(starts, dtype=bool),
+        episodes=episodes,
+    )
+
+
+def discounted(values: np.ndarray, starts: np.ndarray, gamma: float, forward: bool) -> np.ndarray:
+    """Per-episode discounted sums of ``values`` (episodes begin where ``starts`` is True).
+
+    ``forward=True``: the normaliser's running return ret_t = γ ret_{t−1} + v_t;
+    ``forward=False``: the return to go G_t = v_t + γ G_{t+1}, cut at the episode's end.
+    """
+    out = np.empty(len(values), dtype=np.float64)
+    acc = 0.0
+    if forward:
+        for t, v in enumerate(values.tolist()):
+            acc = v if starts[t] else gamma * acc + v
+            out[t] = acc
+    else:
+        for t in range(len(values) - 1, -1, -1):
+            nxt_start = t + 1 >= len(values) or starts[t + 1]
+            acc = values[t] + (0.0 if nxt_start else gamma * acc)
+            out[t] = acc
+    return out
+
+
+def warm_start(model: Any, venv: Any, data: TeacherData, spec: Mapping[str, Any],
+               gamma: float, seed: int) -> dict[str, float]:
+    """Update ``venv``'s normaliser with ``data`` and fit ``model.policy`` to it (the module
+    docstring, steps 2-3). Returns the first and last epoch's losses and the teacher's episode
+    statistics."""
+    policy = model.policy
+    # 2. normaliser statistics, as VecNormalize would have gathered them online.
+    obs = {k: v.copy() for k, v in data.obs.items()}
+    if getattr(venv, "norm_obs", False):
+        for key in venv.norm_obs_keys:
+            venv.obs_rms[key].update(data.obs[key].astype(np.float64))
+        obs = venv.normalize_obs(obs)
+    rewards = data.rewards
+    if getattr(venv, "norm_reward", False):
+        venv.ret_rms.update(discounted(rewards, data.starts, gamma, forward=True))
+        rewards = np.clip(rewards / np.sqrt(venv.ret_rms.var + venv.epsilon),
+                          -venv.clip_reward, venv.clip_reward)
+    returns = discounted(np.asarray(rewards, dtype=np.float64), data.starts, gamma,
+                         forward=False)
+
+    # 3. regression of the deterministic action and the value.
+    def tensor(x: np.ndarray) -> th.Tensor:
+        return th.as_tensor(np.asarray(x, dtype=np.float32))
+
+    obs_t = {k: tensor(v) for k, v in obs.items()}
+    act_t = tensor(data.actions)
+    ret_t = tensor(returns)
+    n = len(act_t)
+    params = [p for name, p in policy.named_parameters() if name != "log_std"]
+    optim = th.optim.Adam(params, lr=float(spec["learning_rate"]))
+    gen = th.Generator().manual_seed(int(seed))
+    policy.set_training_mode(True)
+    history: list[tuple[float, float]] = []
+    for _ in range(int(spec["epochs"])):
+        perm = th.randperm(n, generator=gen)
+        sums = [0.0, 0.0]
+        for lo in range(0, n, int(spec["batch_size"])):
+            idx = perm[lo : lo + int(spec["batch_size"])]
+            batch = {k: v[idx] for k, v in obs_t.items()}
+            mode = policy.get_distribution(batch).mode()
+            actor_loss = ((mode - act_t[idx]) ** 2).sum(dim=1).mean()
+            value_loss = ((policy.predict_values(batch).flatten() - ret_t[idx]) ** 2).mean()
+            loss = actor_loss + float(spec["value_coef"]) * value_loss
+            optim.zero_grad()
+            loss.backward()
+            optim.step()
+            sums[0] += actor_loss.item() * len(idx)
+            sums[1] += value_loss.item() * len(idx)
+        history.append((sums[0] / n, sums[1] / n))
+    policy.set_training_mode(False)
+    done = [m for m in data.episodes if m is not None]
+    stats = {
+        "steps": float(n),
+        "episodes": float(len(done)),
+        "actor_mse_first": history[0][0],
+        "actor_mse_last": history[-1][0],
+        "value_mse_first": history[0][1],
+        "value_mse_last": history[-1][1],
+        "return_var": float(np.var(returns)),
+    }
+    if done:
+        stats["teacher_success_rate"] = float(np.mean([m.success for m in done]))
+        stats["teacher_max_penetration"] = float(np.mean([m.max_penetration for m in done]))
+        stats["teacher_path_length"] = float(np.mean([m.path_length for m in done]))
+    return {k: (v if math.isfinite(v) else float("nan")) for k, v in stats.items()}
+
+
+__all__ = [
+    "IMITATION_DEFAULTS",
+    "SEED_OFFSET",
+    "TeacherData",
+    "check_imitation",
+    "collect",
+    "discounted",
+    "make_teacher",
+    "teacher_names",
+    "warm_start",
+]

@@ -1,0 +1,137 @@
+"""Imitation warm start (``raven_gym.training.imitation``): validation, the discounted sums
+against a brute-force double loop, and a warm start whose student must reproduce a teacher with
+a known constant answer (a fixed planning radius) on states it never saw."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+import itertools
+
+from raven_gym.envs.raven_meta import radii_from_action
+from raven_gym.training.config import TrainConfig
+from raven_gym.training.imitation import (
+    check_imitation,
+    collect,
+    discounted,
+    warm_start,
+)
+from raven_gym.training.runner import build_model, build_venv, env_objects
+
+ROOT = Path(__file__).resolve().parents[1]
+ENV = {"r_min": 0.9, "r_max": 1.2, "max_episode_seconds": 1.0, "decimation": 2}
+
+
+@pytest.mark.parametrize(
+    ("spec", "match"),
+    [
+        ({"teacher": "oracle"}, "imitation.teacher must be one of"),
+        ({"teacher": "mpc", "steps": 0}, "imitation.steps must be a positive int"),
+        ({"teacher": "mpc", "epochs": 1.5}, "imitation.epochs"),
+        ({"teacher": "mpc", "learning_rate": 0}, "imitation.learning_rate must be > 0"),
+        ({"teacher": "mpc", "teacher_kwargs": 3}, "imitation.teacher_kwargs must be a dict"),
+        ({"teacher": "mpc", "stepz": 3}, r"unknown keys \['stepz'\]"),
+        ([1], "imitation must be a dict"),
+    ],
+)
+def test_bad_specs_name_the_key(spec, match):
+    with pytest.raises(ValueError, match=match):
+        check_imitation(spec)
+    if isinstance(spec, dict):
+        with pytest.raises(ValueError, match=match):
+            TrainConfig(imitation=spec)
+
+
+def test_defaults_are_filled_in_and_empty_means_none():
+    assert check_imitation({}) == {}
+    spec = check_imitation({"teacher": "heuristic"})
+    assert spec["steps"] > 0 and spec["teacher_kwargs"] == {}
+
+
+def test_discounted_sums_match_a_double_loop():
+    rng = np.random.default_rng(0)
+    v = rng.normal(size=23)
+    starts = np.zeros(23, dtype=bool)
+    starts[[0, 5, 6, 17]] = True
+    gamma = 0.9
+    bounds = [*np.flatnonzero(starts), 23]
+    fwd = np.empty(23)
+    back = np.empty(23)
+    for a, b in itertools.pairwise(bounds):
+        for t in range(a, b):
+            fwd[t] = sum(gamma ** (t - j) * v[j] for j in range(a, t + 1))
+            back[t] = sum(gamma ** (j - t) * v[j] for j in range(t, b))
+    np.testing.assert_allclose(discounted(v, starts, gamma, forward=True), fwd, rtol=1e-12)
+    np.testing.assert_allclose(discounted(v, starts, gamma, forward=False), back, rtol=1e-12)
+
+
+def test_student_reproduces_a_constant_radius_teacher_on_unseen_states():
+    """Teacher: MPC with every radius 1.1 m. After the warm start the deterministic actor must
+    command 1.1 m (the teacher's known answer) on observations from other seeds."""
+    cfg = TrainConfig(
+        env_id="RavenMeta-v0", n_envs=2, vec_env="dummy", n_workers=1, env_kwargs=ENV,
+        policy_kwargs={"actor_arch": [32, 32], "critic_arch": [32, 32]},
+        algo_kwargs={"n_steps": 32, "batch_size": 32},
+        imitation={"teacher": "mpc", "teacher_kwargs": {"radius": 1.1}, "steps": 3000,
+                   "epochs": 30, "batch_size": 64, "learning_rate": 3e-3},
+    )
+    venv = build_venv(cfg, seed=0)
+    try:
+        model = build_model(cfg, venv)
+        data = collect(cfg.env_id, env_objects(cfg.env_kwargs), cfg.imitation, seed=0)
+        assert len(data.actions) == 3000 and data.starts[0]
+        count0 = venv.obs_rms["actor"].count
+        stats = warm_start(model, venv, data, cfg.imitation, gamma=0.98, seed=0)
+        assert venv.obs_rms["actor"].count == pytest.approx(count0 + 3000)
+        assert stats["actor_mse_last"] < 0.1 * stats["actor_mse_first"]
+        assert stats["value_mse_last"] < stats["value_mse_first"]
+        # Unseen states: the rollouts of another seed range.
+        other = collect(cfg.env_id, env_objects(cfg.env_kwargs),
+                        {**cfg.imitation, "steps": 200}, seed=777)
+        obs = venv.normalize_obs({k: v.copy() for k, v in other.obs.items()})
+        actions, _ = model.predict(obs, deterministic=True)
+        radii = radii_from_action(actions, 0.9, 1.2)
+        err = np.abs(radii - 1.1)
+        # The untrained actor is ~0.03 m off; a student that learned the teacher is within mm.
+        assert err.mean() < 0.005 and err.max() < 0.02, (err.mean(), err.max())
+    finally:
+        venv.close()
+
+
+@pytest.mark.slow
+def test_train_py_runs_the_warm_start_once(tmp_path):
+    cfg = tmp_path / "cfg.json"
+    cfg.write_text(json.dumps({
+        "env_id": "RavenMeta-v0", "n_envs": 2, "vec_env": "dummy", "n_workers": 1,
+        "env_kwargs": ENV,
+        "policy_kwargs": {"actor_arch": [32, 32], "critic_arch": [32, 32]},
+        "algo_kwargs": {"n_steps": 32, "batch_size": 32, "n_epochs": 1},
+        "imitation": {"teacher": "heuristic", "teacher_kwargs": {"gain": 0.5}, "steps": 100,
+                      "epochs": 2},
+        "eval_every": 0, "eval_episodes": 1, "checkpoint_every": 0,
+    }))
+    out = tmp_path / "run"
+
+    def run(*args: str) -> None:
+        res = subprocess.run([sys.executable, "train.py", "--no-progress", *args], cwd=ROOT,
+                             capture_output=True, text=True, timeout=300)
+        assert res.returncode == 0, res.stderr[-3000:]
+
+    run("--config", str(cfg), "--timesteps", "64", "--out", str(out))
+    meta = json.loads((out / "config.json").read_text())["meta"]
+    assert meta["imitation"]["teacher"] == "heuristic" and meta["imitation"]["steps"] == 100
+    assert "Warm start: imitation of `heuristic`" in (out / "README.md").read_text()
+    rows = [json.loads(x) for x in (out / "curves.jsonl").read_text().splitlines()]
+    assert rows[0]["step"] == 0 and "imitation/actor_mse_last" in rows[0]["values"]
+    run("--resume", str(out), "--timesteps", "128")
+    rows = [json.loads(x) for x in (out / "curves.jsonl").read_text().splitlines()]
+    assert sum("imitation/actor_mse_last" in r["values"] for r in rows) == 1
+    assert json.loads((out / "config.json").read_text())["meta"]["imitation"] == meta["imitation"]
