@@ -4,6 +4,7 @@ a known constant answer (a fixed planning radius) on states it never saw."""
 
 from __future__ import annotations
 
+import itertools
 import json
 import subprocess
 import sys
@@ -14,7 +15,7 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
-import itertools
+from stable_baselines3 import PPO
 
 from raven_gym.envs.raven_meta import radii_from_action
 from raven_gym.training.config import TrainConfig
@@ -125,13 +126,17 @@ def test_train_py_runs_the_warm_start_once(tmp_path):
                              capture_output=True, text=True, timeout=300)
         assert res.returncode == 0, res.stderr[-3000:]
 
-    run("--config", str(cfg), "--timesteps", "64", "--out", str(out))
+    # --timesteps 0: the warm-started policy alone is saved, evaluated and carded.
+    run("--config", str(cfg), "--timesteps", "0", "--out", str(out))
+    assert PPO.load(out / "model.zip", device="cpu").num_timesteps == 0
+    assert json.loads((out / "eval.json").read_text())[-1]["step"] == 0
     meta = json.loads((out / "config.json").read_text())["meta"]
     assert meta["imitation"]["teacher"] == "heuristic" and meta["imitation"]["steps"] == 100
     assert "Warm start: imitation of `heuristic`" in (out / "README.md").read_text()
     rows = [json.loads(x) for x in (out / "curves.jsonl").read_text().splitlines()]
     assert rows[0]["step"] == 0 and "imitation/actor_mse_last" in rows[0]["values"]
-    run("--resume", str(out), "--timesteps", "128")
+    run("--resume", str(out), "--timesteps", "64")
+    assert PPO.load(out / "model.zip", device="cpu").num_timesteps == 64
     rows = [json.loads(x) for x in (out / "curves.jsonl").read_text().splitlines()]
     assert sum("imitation/actor_mse_last" in r["values"] for r in rows) == 1
     assert json.loads((out / "config.json").read_text())["meta"]["imitation"] == meta["imitation"]

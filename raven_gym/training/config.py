@@ -29,7 +29,8 @@ class TrainConfig:
     Attributes:
         env_id: Gymnasium id.
         algo: algorithm name in :data:`raven_gym.training.algos.ALGOS`.
-        total_timesteps: environment steps to train for (summed over the parallel envs).
+        total_timesteps: environment steps to train for (summed over the parallel envs); 0
+            with ``imitation`` saves the warm-started policy without any PPO update.
         seed: seeds the algorithm (torch, numpy) and the envs (env i gets seed + i).
         n_envs: parallel environments.
         vec_env: ``"dummy"`` (one process), ``"subproc"`` (one process per env) or
@@ -88,13 +89,12 @@ class TrainConfig:
 
     def __post_init__(self) -> None:
         for name in (
-            "total_timesteps", "n_envs", "n_workers", "torch_threads", "update_threads",
-            "eval_episodes",
+            "n_envs", "n_workers", "torch_threads", "update_threads", "eval_episodes",
         ):
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or v < 1:
                 raise ValueError(f"{name} must be a positive int, got {v!r}")
-        for name in ("seed", "eval_every", "checkpoint_every", "eval_seed"):
+        for name in ("total_timesteps", "seed", "eval_every", "checkpoint_every", "eval_seed"):
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or v < 0:
                 raise ValueError(f"{name} must be a non-negative int, got {v!r}")
@@ -115,6 +115,10 @@ class TrainConfig:
         from raven_gym.training.imitation import check_imitation
 
         object.__setattr__(self, "imitation", check_imitation(self.imitation))
+        if self.total_timesteps == 0 and not self.imitation:
+            raise ValueError(
+                "total_timesteps must be >= 1 (0, 'the warm start only', needs imitation), got 0"
+            )
 
     def env_kwargs_at(self, step: int) -> dict[str, Any]:
         """The training envs' ``gymnasium.make`` keywords at env step ``step`` (curriculum)."""

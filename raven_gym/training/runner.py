@@ -395,7 +395,7 @@ def train(
                 log_interval=1,
             )
         th.set_num_threads(cfg.torch_threads)
-        if evaluator.model is None:
+        if getattr(evaluator, "model", None) is None:  # no PPO step was run
             evaluator.init_callback(model)
         final = evaluator.run()
         logger.dump(int(model.num_timesteps))
