@@ -181,7 +181,8 @@ def _model_card(out: Path, cfg: TrainConfig, meta: dict[str, Any], steps: int, w
             f"Warm start: imitation of `{imit['teacher']}` `{json.dumps(imit['teacher_kwargs'])}`"
             f" on {int(imit['steps']):,} teacher steps ({imit['wall_time']:.0f} s; actor MSE "
             f"{imit['actor_mse_first']:.3g} -> {imit['actor_mse_last']:.3g}), then "
-            f"{cfg.algo.upper()}.",
+            + (f"{steps:,} {cfg.algo.upper()} steps." if steps else
+               f"no {cfg.algo.upper()} update (the warm-started policy, `--timesteps 0`)."),
             "",
         ]
     if final_eval is not None:
