@@ -110,8 +110,9 @@ def build_parser() -> argparse.ArgumentParser:
         nargs="+",
         default=None,
         metavar="DIR|METHOD=DIR",
-        help="model directories of rl/raven (default: models/direct_nav_base and "
-        "models/raven_meta_base); with both methods use rl=DIR raven=DIR",
+        help="model directories of rl/raven (default: models/direct_nav_<backend> and "
+        "models/raven_meta_<backend>, backend from --locomotion, base if not given); with "
+        "both methods use rl=DIR raven=DIR",
     )
     g.add_argument("--heuristic-base", type=positive, default=1.0, help="heuristic r_base [m]")
     g.add_argument("--heuristic-gain", type=non_negative, default=1.0, help="heuristic gain k")
@@ -229,11 +230,11 @@ def _model_dirs(p: argparse.ArgumentParser, a: argparse.Namespace) -> dict[str, 
     unused = sorted(set(models) - set(learned))
     if unused:
         p.error(f"--model gives a model for {', '.join(unused)}, which --method does not list")
-    from raven_gym.evaluation.methods import DEFAULT_MODEL_DIRS
+    from raven_gym.evaluation.methods import default_model_dir
 
     for m in learned:  # relative to the repository root; shown relative when run from there
-        default = ROOT / DEFAULT_MODEL_DIRS[m]
-        models.setdefault(m, Path(DEFAULT_MODEL_DIRS[m]) if Path.cwd() == ROOT else default)
+        rel = default_model_dir(m, a.locomotion)  # models/<env>_<backend>
+        models.setdefault(m, Path(rel) if Path.cwd() == ROOT else ROOT / rel)
     return models
 
 

@@ -94,6 +94,21 @@ def test_output_paths_are_checked_before_the_run(capsys, tmp_path: Path) -> None
     assert a_file.read_text() == "x"
 
 
+def test_default_model_directories_follow_the_backend() -> None:
+    from raven_gym.evaluation.methods import default_model_dir
+
+    assert default_model_dir("raven") == "models/raven_meta_base"
+    assert default_model_dir("raven", "legged") == "models/raven_meta_legged"
+    assert default_model_dir("rl", "legged") == "models/direct_nav_legged"
+    with pytest.raises(ValueError, match="method must be one of"):
+        default_model_dir("mpc")
+    p = eval_cli.build_parser()
+    a = p.parse_args(["--method", "raven", "rl", "--locomotion", "legged"])
+    dirs = eval_cli._model_dirs(p, a)
+    assert dirs["raven"].as_posix().endswith("models/raven_meta_legged")
+    assert dirs["rl"].as_posix().endswith("models/direct_nav_legged")
+
+
 def test_missing_model_says_how_to_train_one(capsys, tmp_path: Path) -> None:
     err = _usage_error(capsys, ["--method", "rl", "--model", str(tmp_path / "none")], main=True)
     assert "--method rl" in err and "python train.py --algo ppo --env DirectNav-v0" in err

@@ -50,6 +50,18 @@ DEFAULT_MODEL_DIRS: dict[str, str] = {
     "raven": "models/raven_meta_base",
 }
 
+def default_model_dir(method: str, locomotion: str | None = None) -> str:
+    """The shipped model directory of learned ``method`` (``"rl"`` or ``"raven"``) for a
+    locomotion backend, relative to the repository root: ``models/raven_meta_<backend>`` and
+    ``models/direct_nav_<backend>`` (``None``: the env's default backend, ``base``)."""
+    if method not in DEFAULT_MODEL_DIRS:
+        raise ValueError(f"method must be one of {sorted(DEFAULT_MODEL_DIRS)}, got {method!r}")
+    base = DEFAULT_MODEL_DIRS[method]
+    if locomotion is None or locomotion == "base":
+        return base
+    return base[: -len("base")] + str(locomotion)
+
+
 #: Default radius range of ``RavenMeta-v0`` [m]; a method needing radii outside it widens it.
 _R_MIN, _R_MAX = 0.8, 1.5
 
@@ -392,6 +404,7 @@ __all__ = [
     "ModelNotFoundError",
     "PolicyLike",
     "actor_observation",
+    "default_model_dir",
     "format_radius",
     "load_policy",
     "train_command",
