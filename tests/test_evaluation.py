@@ -361,3 +361,27 @@ def test_command_scaling_of_the_go_to_goal_stand_in() -> None:
     a = p.predict(obs)
     u = command_from_action(a.tolist(), p.u_min.tolist(), p.u_max.tolist())
     np.testing.assert_allclose(u, [0.36, -0.12, 0.0], atol=1e-6)
+
+
+def test_mpc_command_on_direct_nav_reproduces_the_mpc_baseline():
+    """Oracle: the MPC baseline on RavenMeta-v0 (same seeds, delay, noise). MpcCommand drives
+    DirectNav-v0 with its own DAVG + cf-MPC on the (float32) actor observation, so the two
+    trajectories may differ only by that rounding."""
+    from raven_gym.evaluation.methods import FixedRadiusMpc, MpcCommand
+
+    seeds = [4000, 4001]
+    common = {**setting_env_kwargs(sigmas=(0.02, 0.02, 0.02)), "delay": 0.06,
+              "max_episode_seconds": 6.0}
+    ref = Column(FixedRadiusMpc(1.05), 0.06, {**common, **FixedRadiusMpc(1.05).env_kwargs()})
+    run_column(ref, seeds)
+    method = MpcCommand(1.05)
+    col = Column(method, 0.06, {**common, "decimation": 1})
+    run_column(col, seeds)
+    for a, b in zip(ref.metrics, col.metrics):
+        assert a.success == b.success and a.fell == b.fell and a.n_steps == b.n_steps
+        assert b.path_length == pytest.approx(a.path_length, rel=1e-4)
+        assert b.max_penetration == pytest.approx(a.max_penetration, abs=1e-4)
+    assert method.params() == {"method": "mpc_command", "radius": 1.05}
+    assert method.key == "mpc_command_1.05" and method.env_id == "DirectNav-v0"
+    with pytest.raises(ValueError, match="radius"):
+        MpcCommand(0.0)

@@ -259,6 +259,69 @@ class InflationHeuristic:
         return np.clip(a, -1.0, 1.0).astype(np.float32)
 
 
+@dataclass
+class MpcCommand:
+    """The MPC baseline acting through ``DirectNav-v0``'s velocity-command interface.
+
+    Every step it reads the estimated robot pose ``(x, y, atan2(sin ψ, cos ψ))``, the goal pose
+    and the K obstacle centres from the actor observation (the same noisy, delayed estimate the
+    RavenMeta controller gets), runs its own DAVG planner + cf-MPC (default configurations)
+    with every planning radius ``radius`` [m], and returns the command as the DirectNav action
+    (the inverse of ``command_from_action``: a_i = u_i / u_max_i for u_i >= 0,
+    a_i = −u_i / u_min_i otherwise). It is the teacher of the end-to-end policy's imitation
+    warm start. With ``decimation=1`` it reproduces ``MPC <radius> m`` on ``RavenMeta-v0`` up
+    to the float32 rounding of the observation. With ``decimation`` d > 1 a command is held for
+    d control ticks, which the MPC (planning per tick) does not know.
+    """
+
+    radius: float = 1.0
+    name: str = ""
+    env_id: str = "DirectNav-v0"
+
+    def __post_init__(self) -> None:
+        self.radius = require_positive("radius", self.radius)
+        if not self.name:
+            self.name = f"MPC command {format_radius(self.radius)} m"
+        self._controller: Any = None
+        self._k = 0
+        self._lo: list[float] = []
+        self._hi: list[float] = []
+
+    @property
+    def key(self) -> str:
+        return f"mpc_command_{format_radius(self.radius)}"
+
+    def env_kwargs(self) -> dict[str, Any]:
+        return {}
+
+    def params(self) -> dict[str, Any]:
+        return {"method": "mpc_command", "radius": self.radius}
+
+    def reset(self, env: Any, info: Mapping[str, Any]) -> None:
+        from raven_gym.planning.controller import DavgCfMpcController
+
+        u = env.unwrapped
+        if self._controller is None or self._k != int(u.num_obstacles):
+            self._k = int(u.num_obstacles)
+            self._controller = DavgCfMpcController.baseline(
+                self.radius, num_obstacles=self._k, ctrl_dt=float(u.ctrl_dt)
+            )
+        self._controller.reset()
+        self._lo = [float(v) for v in u.u_min]
+        self._hi = [float(v) for v in u.u_max]
+
+    def act(self, obs: Any, env: Any) -> np.ndarray:
+        x = np.asarray(actor_observation(obs), dtype=np.float64)
+        k = self._k
+        pose = np.array([x[0], x[1], math.atan2(x[2], x[3])])
+        goal = np.array([x[4], x[5], math.atan2(x[6], x[7])])
+        centers = np.ascontiguousarray(x[12 : 12 + 2 * k].reshape(k, 2))
+        command, _ = self._controller.command(pose, goal, centers)
+        a = [c / hi if c >= 0.0 else -c / lo if lo < 0.0 else 0.0
+             for c, lo, hi in zip(command.tolist(), self._lo, self._hi)]
+        return np.clip(np.array(a), -1.0, 1.0).astype(np.float32)
+
+
 class ModelNotFoundError(FileNotFoundError):
     """A learned method's model directory does not exist (the message says how to train one)."""
 

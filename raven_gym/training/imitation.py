@@ -25,8 +25,10 @@ before the first PPO update of a fresh run (``TrainConfig.imitation``; a resumed
    (it keeps ``log_std_init``), so PPO explores around the imitated behaviour.
 
 Teachers are the evaluation's methods (:mod:`raven_gym.evaluation.methods`), built from
-``{"teacher": name, "teacher_kwargs": {...}}``; they act on the actor observation only, and
-their radii are clipped to the training env's [r_min, r_max] by their own action map.
+``{"teacher": name, "teacher_kwargs": {...}}``: ``"heuristic"`` and ``"mpc"`` (planning radii,
+for ``RavenMeta-v0``; clipped to the training env's [r_min, r_max] by their own action map) and
+``"mpc_command"`` (the DAVG + cf-MPC controller's velocity command, for ``DirectNav-v0``). They
+act on the actor observation only.
 """
 
 from __future__ import annotations
@@ -63,9 +65,9 @@ def teacher_names() -> tuple[str, ...]:
 
 
 def _teacher_classes() -> dict[str, Any]:
-    from raven_gym.evaluation.methods import FixedRadiusMpc, InflationHeuristic
+    from raven_gym.evaluation.methods import FixedRadiusMpc, InflationHeuristic, MpcCommand
 
-    return {"heuristic": InflationHeuristic, "mpc": FixedRadiusMpc}
+    return {"heuristic": InflationHeuristic, "mpc": FixedRadiusMpc, "mpc_command": MpcCommand}
 
 
 def check_imitation(spec: Any) -> dict[str, Any]:
