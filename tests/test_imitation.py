@@ -40,6 +40,7 @@ ENV = {"r_min": 0.9, "r_max": 1.2, "max_episode_seconds": 1.0, "decimation": 2}
         ({"teacher": "mpc", "learning_rate": 0}, "imitation.learning_rate must be > 0"),
         ({"teacher": "mpc", "teacher_kwargs": 3}, "imitation.teacher_kwargs must be a dict"),
         ({"teacher": "mpc", "stepz": 3}, r"unknown keys \['stepz'\]"),
+        ({"teacher": "mpc", "dagger_rounds": -1}, "imitation.dagger_rounds must be an int >= 0"),
         ([1], "imitation must be a dict"),
     ],
 )
@@ -103,6 +104,41 @@ def test_student_reproduces_a_constant_radius_teacher_on_unseen_states():
         err = np.abs(radii - 1.1)
         # The untrained actor is ~0.03 m off; a student that learned the teacher is within mm.
         assert err.mean() < 0.005 and err.max() < 0.02, (err.mean(), err.max())
+    finally:
+        venv.close()
+
+
+def test_dagger_rounds_label_the_students_states_with_the_teacher():
+    """A DAgger round executes the student's actions but records the teacher's: with a
+    constant-radius teacher every recorded action is that constant, whatever the student did,
+    and the dataset grows by ``dagger_steps``."""
+    from raven_gym.envs.raven_meta import action_from_radius
+    from raven_gym.training.imitation import concat, student
+
+    cfg = TrainConfig(
+        env_id="RavenMeta-v0", n_envs=1, vec_env="dummy", n_workers=1, env_kwargs=ENV,
+        policy_kwargs={"actor_arch": [16], "critic_arch": [16]},
+        algo_kwargs={"n_steps": 32, "batch_size": 32},
+        imitation={"teacher": "mpc", "teacher_kwargs": {"radius": 1.1}, "steps": 50,
+                   "dagger_rounds": 1, "dagger_steps": 40},
+    )
+    venv = build_venv(cfg, seed=0)
+    try:
+        model = build_model(cfg, venv)  # untrained: its radii are not 1.1 m
+        act = student(model, venv)
+        rolled = collect(cfg.env_id, env_objects(cfg.env_kwargs), cfg.imitation, seed=0,
+                         actor=act, steps=40)
+        expected = action_from_radius(1.1, 0.9, 1.2)
+        np.testing.assert_allclose(rolled.actions, expected, atol=1e-6)
+        obs0 = {k: v[0] for k, v in rolled.obs.items()}
+        assert np.abs(act(obs0) - expected).max() > 1e-3
+        both = concat(rolled, rolled)
+        assert len(both.actions) == 80 and both.starts[40]
+        from raven_gym.training.imitation import run_imitation
+
+        stats = run_imitation(model, venv, cfg.env_id, env_objects(cfg.env_kwargs),
+                              cfg.imitation, gamma=0.98, seed=0)
+        assert stats["steps"] == 90 and len(stats["dagger"]) == 1
     finally:
         venv.close()
 

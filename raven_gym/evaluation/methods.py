@@ -268,8 +268,9 @@ class MpcCommand:
     RavenMeta controller gets), runs its own DAVG planner + cf-MPC (default configurations)
     with every planning radius ``radius`` [m], and returns the command as the DirectNav action
     (the inverse of ``command_from_action``: a_i = u_i / u_max_i for u_i >= 0,
-    a_i = −u_i / u_min_i otherwise). It is the teacher of the end-to-end policy's imitation
-    warm start. With ``decimation=1`` it reproduces ``MPC <radius> m`` on ``RavenMeta-v0`` up
+    a_i = −u_i / u_min_i otherwise). The MPC's rate bounds start from the observation's previous
+    command (the command actually sent), so it can label states a learned policy visits. It is
+    the teacher of the end-to-end policy's imitation warm start. With ``decimation=1`` it reproduces ``MPC <radius> m`` on ``RavenMeta-v0`` up
     to the float32 rounding of the observation. With ``decimation`` d > 1 a command is held for
     d control ticks, which the MPC (planning per tick) does not know.
     """
@@ -316,6 +317,9 @@ class MpcCommand:
         pose = np.array([x[0], x[1], math.atan2(x[2], x[3])])
         goal = np.array([x[4], x[5], math.atan2(x[6], x[7])])
         centers = np.ascontiguousarray(x[12 : 12 + 2 * k].reshape(k, 2))
+        # The rate bounds start from the command actually sent (the observation's previous
+        # command), which differs from this controller's own last output when a student acts.
+        self._controller.set_previous_command(x[12 + 4 * k : 12 + 4 * k + 3])
         command, _ = self._controller.command(pose, goal, centers)
         a = [c / hi if c >= 0.0 else -c / lo if lo < 0.0 else 0.0
              for c, lo, hi in zip(command.tolist(), self._lo, self._hi)]

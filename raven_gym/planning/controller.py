@@ -113,6 +113,13 @@ class DavgCfMpcController:
         """(3,) the last command sent (zeros after :meth:`reset`)."""
         return self._u_prev.copy()
 
+    def set_previous_command(self, command: np.ndarray) -> None:
+        """Replace ``u_prev`` (the command the rate bounds of the next tick start from) by the
+        command actually sent, when something other than this controller chose it (e.g. a
+        learned policy it is labelling for)."""
+        u = require_array("command", command, shape=(3,))
+        self._u_prev = np.array(u, dtype=np.float64)
+
     def reset(self) -> None:
         """Start of an episode: zero previous command, MPC warm start and plan forgotten."""
         self._u_prev = np.zeros(3)

@@ -34,7 +34,7 @@ act on the actor observation only.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -56,6 +56,8 @@ IMITATION_DEFAULTS: dict[str, Any] = {
     "batch_size": 256,
     "learning_rate": 1e-3,
     "value_coef": 1.0,
+    "dagger_rounds": 0,
+    "dagger_steps": 20_000,
 }
 
 
@@ -88,10 +90,13 @@ def check_imitation(spec: Any) -> dict[str, Any]:
         raise ValueError(f"imitation.teacher must be one of {names}, got {out['teacher']!r}")
     if not isinstance(out["teacher_kwargs"], Mapping):
         raise ValueError(f"imitation.teacher_kwargs must be a dict, got {out['teacher_kwargs']!r}")
-    for key in ("steps", "epochs", "batch_size"):
+    for key in ("steps", "epochs", "batch_size", "dagger_steps"):
         v = out[key]
         if not isinstance(v, int) or isinstance(v, bool) or v < 1:
             raise ValueError(f"imitation.{key} must be a positive int, got {v!r}")
+    v = out["dagger_rounds"]
+    if not isinstance(v, int) or isinstance(v, bool) or v < 0:
+        raise ValueError(f"imitation.dagger_rounds must be an int >= 0, got {v!r}")
     for key in ("learning_rate", "value_coef"):
         v = out[key]
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not v >= 0:
@@ -125,27 +130,33 @@ class TeacherData:
 
 
 def collect(env_id: str, env_kwargs: Mapping[str, Any], spec: Mapping[str, Any],
-            seed: int) -> TeacherData:
-    """Roll the teacher out for ``spec["steps"]`` env steps (the module docstring, step 1)."""
+            seed: int, actor: Callable[[dict[str, np.ndarray]], np.ndarray] | None = None,
+            first_episode: int = 0, steps: int | None = None) -> TeacherData:
+    """Record ``steps`` (default ``spec["steps"]``) env steps labelled by the teacher (the module
+    docstring, step 1). Without ``actor`` the teacher's actions are executed; with ``actor``
+    (a DAgger round) ``actor(obs)`` is executed and the teacher only labels the visited
+    states. Episode j is reset with ``seed + SEED_OFFSET + first_episode + j``."""
+    steps = int(spec["steps"]) if steps is None else int(steps)
     teacher = make_teacher(spec)
     env = gym.make(env_id, **dict(env_kwargs))
     low, high = env.action_space.low, env.action_space.high
     obs_rows: dict[str, list[np.ndarray]] = {}
     actions, rewards, starts, episodes = [], [], [], []
     try:
-        episode = 0
-        while len(actions) < spec["steps"]:
+        episode = first_episode
+        while len(actions) < steps:
             obs, info = env.reset(seed=seed + SEED_OFFSET + episode)
             teacher.reset(env, info)
             first = True
-            while len(actions) < spec["steps"]:
+            while len(actions) < steps:
                 action = np.clip(np.asarray(teacher.act(obs, env), dtype=np.float32), low, high)
                 for key, value in obs.items():
                     obs_rows.setdefault(key, []).append(np.asarray(value, dtype=np.float32))
                 actions.append(action)
                 starts.append(first)
                 first = False
-                obs, reward, terminated, truncated, info = env.step(action)
+                executed = action if actor is None else np.clip(actor(obs), low, high)
+                obs, reward, terminated, truncated, info = env.step(executed)
                 rewards.append(float(reward))
                 if terminated or truncated:
                     episodes.append(info.get("episode_metrics"))
@@ -182,21 +193,53 @@ def discounted(values: np.ndarray, starts: np.ndarray, gamma: float, forward: bo
     return out
 
 
-def warm_start(model: Any, venv: Any, data: TeacherData, spec: Mapping[str, Any],
-               gamma: float, seed: int) -> dict[str, float]:
-    """Update ``venv``'s normaliser with ``data`` and fit ``model.policy`` to it (the module
-    docstring, steps 2-3). Returns the first and last epoch's losses and the teacher's episode
-    statistics."""
-    policy = model.policy
-    # 2. normaliser statistics, as VecNormalize would have gathered them online.
-    obs = {k: v.copy() for k, v in data.obs.items()}
+def update_normalizer(venv: Any, data: TeacherData, gamma: float) -> None:
+    """Add ``data``'s observations and discounted returns to ``venv``'s running statistics (the
+    module docstring, step 2)."""
     if getattr(venv, "norm_obs", False):
         for key in venv.norm_obs_keys:
             venv.obs_rms[key].update(data.obs[key].astype(np.float64))
+    if getattr(venv, "norm_reward", False):
+        venv.ret_rms.update(discounted(data.rewards, data.starts, gamma, forward=True))
+
+
+def concat(a: TeacherData, b: TeacherData) -> TeacherData:
+    """The two datasets one after the other (episode boundaries kept)."""
+    return TeacherData(
+        obs={k: np.concatenate([a.obs[k], b.obs[k]]) for k in a.obs},
+        actions=np.concatenate([a.actions, b.actions]),
+        rewards=np.concatenate([a.rewards, b.rewards]),
+        starts=np.concatenate([a.starts, b.starts]),
+        episodes=[*a.episodes, *b.episodes],
+    )
+
+
+def student(model: Any, venv: Any) -> Callable[[dict[str, np.ndarray]], np.ndarray]:
+    """The deterministic action of ``model`` on one raw observation (normalised by ``venv``)."""
+
+    def act(obs: dict[str, np.ndarray]) -> np.ndarray:
+        batch = {k: np.asarray(v, dtype=np.float32)[None] for k, v in obs.items()}
+        if getattr(venv, "norm_obs", False):
+            batch = venv.normalize_obs(batch)
+        action, _ = model.predict(batch, deterministic=True)
+        return np.asarray(action[0], dtype=np.float32)
+
+    return act
+
+
+def warm_start(model: Any, venv: Any, data: TeacherData, spec: Mapping[str, Any],
+               gamma: float, seed: int, *, normalize: bool = True) -> dict[str, float]:
+    """Update ``venv``'s normaliser with ``data`` (unless ``normalize=False``: already done) and
+    fit ``model.policy`` to it (the module docstring, steps 2-3). Returns the first and last
+    epoch's losses and the episode statistics of ``data``."""
+    policy = model.policy
+    if normalize:
+        update_normalizer(venv, data, gamma)
+    obs = {k: v.copy() for k, v in data.obs.items()}
+    if getattr(venv, "norm_obs", False):
         obs = venv.normalize_obs(obs)
     rewards = data.rewards
     if getattr(venv, "norm_reward", False):
-        venv.ret_rms.update(discounted(rewards, data.starts, gamma, forward=True))
         rewards = np.clip(rewards / np.sqrt(venv.ret_rms.var + venv.epsilon),
                           -venv.clip_reward, venv.clip_reward)
     returns = discounted(np.asarray(rewards, dtype=np.float64), data.starts, gamma,
@@ -249,14 +292,52 @@ def warm_start(model: Any, venv: Any, data: TeacherData, spec: Mapping[str, Any]
     return {k: (v if math.isfinite(v) else float("nan")) for k, v in stats.items()}
 
 
+def run_imitation(model: Any, venv: Any, env_id: str, env_kwargs: Mapping[str, Any],
+                  spec: Mapping[str, Any], gamma: float, seed: int) -> dict[str, Any]:
+    """The whole warm start: teacher rollouts and a fit, then ``spec["dagger_rounds"]`` DAgger
+    rounds (the student acts for ``dagger_steps`` steps, the teacher labels, the aggregated
+    dataset is refitted). Returns the last fit's statistics plus, per round, the student's
+    episode success/fall rates and mean max penetration on its own rollouts."""
+    data = collect(env_id, env_kwargs, spec, seed)
+    stats: dict[str, Any] = warm_start(model, venv, data, spec, gamma, seed)
+    teacher_stats = {k: v for k, v in stats.items() if k.startswith("teacher_")}
+    rounds = []
+    episodes_done = len(data.episodes) + 1
+    for r in range(int(spec["dagger_rounds"])):
+        new = collect(env_id, env_kwargs, spec, seed, actor=student(model, venv),
+                      first_episode=episodes_done, steps=int(spec["dagger_steps"]))
+        episodes_done += len(new.episodes) + 1
+        done = [m for m in new.episodes if m is not None]
+        rounds.append({
+            "round": r + 1,
+            "student_episodes": len(done),
+            "student_success_rate": float(np.mean([m.success for m in done])) if done else None,
+            "student_fall_rate": float(np.mean([m.fell for m in done])) if done else None,
+            "student_max_penetration": (float(np.mean([m.max_penetration for m in done]))
+                                        if done else None),
+        })
+        update_normalizer(venv, new, gamma)
+        data = concat(data, new)
+        stats = warm_start(model, venv, data, spec, gamma, seed + r + 1, normalize=False)
+    stats.update(teacher_stats)
+    stats["steps"] = float(len(data.actions))
+    if rounds:
+        stats["dagger"] = rounds
+    return stats
+
+
 __all__ = [
     "IMITATION_DEFAULTS",
     "SEED_OFFSET",
     "TeacherData",
     "check_imitation",
     "collect",
+    "concat",
     "discounted",
     "make_teacher",
+    "run_imitation",
+    "student",
     "teacher_names",
+    "update_normalizer",
     "warm_start",
 ]

@@ -292,15 +292,15 @@ def build_model(cfg: TrainConfig, venv: VecEnv) -> Any:
 def _imitate(cfg: TrainConfig, model: Any, venv: VecNormalize, env_kwargs: dict[str, Any],
              logger: Logger) -> dict[str, Any]:
     """The imitation warm start of ``cfg.imitation`` (logged at env step 0)."""
-    from raven_gym.training.imitation import collect, warm_start
+    from raven_gym.training.imitation import run_imitation
 
     t0 = time.perf_counter()
-    data = collect(cfg.env_id, env_kwargs, cfg.imitation, cfg.seed)
     gamma = float(cfg.algo_kwargs.get("gamma", 0.99))
-    stats = warm_start(model, venv, data, cfg.imitation, gamma, cfg.seed)
+    stats = run_imitation(model, venv, cfg.env_id, env_kwargs, cfg.imitation, gamma, cfg.seed)
     stats["wall_time"] = time.perf_counter() - t0
     for k, v in stats.items():
-        logger.record(f"imitation/{k}", v)
+        if isinstance(v, float):
+            logger.record(f"imitation/{k}", v)
     logger.dump(0)
     return {"teacher": cfg.imitation["teacher"],
             "teacher_kwargs": dict(cfg.imitation["teacher_kwargs"]), **stats}
