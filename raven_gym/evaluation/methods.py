@@ -270,9 +270,10 @@ class MpcCommand:
     (the inverse of ``command_from_action``: a_i = u_i / u_max_i for u_i >= 0,
     a_i = −u_i / u_min_i otherwise). The MPC's rate bounds start from the observation's previous
     command (the command actually sent), so it can label states a learned policy visits. It is
-    the teacher of the end-to-end policy's imitation warm start. With ``decimation=1`` it reproduces ``MPC <radius> m`` on ``RavenMeta-v0`` up
-    to the float32 rounding of the observation. With ``decimation`` d > 1 a command is held for
-    d control ticks, which the MPC (planning per tick) does not know.
+    the teacher of the end-to-end policy's imitation warm start. With ``decimation=1`` it
+    reproduces ``MPC <radius> m`` on ``RavenMeta-v0`` up to the float32 rounding of the
+    observation. With ``decimation`` d > 1 a command is held for d control ticks, which the
+    MPC (planning per tick) does not know.
     """
 
     radius: float = 1.0
