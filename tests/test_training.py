@@ -215,7 +215,9 @@ def _verify_rrd(path: Path) -> None:
 @pytest.mark.parametrize("env_id", ["DirectNav-v0", "RavenMeta-v0"])
 def test_train_py_end_to_end_and_resume(tmp_path, env_id):
     cfg = tmp_path / "cfg.json"
-    cfg.write_text(json.dumps({"env_id": env_id, **SMALL, "update_threads": 1}))
+    # No imitation warm start (the shipped RavenMeta config has one; tests/test_imitation.py
+    # covers it): this test is about the PPO run, its artifacts and --resume.
+    cfg.write_text(json.dumps({"env_id": env_id, **SMALL, "update_threads": 1, "imitation": {}}))
     out = tmp_path / "run"
     vec = ["--vec-env", "sharded", "--n-workers", "2"] if env_id == "RavenMeta-v0" else []
     common = ["--n-envs", "2", "--eval-episodes", "1", "--checkpoint-every", "256",
