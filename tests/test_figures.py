@@ -74,3 +74,15 @@ def test_tradeoff_plot(tmp_path: Path) -> None:
     _nontrivial(plot_tradeoff(sweep, points, tmp_path / "t.png", title="0.06 s"))
     with pytest.raises(ValueError, match="at least one episode"):
         plot_tradeoff({}, {"A": []}, tmp_path / "u.png")
+
+
+def test_tradeoff_view_keeps_the_curve_region_and_drops_far_points():
+    from raven_gym.viz.figures import _view_box
+
+    curve = [(0.0, 7.0), (0.02, 6.8), (0.06, 6.75)]
+    near, far = (0.01, 6.9), (0.04, 10.9)
+    x0, x1, y0, y1 = _view_box(curve, [near, far])
+    for x, y in [*curve, near]:
+        assert x0 <= x <= x1 and y0 <= y <= y1
+    assert not y0 <= far[1] <= y1  # 10.9 m is 3.9 m above a 0.25 m high curve
+    assert _view_box(curve[:1], [near]) is None

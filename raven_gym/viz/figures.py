@@ -198,6 +198,27 @@ def _err(iv) -> list[list[float]]:
     return [[iv.estimate - iv.low], [iv.high - iv.estimate]]
 
 
+def _view_box(
+    curve: Sequence[tuple[float, float]], methods: Sequence[tuple[float, float]]
+) -> tuple[float, float, float, float] | None:
+    """(x0, x1, y0, y1) of the trade-off plot: the fixed-radius curve's points and every method
+    point within one curve-extent of them, padded by 10 %; ``None`` (automatic limits) without
+    a curve. Points outside are drawn on the border by :func:`plot_tradeoff`."""
+    if len(curve) < 2:
+        return None
+    xs = [p[0] for p in curve]
+    ys = [p[1] for p in curve]
+    w = max(max(xs) - min(xs), 1e-3)
+    h = max(max(ys) - min(ys), 1e-2)
+    near = [(x, y) for x, y in methods
+            if min(xs) - w <= x <= max(xs) + w and min(ys) - h <= y <= max(ys) + h]
+    xs += [p[0] for p in near]
+    ys += [p[1] for p in near]
+    x0, x1, y0, y1 = min(xs), max(xs), min(ys), max(ys)
+    px, py = 0.1 * max(x1 - x0, 1e-3), 0.1 * max(y1 - y0, 1e-2)
+    return x0 - px, x1 + px, y0 - py, y1 + py
+
+
 def plot_tradeoff(
     sweep: Mapping[float, Sequence[EpisodeMetrics | EpisodeResult]],
     points: Mapping[str, Sequence[EpisodeMetrics | EpisodeResult]],
@@ -231,13 +252,32 @@ def plot_tradeoff(
             )  # fmt: skip
     colors = method_colors(list(points))
     markers = ("o", "D", "^", "v", "P", "X")
-    for i, (lab, items) in enumerate(points.items()):
-        pen, length = _point(items)
+    means = {lab: _point(items) for lab, items in points.items()}
+    box = _view_box(
+        [(p.estimate, length.estimate) for p, length in stats] if sweep else [],
+        [(p.estimate, length.estimate) for p, length in means.values()],
+    )
+    for i, (lab, (pen, length)) in enumerate(means.items()):
+        x, y = pen.estimate, length.estimate
+        if box is not None and not (box[0] <= x <= box[1] and box[2] <= y <= box[3]):
+            # Far outside the curve's region: a marker on the border and the values, so that
+            # the region where the methods differ stays readable.
+            cx, cy = min(max(x, box[0]), box[1]), min(max(y, box[2]), box[3])
+            ax.plot(cx, cy, markers[i % len(markers)], color=colors[lab], ms=7, zorder=4,
+                    label=f"{lab} (off the plot)", clip_on=False)
+            ax.annotate(
+                f"{lab}: {x:.3f} m, {y:.2f} m", (cx, cy), textcoords="offset points",
+                xytext=(-6, -12), ha="right", fontsize=7, color=colors[lab],
+            )  # fmt: skip
+            continue
         ax.errorbar(
-            pen.estimate, length.estimate, xerr=_err(pen), yerr=_err(length),
+            x, y, xerr=_err(pen), yerr=_err(length),
             fmt=markers[i % len(markers)], color=colors[lab], ms=7, capsize=3, label=lab,
             zorder=4,
         )  # fmt: skip
+    if box is not None:
+        ax.set_xlim(box[0], box[1])
+        ax.set_ylim(box[2], box[3])
     ax.set_xlabel("mean max penetration depth [m]")
     ax.set_ylabel("mean path length [m]")
     ax.grid(alpha=0.3)
