@@ -33,7 +33,6 @@ act on the actor observation only.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -119,14 +118,16 @@ def make_teacher(spec: Mapping[str, Any]) -> Any:
 class TeacherData:
     """Teacher rollouts: ``obs`` key -> (T, d) float32 raw observations (the training envs'
     ``Dict`` observation), ``actions`` (T, m),
-    ``rewards`` (T,), ``starts`` (T,) True at the first step of each episode, and per-episode
-    metrics (``episode_metrics`` of the last step of each finished episode)."""
+    ``rewards`` (T,), ``starts`` (T,) True at the first step of each episode, per-episode
+    metrics (``episode_metrics`` of the last step of each finished episode) and ``resets``, the
+    number of episodes started (the last one may be cut off by the step budget)."""
 
     obs: dict[str, np.ndarray]
     actions: np.ndarray
     rewards: np.ndarray
     starts: np.ndarray
     episodes: list[Any]
+    resets: int
 
 
 def collect(env_id: str, env_kwargs: Mapping[str, Any], spec: Mapping[str, Any],
@@ -170,6 +171,7 @@ def collect(env_id: str, env_kwargs: Mapping[str, Any], spec: Mapping[str, Any],
         rewards=np.asarray(rewards, dtype=np.float64),
         starts=np.asarray(starts, dtype=bool),
         episodes=episodes,
+        resets=episode - first_episode,
     )
 
 
@@ -211,7 +213,23 @@ def concat(a: TeacherData, b: TeacherData) -> TeacherData:
         rewards=np.concatenate([a.rewards, b.rewards]),
         starts=np.concatenate([a.starts, b.starts]),
         episodes=[*a.episodes, *b.episodes],
+        resets=a.resets + b.resets,
     )
+
+
+def episode_stats(episodes: list[Any], prefix: str) -> dict[str, float]:
+    """Mean success, fall, max penetration [m] and path [m] of the finished ``episodes``
+    (``EpisodeMetrics``; ``None`` entries skipped), keyed ``<prefix>_success_rate`` etc.;
+    empty when none finished."""
+    done = [m for m in episodes if m is not None]
+    if not done:
+        return {}
+    return {
+        f"{prefix}_success_rate": float(np.mean([m.success for m in done])),
+        f"{prefix}_fall_rate": float(np.mean([m.fell for m in done])),
+        f"{prefix}_max_penetration": float(np.mean([m.max_penetration for m in done])),
+        f"{prefix}_path_length": float(np.mean([m.path_length for m in done])),
+    }
 
 
 def student(model: Any, venv: Any) -> Callable[[dict[str, np.ndarray]], np.ndarray]:
@@ -230,8 +248,8 @@ def student(model: Any, venv: Any) -> Callable[[dict[str, np.ndarray]], np.ndarr
 def warm_start(model: Any, venv: Any, data: TeacherData, spec: Mapping[str, Any],
                gamma: float, seed: int, *, normalize: bool = True) -> dict[str, float]:
     """Update ``venv``'s normaliser with ``data`` (unless ``normalize=False``: already done) and
-    fit ``model.policy`` to it (the module docstring, steps 2-3). Returns the first and last
-    epoch's losses and the episode statistics of ``data``."""
+    fit ``model.policy`` to it (the module docstring, steps 2-3). Returns the dataset size and
+    the first and last epoch's losses."""
     policy = model.policy
     if normalize:
         update_normalizer(venv, data, gamma)
@@ -275,21 +293,15 @@ def warm_start(model: Any, venv: Any, data: TeacherData, spec: Mapping[str, Any]
             sums[1] += value_loss.item() * len(idx)
         history.append((sums[0] / n, sums[1] / n))
     policy.set_training_mode(False)
-    done = [m for m in data.episodes if m is not None]
-    stats = {
+    return {
         "steps": float(n),
-        "episodes": float(len(done)),
+        "episodes": float(sum(m is not None for m in data.episodes)),
         "actor_mse_first": history[0][0],
         "actor_mse_last": history[-1][0],
         "value_mse_first": history[0][1],
         "value_mse_last": history[-1][1],
         "return_var": float(np.var(returns)),
     }
-    if done:
-        stats["teacher_success_rate"] = float(np.mean([m.success for m in done]))
-        stats["teacher_max_penetration"] = float(np.mean([m.max_penetration for m in done]))
-        stats["teacher_path_length"] = float(np.mean([m.path_length for m in done]))
-    return {k: (v if math.isfinite(v) else float("nan")) for k, v in stats.items()}
 
 
 def run_imitation(model: Any, venv: Any, env_id: str, env_kwargs: Mapping[str, Any],
@@ -299,28 +311,19 @@ def run_imitation(model: Any, venv: Any, env_id: str, env_kwargs: Mapping[str, A
     dataset is refitted). Returns the last fit's statistics plus, per round, the student's
     episode success/fall rates and mean max penetration on its own rollouts."""
     data = collect(env_id, env_kwargs, spec, seed)
+    teacher = episode_stats(data.episodes, "teacher")
     stats: dict[str, Any] = warm_start(model, venv, data, spec, gamma, seed)
-    teacher_stats = {k: v for k, v in stats.items() if k.startswith("teacher_")}
     rounds = []
-    episodes_done = len(data.episodes) + 1
     for r in range(int(spec["dagger_rounds"])):
         new = collect(env_id, env_kwargs, spec, seed, actor=student(model, venv),
-                      first_episode=episodes_done, steps=int(spec["dagger_steps"]))
-        episodes_done += len(new.episodes) + 1
-        done = [m for m in new.episodes if m is not None]
-        rounds.append({
-            "round": r + 1,
-            "student_episodes": len(done),
-            "student_success_rate": float(np.mean([m.success for m in done])) if done else None,
-            "student_fall_rate": float(np.mean([m.fell for m in done])) if done else None,
-            "student_max_penetration": (float(np.mean([m.max_penetration for m in done]))
-                                        if done else None),
-        })
+                      first_episode=data.resets, steps=int(spec["dagger_steps"]))
+        rounds.append({"round": r + 1,
+                       "student_episodes": sum(m is not None for m in new.episodes),
+                       **episode_stats(new.episodes, "student")})
         update_normalizer(venv, new, gamma)
         data = concat(data, new)
         stats = warm_start(model, venv, data, spec, gamma, seed + r + 1, normalize=False)
-    stats.update(teacher_stats)
-    stats["steps"] = float(len(data.actions))
+    stats.update(teacher)
     if rounds:
         stats["dagger"] = rounds
     return stats
@@ -334,6 +337,7 @@ __all__ = [
     "collect",
     "concat",
     "discounted",
+    "episode_stats",
     "make_teacher",
     "run_imitation",
     "student",
