@@ -11,8 +11,8 @@ Examples::
 
 Every method and delay runs the same seeded episodes (episode i is reset with ``--seed + i``),
 so columns compare pair by pair. Methods: ``mpc`` (DAVG + cf-MPC with a fixed planning radius,
-one column per ``--radius``), ``heuristic`` (radii of obstacles ahead grow with speed × (delay +
-lag)), ``rl`` (a trained ``DirectNav-v0`` policy) and ``raven`` (a trained ``RavenMeta-v0``
+one column per ``--radius``), ``heuristic`` (radii of obstacles ahead grow with (speed + c · |yaw
+rate|) × (delay + lag)), ``rl`` (a trained ``DirectNav-v0`` policy) and ``raven`` (a trained ``RavenMeta-v0``
 meta-policy), the last two loaded from ``--model`` directories written by ``train.py``.
 
 Outputs: the tables on stdout; ``--render rerun`` / ``--out FILE.rrd`` a rerun recording of the
@@ -118,6 +118,8 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--heuristic-gain", type=non_negative, default=1.0, help="heuristic gain k")
     g.add_argument("--heuristic-lag", type=non_negative, default=0.15, help="heuristic lag [s]")
     g.add_argument("--heuristic-cap", type=positive, default=1.5, help="heuristic r_cap [m]")
+    g.add_argument("--heuristic-turn-lever", type=non_negative, default=0.0,
+                   help="heuristic yaw-rate lever c [m] (0: speed only)")
     g.add_argument(
         "--reference",
         choices=METHODS,
@@ -261,6 +263,7 @@ def make_methods(p: argparse.ArgumentParser, a: argparse.Namespace) -> list[tupl
                         gain=a.heuristic_gain,
                         lag=a.heuristic_lag,
                         r_cap=a.heuristic_cap,
+                        turn_lever=a.heuristic_turn_lever,
                     ),
                 )
             )

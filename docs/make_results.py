@@ -54,6 +54,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--curve-radii", type=float, nargs="+", default=None, help="[m] (= sweep)")
     p.add_argument("--curve-delays", type=float, nargs="+", default=None, help="[s] (0.06 0.12)")
     p.add_argument("--heuristic-gains", type=float, nargs="+", default=None)
+    p.add_argument("--heuristic-turn-lever", type=float, default=None,
+                   help="the heuristic's yaw-rate lever c [m] (1.0; 0 = speed only)")
     p.add_argument("--pen-ratio", type=float, default=0.25, help="selection bar ρ (0.25)")
     p.add_argument("--models", default=str(ROOT / "models"), help="folder of the model dirs")
     p.add_argument("--out", default=str(ROOT / "docs" / "results"), help="output folder")
@@ -68,7 +70,7 @@ def configs(argv: Sequence[str] | None = None) -> list[t1.Table1Config]:
     a = p.parse_args(argv)
     base = dict(QUICK) if a.quick else {}
     for name in ("episodes", "tuning_episodes", "delays", "sweep_radii", "curve_radii",
-                 "curve_delays", "heuristic_gains", "chunk"):  # fmt: skip
+                 "curve_delays", "heuristic_gains", "heuristic_turn_lever", "chunk"):  # fmt: skip
         v = getattr(a, name)
         if v is not None:
             base[name] = tuple(v) if isinstance(v, list) else v

@@ -171,7 +171,7 @@ def test_fixed_radius_mpc_plans_with_its_radius_even_outside_the_default_range()
 
 
 def test_heuristic_radii_follow_the_formula_in_the_world_frame() -> None:
-    h = InflationHeuristic(r_base=1.0, gain=0.8, lag=0.15, r_cap=1.45)
+    h = InflationHeuristic(r_base=1.0, gain=0.8, lag=0.15, r_cap=1.45, turn_lever=0.3)
     delay = 0.12
     env = gym.make(
         h.env_id, delay=delay, sigma_pos=0.0, sigma_psi=0.0, sigma_obs=0.0, **h.env_kwargs()
@@ -187,7 +187,8 @@ def test_heuristic_radii_follow_the_formula_in_the_world_frame() -> None:
         v_world = np.array([c * cmd[0] - s * cmd[1], s * cmd[0] + c * cmd[1]])
         speed = math.hypot(cmd[0], cmd[1])
         ahead = (centers - pose[:2]) @ v_world > 0
-        expected = np.where(ahead, min(1.0 + 0.8 * speed * (delay + 0.15), 1.45), 1.0)
+        grow = 0.8 * (speed + 0.3 * abs(cmd[2])) * (delay + 0.15)
+        expected = np.where(ahead, min(1.0 + grow, 1.45), 1.0)
         np.testing.assert_allclose(info["radii"], expected, atol=1e-6)
         grown += int(np.sum(expected > 1.05))
         behind += int(np.sum(~ahead & (speed > 0.2)))
@@ -195,6 +196,28 @@ def test_heuristic_radii_follow_the_formula_in_the_world_frame() -> None:
             break
     assert grown > 20 and behind > 20  # both branches of the formula were exercised
     env.close()
+
+
+def test_heuristic_turn_term_adds_the_yaw_rate_lever() -> None:
+    # Hand-computed: delay 0.1 s + lag 0.15 s, k = 0.4, c = 0.5 m, r_cap 1.5 m.
+    h = InflationHeuristic(gain=0.4, lag=0.15, r_cap=1.5, delay=0.1, turn_lever=0.5)
+    env = gym.make(h.env_id, **h.env_kwargs())
+    obs, info = env.reset(seed=0)
+    h.reset(env, info)
+    env.close()
+    obstacles = np.array([[2.0, 0.0], [-2.0, 0.0], [0.0, 3.0]])  # ahead, behind, beside
+    r = h.radii(np.array([0.6, 0.0, -0.8]), obstacles)
+    # ahead: 1 + 0.4 * (0.6 + 0.5 * 0.8) * 0.25 = 1.1; behind / beside (v . o <= 0): 1.0
+    np.testing.assert_allclose(r, [1.1, 1.0, 1.0], atol=1e-12)
+    # a (2,) command has no yaw rate: the speed-only formula, 1 + 0.4 * 0.6 * 0.25
+    np.testing.assert_allclose(h.radii(np.array([0.6, 0.0]), obstacles)[0], 1.06, atol=1e-12)
+    # the cap still binds: 1 + 0.4 * (1.0 + 0.5 * 1.0) * 0.25 = 1.15 < 1.5, with k = 4 -> 2.5
+    h.gain = 4.0
+    assert h.radii(np.array([1.0, 0.0, 1.0]), obstacles)[0] == pytest.approx(1.5)
+    with pytest.raises(ValueError, match="turn_lever"):
+        InflationHeuristic(turn_lever=-0.1)
+    with pytest.raises(ValueError, match="command"):
+        h.radii(np.zeros(4), obstacles)
 
 
 class ConstantRadiusPolicy:
@@ -261,6 +284,24 @@ def test_learned_policy_model_directory_checks(tmp_path: Path) -> None:
         LearnedPolicy(tmp_path, "DirectNav-v0", policy=GoToGoalPolicy())
     m = LearnedPolicy(tmp_path, "RavenMeta-v0", policy=ConstantRadiusPolicy(1.0))
     assert m.env_kwargs() == {"r_max": 1.8}  # layout arguments only, not the training delay
+
+
+def test_learned_policy_sets_the_torch_threads_when_it_loads_a_model() -> None:
+    torch = pytest.importorskip("torch")
+    model = Path(__file__).resolve().parent.parent / "models" / "raven_meta_base"
+    if not (model / "model.zip").is_file():
+        pytest.skip("no shipped RAVEN model in this checkout")
+    before = torch.get_num_threads()
+    try:
+        torch.set_num_threads(2)
+        LearnedPolicy(model, "RavenMeta-v0", torch_threads=None)
+        assert torch.get_num_threads() == 2  # None leaves torch alone
+        LearnedPolicy(model, "RavenMeta-v0")
+        assert torch.get_num_threads() == 1  # the default: one thread
+        with pytest.raises(ValueError, match="torch_threads"):
+            LearnedPolicy(model, "RavenMeta-v0", torch_threads=0)
+    finally:
+        torch.set_num_threads(before)
 
 
 def test_learned_policy_rejects_a_policy_for_another_observation_layout() -> None:

@@ -37,7 +37,12 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from raven_gym._validation import require_finite_scalar, require_non_negative, require_positive
+from raven_gym._validation import (
+    require_finite_scalar,
+    require_int,
+    require_non_negative,
+    require_positive,
+)
 from raven_gym.envs.observations import nav_obs_dim
 from raven_gym.envs.raven_meta import action_from_radius
 
@@ -175,14 +180,19 @@ class InflationHeuristic:
     moving at about its current speed without reacting; the heuristic adds that distance to the
     planning radius of every obstacle the robot is moving towards:
 
-        r_i = clip(r_base + k · |v| · (delay + lag), r_base, r_cap)   if  v · o_i > 0
-        r_i = r_base                                                  otherwise
+        r_i = clip(r_base + k · (|v| + c · |ω|) · (delay + lag), r_base, r_cap)   if  v · o_i > 0
+        r_i = r_base                                                               otherwise
 
     with v = (v_x, v_y) the previous velocity command in the body frame (part of the actor
     observation; the MPC's own output, so it carries no estimation noise), |v| its norm [m/s],
-    o_i the estimated body-frame position of obstacle i [m] (so v · o_i > 0 means "ahead in the
-    direction of travel"), and ``delay`` the env's command delay in seconds (read from
-    ``info["command_delay_ticks"]`` at every reset, so a sampled delay is known exactly).
+    ω its yaw rate [rad/s], o_i the estimated body-frame position of obstacle i [m] (so
+    v · o_i > 0 means "ahead in the direction of travel"), and ``delay`` the env's command delay
+    in seconds (read from ``info["command_delay_ticks"]`` at every reset, so a sampled delay is
+    known exactly). The turn term c · |ω| (c = ``turn_lever``) adds the sideways blind distance
+    of a robot that turns while the command waits: a hard turn at speed is where a delayed
+    heading swings the body into an obstacle it is rounding (on ``base``, 200 episodes with
+    noise, k = 0.25 and an assumed delay of 0.08 s: c = 0.5 m halved the mean max penetration,
+    16 → 8 % of MPC 1.0 m's at 0.06 s and 34 → 16 % at 0.12 s, for 0.3 % more path).
 
     Args:
         r_base: radius with no motion [m] (the paper's 1.0 m keep-out radius).
@@ -191,6 +201,7 @@ class InflationHeuristic:
             velocity lag is 0.15 s).
         r_cap: largest radius [m] (>= r_base); the env's r_max is widened to it if needed.
         delay: command delay [s] to assume; ``None`` (default) uses the env's actual delay.
+        turn_lever: c [m], the weight of the yaw rate |ω| beside the speed |v| (0 disables).
     """
 
     r_base: float = 1.0
@@ -198,6 +209,7 @@ class InflationHeuristic:
     lag: float = 0.15
     r_cap: float = 1.5
     delay: float | None = None
+    turn_lever: float = 0.0
     name: str = "Heuristic"
     key: str = "heuristic"
     env_id: str = "RavenMeta-v0"
@@ -206,6 +218,7 @@ class InflationHeuristic:
         self.r_base = require_positive("r_base", self.r_base)
         self.gain = require_non_negative("gain", self.gain)
         self.lag = require_non_negative("lag", self.lag)
+        self.turn_lever = require_non_negative("turn_lever", self.turn_lever)
         self.r_cap = require_finite_scalar("r_cap", self.r_cap)
         if self.r_cap < self.r_base:
             raise ValueError(f"r_cap must be >= r_base = {self.r_base}, got {self.r_cap}")
@@ -226,6 +239,7 @@ class InflationHeuristic:
             "lag": self.lag,
             "r_cap": self.r_cap,
             "delay": self.delay,
+            "turn_lever": self.turn_lever,
         }
 
     def reset(self, env: Any, info: Mapping[str, Any]) -> None:
@@ -237,12 +251,19 @@ class InflationHeuristic:
         else:
             self._delay_s = self.delay
 
-    def radii(self, command_xy: np.ndarray, obstacles_body: np.ndarray) -> np.ndarray:
-        """Radii (K,) [m] for a body-frame velocity ``command_xy`` (2,) [m/s] and body-frame
-        obstacle positions ``obstacles_body`` (K, 2) [m] (the formula of the class docstring)."""
-        v = np.asarray(command_xy, dtype=np.float64)
+    def radii(self, command: np.ndarray, obstacles_body: np.ndarray) -> np.ndarray:
+        """Radii (K,) [m] for a body-frame command ``command`` ((2,) (v_x, v_y) [m/s], or (3,)
+        with the yaw rate ω [rad/s]) and body-frame obstacle positions ``obstacles_body``
+        (K, 2) [m] (the formula of the class docstring; ω = 0 for a (2,) command)."""
+        v = np.asarray(command, dtype=np.float64).ravel()
+        if v.shape not in ((2,), (3,)):
+            raise ValueError(f"command must have 2 or 3 entries (vx, vy[, wz]), got {v.shape}")
         o = np.asarray(obstacles_body, dtype=np.float64).reshape(-1, 2)
-        grow = self.gain * math.hypot(float(v[0]), float(v[1])) * (self._delay_s + self.lag)
+        speed = math.hypot(float(v[0]), float(v[1]))
+        if v.shape[0] == 3:
+            speed += self.turn_lever * abs(float(v[2]))
+        grow = self.gain * speed * (self._delay_s + self.lag)
+        v = v[:2]
         r = np.full(o.shape[0], self.r_base)
         ahead = o @ v > 0.0
         r[ahead] = min(self.r_base + grow, self.r_cap)
@@ -253,7 +274,7 @@ class InflationHeuristic:
         k = self._k
         # Actor layout: 12 pose/goal features, K world centres, K body-frame centres, command.
         body = x[12 + 2 * k : 12 + 4 * k].reshape(k, 2)
-        cmd = x[12 + 4 * k : 12 + 4 * k + 2]
+        cmd = x[12 + 4 * k : 12 + 4 * k + 3]
         r = self.radii(cmd, body)
         a = 2.0 * (r - self._r_min) / (self._r_max - self._r_min) - 1.0
         return np.clip(a, -1.0, 1.0).astype(np.float32)
@@ -373,6 +394,12 @@ class LearnedPolicy:
         env_id: ``"RavenMeta-v0"`` (RAVEN) or ``"DirectNav-v0"`` (end-to-end RL).
         policy: an already loaded :class:`PolicyLike` (then ``model_dir`` may be ``None``).
         name: column label; default ``"RAVEN"`` or ``"RL"`` by ``env_id``.
+        torch_threads: when the policy is loaded from ``model_dir``, the process's torch
+            intra-op threads are set to this (``torch.set_num_threads``, process-wide);
+            ``None`` leaves torch as it is. One thread is the fastest for one observation at a
+            time and keeps evaluation processes that share the cores from oversubscribing them:
+            two processes on this 2-core machine with torch's default (2 threads each) ran
+            their episodes 3.8x slower than with 1 (``benchmarks/bench_eval_threads.py``).
 
     Raises:
         ModelNotFoundError: ``model_dir`` does not exist (the message has the training command).
@@ -387,7 +414,10 @@ class LearnedPolicy:
         *,
         policy: PolicyLike | None = None,
         name: str | None = None,
+        torch_threads: int | None = 1,
     ) -> None:
+        if torch_threads is not None:
+            torch_threads = require_int("torch_threads", torch_threads, minimum=1)
         if env_id not in LEARNED_ENV_IDS:
             raise ValueError(f"env_id must be one of {LEARNED_ENV_IDS}, got {env_id!r}")
         self.env_id = env_id
@@ -406,6 +436,10 @@ class LearnedPolicy:
             if self.model_dir is None:
                 raise ValueError("LearnedPolicy needs a model_dir or a policy")
             policy = load_policy(self.model_dir)
+            if torch_threads is not None:
+                import torch
+
+                torch.set_num_threads(torch_threads)
         if not callable(getattr(policy, "predict", None)):
             raise ValueError(
                 f"policy must have a predict(obs, deterministic) method, got {policy!r}"

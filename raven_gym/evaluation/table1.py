@@ -67,6 +67,8 @@ TRAINING_NOISE = (0.02, 0.02, 0.02)
 SWEEP_RADII = tuple(round(0.9 + 0.05 * i, 2) for i in range(11))
 #: Gains k of the heuristic tried on the tuning seeds.
 HEURISTIC_GAINS = (0.1, 0.25, 0.5, 1.0, 2.0, 3.0)
+#: Turn lever c [m] of the heuristic (its yaw-rate term, fixed while k is tuned).
+HEURISTIC_TURN_LEVER = 1.0
 #: Label of the reference column of the paired differences and the goals.
 REFERENCE = "MPC 1.0 m"
 RAVEN = "RAVEN"
@@ -437,6 +439,7 @@ class Table1Config:
     curve_radii: tuple[float, ...] = SWEEP_RADII
     curve_delays: tuple[float, ...] = (0.06, 0.12)
     heuristic_gains: tuple[float, ...] = HEURISTIC_GAINS
+    heuristic_turn_lever: float = HEURISTIC_TURN_LEVER
     pen_ratio: float = 0.25
     models: dict[str, Path | None] = field(default_factory=dict)
     paper_scenario: str = "paper"
@@ -471,6 +474,9 @@ class Table1Config:
                 raise ValueError(f"curve delay {d} is not one of the delays {self.delays}")
         self.tuning_delay = require_non_negative("tuning_delay", self.tuning_delay)
         self.pen_ratio = require_positive("pen_ratio", self.pen_ratio)
+        self.heuristic_turn_lever = require_non_negative(
+            "heuristic_turn_lever", self.heuristic_turn_lever
+        )
         self.workers = require_int("workers", self.workers, minimum=1)
         self.chunk = require_int("chunk", self.chunk, minimum=1)
 
@@ -568,7 +574,8 @@ def run_table1(
         # 1. Tuning.
         tune_kwargs = {**noisy, "delay": cfg.tuning_delay}
         radius_specs = {r: mpc_spec(r) for r in cfg.sweep_radii}
-        gain_specs = {k: heuristic_spec(k) for k in cfg.heuristic_gains}
+        lever = {"turn_lever": cfg.heuristic_turn_lever}
+        gain_specs = {k: heuristic_spec(k, **lever) for k in cfg.heuristic_gains}
         jobs = [Job.make(s, tune_kwargs, tuning_seeds) for s in radius_specs.values()]
         jobs += [Job.make(s, tune_kwargs, tuning_seeds) for s in gain_specs.values()]
         log(f"tuning: {len(jobs)} candidates x {len(tuning_seeds)} episodes")
@@ -595,7 +602,7 @@ def run_table1(
         methods = [
             mpc_spec(1.0, REFERENCE),
             mpc_spec(radius.value, f"Best fixed {format_radius(radius.value)} m"),
-            heuristic_spec(gain.value, f"Heuristic k={gain.value:g}"),
+            heuristic_spec(gain.value, f"Heuristic k={gain.value:g}", **lever),
             *learned_specs(cfg.models, notes),
         ]
         for n in notes:
@@ -700,6 +707,7 @@ __all__ = [
     "DELAYS",
     "EVAL_SEED",
     "HEURISTIC_GAINS",
+    "HEURISTIC_TURN_LEVER",
     "SWEEP_RADII",
     "TRAINING_NOISE",
     "TUNING_SEED",
