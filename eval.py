@@ -11,9 +11,10 @@ Examples::
 
 Every method and delay runs the same seeded episodes (episode i is reset with ``--seed + i``),
 so columns compare pair by pair. Methods: ``mpc`` (DAVG + cf-MPC with a fixed planning radius,
-one column per ``--radius``), ``heuristic`` (radii of obstacles ahead grow with (speed + c · |yaw
-rate|) × (delay + lag)), ``rl`` (a trained ``DirectNav-v0`` policy) and ``raven`` (a trained ``RavenMeta-v0``
-meta-policy), the last two loaded from ``--model`` directories written by ``train.py``.
+one column per ``--radius``), ``heuristic`` (radii of obstacles ahead grow with (speed + c ·
+|yaw rate|) × (delay + lag)), ``rl`` (a trained ``DirectNav-v0`` policy) and ``raven`` (a
+trained ``RavenMeta-v0`` meta-policy), the last two loaded from ``--model`` directories written
+by ``train.py``.
 
 Outputs: the tables on stdout; ``--render rerun`` / ``--out FILE.rrd`` a rerun recording of the
 first ``--record`` episodes of every column (never a viewer; open it with ``rerun FILE.rrd``);
