@@ -43,6 +43,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="output directory (default runs/<env>_<algo>_s<seed>)")
     p.add_argument("--resume", default=None, metavar="DIR",
                    help="continue the run in DIR (optionally with a larger --timesteps)")
+    p.add_argument("--init-from", default=None, metavar="DIR",
+                   help="start a fresh run from the policy and normaliser saved in DIR "
+                        "(e.g. the same env on another backend)")
     p.add_argument("--eval-every", type=int, default=None, help="env steps between evaluations")
     p.add_argument("--eval-episodes", type=int, default=None, help="episodes per evaluation")
     p.add_argument("--checkpoint-every", type=int, default=None,
@@ -117,6 +120,7 @@ def build_config(args: argparse.Namespace) -> TrainConfig:
         ("eval_every", args.eval_every),
         ("eval_episodes", args.eval_episodes),
         ("checkpoint_every", args.checkpoint_every),
+        ("init_from", args.init_from),
     ):
         if value is not None:
             changes[field] = value

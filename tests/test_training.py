@@ -298,6 +298,47 @@ def test_short_training_beats_the_initial_policy(tmp_path):
     assert model.num_timesteps >= cfg.total_timesteps
 
 
+def test_init_from_copies_policy_and_normaliser_and_checks_the_source(tmp_path):
+    import pickle
+
+    import torch as th
+
+    from raven_gym.training import train
+
+    src = tmp_path / "src"
+    # the "other backend": the source trains on a different env setting than the target
+    a = train(_small("DirectNav-v0", total_timesteps=128, seed=3,
+                     env_kwargs={**SHORT_ENV, "delay": 0.1}), src, progress_bar=False)
+    dst = tmp_path / "dst"
+    b = train(_small("DirectNav-v0", total_timesteps=0, seed=9, init_from=str(src)), dst,
+              progress_bar=False)
+    pa, pb = a.policy.state_dict(), b.policy.state_dict()
+    assert pa.keys() == pb.keys()
+    assert all(th.equal(pa[k], pb[k]) for k in pa)  # seed 9 alone would give other weights
+    with (src / "vecnormalize.pkl").open("rb") as f:
+        na = pickle.load(f)
+    with (dst / "vecnormalize.pkl").open("rb") as f:
+        nb = pickle.load(f)
+    for key in na.obs_rms:  # the statistics went on from the source's (final eval adds none)
+        np.testing.assert_array_equal(na.obs_rms[key].mean, nb.obs_rms[key].mean)
+    meta = json.loads((dst / "config.json").read_text())
+    assert meta["init_from"] == str(src) and meta["meta"]["init_from"]["steps"] >= 128
+    assert "Initialised from" in (dst / "README.md").read_text()
+    with pytest.raises(ValueError, match="does not exist"):
+        train(_small("DirectNav-v0", init_from=str(tmp_path / "none")), tmp_path / "x",
+              progress_bar=False)
+    with pytest.raises(ValueError, match="trained on DirectNav-v0"):
+        train(_small("RavenMeta-v0", imitation={}, init_from=str(src)), tmp_path / "y",
+              progress_bar=False)
+    with pytest.raises(ValueError, match="observation_space"):
+        train(_small("DirectNav-v0", init_from=str(src), env_kwargs={**SHORT_ENV,
+                     "num_obstacles": 2}), tmp_path / "z", progress_bar=False)
+    with pytest.raises(ValueError, match="exclusive"):
+        TrainConfig(init_from=str(src), imitation={"teacher": "heuristic"})
+    with pytest.raises(ValueError, match="total_timesteps"):
+        TrainConfig(total_timesteps=0)
+
+
 def test_resume_drops_history_logged_after_the_checkpoint(tmp_path):
     from raven_gym.training.runner import _truncate_history
 

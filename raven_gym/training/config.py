@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -61,6 +62,11 @@ class TrainConfig:
             update (:mod:`raven_gym.training.imitation`): ``{"teacher": "heuristic" | "mpc",
             "teacher_kwargs": {...}, "steps": N, "epochs": E, "batch_size": B,
             "learning_rate": lr, "value_coef": c}`` (defaults filled in). Empty: none.
+        init_from: a fresh run starts from the policy and observation/return normaliser of the
+            run saved in this directory (``model.zip``, ``vecnormalize.pkl``; e.g. a model of
+            the same env on another locomotion backend) instead of a random network; the
+            optimiser and the step count start anew. Observation and action spaces must match.
+            Exclusive with ``imitation``. ``None``: a random network.
     """
 
     env_id: str = "RavenMeta-v0"
@@ -86,6 +92,7 @@ class TrainConfig:
     checkpoint_every: int = 100_000
     curriculum: list[dict[str, Any]] = field(default_factory=list)
     imitation: dict[str, Any] = field(default_factory=dict)
+    init_from: str | None = None
 
     def __post_init__(self) -> None:
         for name in (
@@ -115,9 +122,19 @@ class TrainConfig:
         from raven_gym.training.imitation import check_imitation
 
         object.__setattr__(self, "imitation", check_imitation(self.imitation))
-        if self.total_timesteps == 0 and not self.imitation:
+        if self.init_from is not None:
+            if isinstance(self.init_from, os.PathLike):
+                object.__setattr__(self, "init_from", os.fspath(self.init_from))
+            if not isinstance(self.init_from, str) or not self.init_from:
+                raise ValueError(
+                    f"init_from must be None or a run directory, got {self.init_from!r}"
+                )
+            if self.imitation:
+                raise ValueError("init_from and imitation are exclusive (both set the start)")
+        if self.total_timesteps == 0 and not (self.imitation or self.init_from):
             raise ValueError(
-                "total_timesteps must be >= 1 (0, 'the warm start only', needs imitation), got 0"
+                "total_timesteps must be >= 1 (0, 'the warm start only', needs imitation or "
+                "init_from), got 0"
             )
 
     def env_kwargs_at(self, step: int) -> dict[str, Any]:

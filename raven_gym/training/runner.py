@@ -185,6 +185,13 @@ def _model_card(out: Path, cfg: TrainConfig, meta: dict[str, Any], steps: int, w
                f"no {cfg.algo.upper()} update (the warm-started policy, `--timesteps 0`)."),
             "",
         ]
+    init = meta.get("init_from")
+    if init:
+        lines += [
+            f"Initialised from `{init['dir']}` (its policy and normaliser, "
+            f"{int(init['steps']):,} steps there), then {steps:,} {cfg.algo.upper()} steps here.",
+            "",
+        ]
     if final_eval is not None:
         lines += [
             f"Last evaluation ({final_eval['episodes_run']} episodes, seeds from "
@@ -306,6 +313,37 @@ def _imitate(cfg: TrainConfig, model: Any, venv: VecNormalize, env_kwargs: dict[
             "teacher_kwargs": dict(cfg.imitation["teacher_kwargs"]), **stats}
 
 
+def _check_init_from(cfg: TrainConfig) -> tuple[Path, Path]:
+    """``(model.zip, vecnormalize.pkl)`` of ``cfg.init_from``; ValueError naming what is wrong."""
+    src = Path(cfg.init_from)
+    files = (src / MODEL_FILE, src / NORMALIZER_FILE)
+    for f in files:
+        if not f.is_file():
+            raise ValueError(f"init_from {cfg.init_from!r}: {f} does not exist")
+    saved = src / CONFIG_FILE
+    if saved.is_file():
+        env_id = json.loads(saved.read_text()).get("env_id")
+        if env_id is not None and env_id != cfg.env_id:
+            raise ValueError(
+                f"init_from {cfg.init_from!r} was trained on {env_id}, not {cfg.env_id}"
+            )
+    return files
+
+
+def _init_from(model: Any, algo_cls: Any, path: Path, source: str) -> dict[str, Any]:
+    """Copy the policy parameters of the model at ``path`` into ``model`` (spaces checked)."""
+    other = algo_cls.load(path, device="cpu")
+    for name in ("observation_space", "action_space"):
+        mine, theirs = getattr(model, name), getattr(other, name)
+        if mine != theirs:
+            raise ValueError(f"init_from {source!r}: {name} {theirs} differs from this run's {mine}")
+    try:
+        model.policy.load_state_dict(other.policy.state_dict())
+    except RuntimeError as exc:  # another architecture
+        raise ValueError(f"init_from {source!r}: the policy does not fit: {exc}") from None
+    return {"dir": source, "steps": int(other.num_timesteps)}
+
+
 def train(
     cfg: TrainConfig,
     out_dir: str | Path,
@@ -343,10 +381,17 @@ def train(
     algo_cls = get_algo(cfg.algo)
     env_kwargs = env_objects(cfg.env_kwargs)
     start_step = int(state["num_timesteps"]) if state else 0
+    init = None if resume or cfg.init_from is None else _check_init_from(cfg)
     # Resumed segments start new episodes with seeds that continue after the earlier ones.
-    venv = build_venv(
-        cfg, cfg.seed + start_step, ckpt / NORMALIZER_FILE if resume else None, start_step
-    )
+    normalizer = ckpt / NORMALIZER_FILE if resume else None if init is None else init[1]
+    try:
+        venv = build_venv(cfg, cfg.seed + start_step, normalizer, start_step)
+    except AssertionError as exc:  # SB3's space check of a loaded VecNormalize
+        if init is None:
+            raise
+        raise ValueError(
+            f"init_from {cfg.init_from!r}: its observation_space does not fit this run's: {exc}"
+        ) from None
 
     writer = CurveWriter(out)
     text_log = HumanOutputFormat(str(out / "train.log"))
@@ -357,6 +402,11 @@ def train(
             _set_rng_state(state)
         else:
             model = build_model(cfg, venv)
+            if init is not None:
+                meta["init_from"] = _init_from(model, algo_cls, init[0], cfg.init_from)
+                (out / CONFIG_FILE).write_text(
+                    json.dumps({**cfg.to_dict(), "meta": meta}, indent=2, default=str)
+                )
         model.set_logger(logger)
 
         wall0 = float(state["wall_time"]) if state else 0.0
