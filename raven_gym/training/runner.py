@@ -336,7 +336,9 @@ def _init_from(model: Any, algo_cls: Any, path: Path, source: str) -> dict[str, 
     for name in ("observation_space", "action_space"):
         mine, theirs = getattr(model, name), getattr(other, name)
         if mine != theirs:
-            raise ValueError(f"init_from {source!r}: {name} {theirs} differs from this run's {mine}")
+            raise ValueError(
+                f"init_from {source!r}: {name} {theirs} differs from this run's {mine}"
+            )
     try:
         model.policy.load_state_dict(other.policy.state_dict())
     except RuntimeError as exc:  # another architecture
