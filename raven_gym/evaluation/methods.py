@@ -259,13 +259,13 @@ class InflationHeuristic:
         if v.shape not in ((2,), (3,)):
             raise ValueError(f"command must have 2 or 3 entries (vx, vy[, wz]), got {v.shape}")
         o = np.asarray(obstacles_body, dtype=np.float64).reshape(-1, 2)
-        speed = math.hypot(float(v[0]), float(v[1]))
+        vxy = v[:2]
+        speed = math.hypot(float(vxy[0]), float(vxy[1]))
         if v.shape[0] == 3:
             speed += self.turn_lever * abs(float(v[2]))
         grow = self.gain * speed * (self._delay_s + self.lag)
-        v = v[:2]
         r = np.full(o.shape[0], self.r_base)
-        ahead = o @ v > 0.0
+        ahead = o @ vxy > 0.0
         r[ahead] = min(self.r_base + grow, self.r_cap)
         return r
 

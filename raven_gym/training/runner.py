@@ -313,11 +313,18 @@ def _imitate(cfg: TrainConfig, model: Any, venv: VecNormalize, env_kwargs: dict[
             "teacher_kwargs": dict(cfg.imitation["teacher_kwargs"]), **stats}
 
 
-def _check_init_from(cfg: TrainConfig) -> tuple[Path, Path]:
-    """``(model.zip, vecnormalize.pkl)`` of ``cfg.init_from``; ValueError naming what is wrong."""
+def _write_config(out: Path, cfg: TrainConfig, meta: dict[str, Any]) -> None:
+    """``config.json``: the resolved config and the run's metadata (rewritten as it grows)."""
+    (out / CONFIG_FILE).write_text(
+        json.dumps({**cfg.to_dict(), "meta": meta}, indent=2, default=str)
+    )
+
+
+def _check_init_from(cfg: TrainConfig) -> Path:
+    """The run directory ``cfg.init_from``, checked (model, normaliser, env id); ValueError
+    naming what is wrong."""
     src = Path(cfg.init_from)
-    files = (src / MODEL_FILE, src / NORMALIZER_FILE)
-    for f in files:
+    for f in (src / MODEL_FILE, src / NORMALIZER_FILE):
         if not f.is_file():
             raise ValueError(f"init_from {cfg.init_from!r}: {f} does not exist")
     saved = src / CONFIG_FILE
@@ -327,7 +334,7 @@ def _check_init_from(cfg: TrainConfig) -> tuple[Path, Path]:
             raise ValueError(
                 f"init_from {cfg.init_from!r} was trained on {env_id}, not {cfg.env_id}"
             )
-    return files
+    return src
 
 
 def _init_from(model: Any, algo_cls: Any, path: Path, source: str) -> dict[str, Any]:
@@ -375,9 +382,7 @@ def train(
         state = None
         meta = {"commands": [command]}
     meta["versions"] = _versions()
-    (out / CONFIG_FILE).write_text(
-        json.dumps({**cfg.to_dict(), "meta": meta}, indent=2, default=str)
-    )
+    _write_config(out, cfg, meta)
 
     th.set_num_threads(cfg.torch_threads)
     algo_cls = get_algo(cfg.algo)
@@ -385,7 +390,9 @@ def train(
     start_step = int(state["num_timesteps"]) if state else 0
     init = None if resume or cfg.init_from is None else _check_init_from(cfg)
     # Resumed segments start new episodes with seeds that continue after the earlier ones.
-    normalizer = ckpt / NORMALIZER_FILE if resume else None if init is None else init[1]
+    normalizer = ckpt if resume else init
+    if normalizer is not None:
+        normalizer = normalizer / NORMALIZER_FILE
     try:
         venv = build_venv(cfg, cfg.seed + start_step, normalizer, start_step)
     except AssertionError as exc:  # SB3's space check of a loaded VecNormalize
@@ -405,10 +412,8 @@ def train(
         else:
             model = build_model(cfg, venv)
             if init is not None:
-                meta["init_from"] = _init_from(model, algo_cls, init[0], cfg.init_from)
-                (out / CONFIG_FILE).write_text(
-                    json.dumps({**cfg.to_dict(), "meta": meta}, indent=2, default=str)
-                )
+                meta["init_from"] = _init_from(model, algo_cls, init / MODEL_FILE, cfg.init_from)
+                _write_config(out, cfg, meta)
         model.set_logger(logger)
 
         wall0 = float(state["wall_time"]) if state else 0.0
@@ -423,9 +428,7 @@ def train(
 
         if not resume and cfg.imitation:
             meta["imitation"] = _imitate(cfg, model, venv, env_kwargs, logger)
-            (out / CONFIG_FILE).write_text(
-                json.dumps({**cfg.to_dict(), "meta": meta}, indent=2, default=str)
-            )
+            _write_config(out, cfg, meta)
             checkpoint()  # the warm-started policy at step 0, before any PPO update
 
         seeds = [cfg.eval_seed + i for i in range(cfg.eval_episodes)]
