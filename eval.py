@@ -11,8 +11,10 @@ Examples::
 
 Every method and delay runs the same seeded episodes (episode i is reset with ``--seed + i``),
 so columns compare pair by pair. Methods: ``mpc`` (DAVG + cf-MPC with a fixed planning radius,
-one column per ``--radius``), ``heuristic`` (radii of obstacles ahead grow with (speed + c ·
-|yaw rate|) × (delay + lag)), ``rl`` (a trained ``DirectNav-v0`` policy) and ``raven`` (a
+one column per ``--radius``), ``mpc_command`` (the same planner and MPC sending their
+command through ``DirectNav-v0``, held ``--command-decimation`` ticks, optionally the plan's
+input ``--lookahead`` MPC steps ahead), ``heuristic`` (radii of obstacles ahead grow with
+(speed + c · |yaw rate|) × (delay + lag)), ``rl`` (a trained ``DirectNav-v0`` policy) and ``raven`` (a
 trained ``RavenMeta-v0`` meta-policy), the last two loaded from ``--model`` directories written
 by ``train.py``.
 
@@ -38,7 +40,7 @@ from pathlib import Path
 from typing import Any
 
 ROOT = Path(__file__).resolve().parent
-METHODS = ("mpc", "heuristic", "rl", "raven")
+METHODS = ("mpc", "heuristic", "mpc_command", "rl", "raven")
 LEARNED = {"rl": "DirectNav-v0", "raven": "RavenMeta-v0"}
 
 
@@ -121,6 +123,12 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--heuristic-cap", type=positive, default=1.5, help="heuristic r_cap [m]")
     g.add_argument("--heuristic-turn-lever", type=non_negative, default=0.0,
                    help="heuristic yaw-rate lever c [m] (0: speed only)")
+    g.add_argument("--lookahead", type=_integer(0), default=0,
+                   help="mpc_command: send the plan's input this many MPC steps ahead (0: the "
+                        "first move)")
+    g.add_argument("--command-decimation", type=_integer(1), default=1,
+                   help="mpc_command: control ticks each command is held (DirectNav-v0's "
+                        "decimation)")
     g.add_argument(
         "--reference",
         choices=METHODS,
@@ -249,12 +257,20 @@ def make_methods(p: argparse.ArgumentParser, a: argparse.Namespace) -> list[tupl
         InflationHeuristic,
         LearnedMethodUnavailable,
         LearnedPolicy,
+        MpcCommand,
     )
 
     methods: list[tuple[str, Any]] = []
     for name in a.method:
         if name == "mpc":
             methods += [(name, FixedRadiusMpc(radius=r)) for r in a.radius]
+        elif name == "mpc_command":
+            try:
+                methods += [(name, MpcCommand(radius=r, lookahead=a.lookahead,
+                                              decimation=a.command_decimation))
+                            for r in a.radius]
+            except ValueError as exc:
+                p.error(f"--lookahead: {exc}")
         elif name == "heuristic":
             methods.append(
                 (

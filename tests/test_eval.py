@@ -66,12 +66,32 @@ def _usage_error(capsys, argv: list[str], *, main: bool = False) -> str:
         (["--heuristic-gain", "nan"], "--heuristic-gain"),
         (["--heuristic-cap", "0.9"], "--heuristic-cap"),
         (["--reference", "rl"], "--reference"),
+        (["--lookahead", "-1"], "--lookahead"),
+        (["--command-decimation", "0"], "--command-decimation"),
         (["--model", "models/x"], "--model"),  # no learned method listed
         (["--method", "rl", "raven", "--model", "d"], "--model"),  # ambiguous
     ],
 )
 def test_bad_arguments_are_usage_errors(capsys, argv: list[str], option: str) -> None:
     assert option in _usage_error(capsys, argv)
+
+
+def test_mpc_command_columns(capsys) -> None:
+    """One ``mpc_command`` column per radius, with the lookahead and the command rate; a
+    lookahead beyond the MPC horizon is a usage error naming it."""
+    a, p = eval_cli.parse_args(["--method", "mpc_command", "--radius", "1.0", "1.1",
+                                "--lookahead", "4", "--command-decimation", "5"])
+    methods = eval_cli.make_methods(p, a)
+    assert [m.params() for _, m in methods] == [
+        {"method": "mpc_command", "radius": r, "lookahead": 4, "decimation": 5,
+         "anchored": True}
+        for r in (1.0, 1.1)
+    ]
+    assert methods[0][1].env_kwargs() == {"decimation": 5}
+    a, p = eval_cli.parse_args(["--method", "mpc_command", "--lookahead", "20"])
+    with pytest.raises(SystemExit):
+        eval_cli.make_methods(p, a)
+    assert "--lookahead" in capsys.readouterr().err
 
 
 def test_output_paths_are_checked_before_the_run(capsys, tmp_path: Path) -> None:

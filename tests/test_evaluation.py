@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 import raven_gym  # noqa: F401
+from raven_gym.config import MpcConfig
 from raven_gym.envs.direct_nav import command_from_action
 from raven_gym.envs.raven_meta import action_from_radius
 from raven_gym.evaluation import (
@@ -422,7 +423,68 @@ def test_mpc_command_on_direct_nav_reproduces_the_mpc_baseline():
         assert a.success == b.success and a.fell == b.fell and a.n_steps == b.n_steps
         assert b.path_length == pytest.approx(a.path_length, rel=1e-4)
         assert b.max_penetration == pytest.approx(a.max_penetration, abs=1e-4)
-    assert method.params() == {"method": "mpc_command", "radius": 1.05}
+    assert method.params() == {"method": "mpc_command", "radius": 1.05, "lookahead": 0,
+                               "decimation": None, "anchored": True}
     assert method.key == "mpc_command_1.05" and method.env_id == "DirectNav-v0"
     with pytest.raises(ValueError, match="radius"):
         MpcCommand(0.0)
+
+
+def test_free_first_move_labels_do_not_depend_on_the_previous_command():
+    """``anchored=False``: the label is a function of the geometry, not of the previous
+    command in the observation (the same observation with two different previous commands
+    gives the same label, to the solver's tolerance), while the anchored teacher's label moves
+    with it (its first move is rate-bounded from that command)."""
+    from raven_gym.evaluation.methods import MpcCommand
+
+    env = gym.make("DirectNav-v0", decimation=5, delay=0.0, sigma_pos=0.0, sigma_psi=0.0,
+                   sigma_obs=0.0)
+    obs, info = env.reset(seed=0, options={"start": [1.0, 0.0, 0.0], "goal": [7.0, 0.5, 0.0],
+                                           "obstacles": [[4.0, 0.2], [5.5, 2.5], [3.0, -2.5]]})
+    k = env.unwrapped.num_obstacles
+    other = {key: value.copy() for key, value in obs.items()}
+    other["actor"][12 + 4 * k : 12 + 4 * k + 3] = (0.6, -0.3, 0.5)
+    labels = {}
+    for anchored in (True, False):
+        method = MpcCommand(1.1, lookahead=4, anchored=anchored)
+        method.reset(env, info)
+        labels[anchored] = (method.act(obs, env), method.act(other, env))
+    np.testing.assert_allclose(labels[False][0], labels[False][1], atol=1e-3)
+    assert np.max(np.abs(labels[True][0] - labels[True][1])) > 0.1
+    assert MpcCommand(1.1, anchored=False).key == "mpc_command_1.1_free"
+    with pytest.raises(ValueError, match="anchored"):
+        MpcCommand(1.1, anchored=1)
+    env.close()
+
+
+def test_mpc_command_plans_for_the_held_command():
+    """With decimation d the command is held for d ticks, so the MPC's first move may change
+    the previous command by the slew over the hold, du_max * d * ctrl_dt, not one tick's.
+    Oracles: from rest with the goal straight ahead and nothing in the way the first command is
+    exactly that bound (1 m/s^2 * 5 * 0.02 s = 0.1 m/s, the MPC accelerates as hard as it may),
+    every later command changes by at most it, and the held-command controller still reaches
+    the goal of that scene (a controller planning per tick would creep at 0.02 m/s per 0.1 s)."""
+    from raven_gym.evaluation.methods import MpcCommand
+
+    env = gym.make("DirectNav-v0", decimation=5, num_obstacles=1, max_episode_seconds=12.0)
+    far = [[0.0, 3.0]]
+    obs, info = env.reset(seed=0, options={"start": [0.0, 0.0, 0.0], "goal": [3.0, 0.0, 0.0],
+                                           "obstacles": far})
+    method = MpcCommand(1.0)
+    method.reset(env, info)
+    u = env.unwrapped
+    prev = np.zeros(3)
+    for k in range(200):
+        a = method.act(obs, env)
+        command = command_from_action(a.tolist(), u.u_min.tolist(), u.u_max.tolist())
+        bound = np.array(MpcConfig().du_max) * 5 * 0.02
+        if k == 0:
+            assert command[0] == pytest.approx(0.1, abs=1e-6)
+        assert np.all(np.abs(command - prev) <= bound + 1e-6)
+        prev = command
+        obs, _, terminated, truncated, info = env.step(a)
+        if terminated or truncated:
+            break
+    metrics = info["episode_metrics"]
+    assert metrics.success and metrics.time_to_completion < 6.0
+    env.close()

@@ -41,6 +41,8 @@ ENV = {"r_min": 0.9, "r_max": 1.2, "max_episode_seconds": 1.0, "decimation": 2}
         ({"teacher": "mpc", "teacher_kwargs": 3}, "imitation.teacher_kwargs must be a dict"),
         ({"teacher": "mpc", "stepz": 3}, r"unknown keys \['stepz'\]"),
         ({"teacher": "mpc", "dagger_rounds": -1}, "imitation.dagger_rounds must be an int >= 0"),
+        ({"teacher": "mpc", "augment": "yes"}, "imitation.augment must be true or false"),
+        ({"teacher": "mpc", "loss": "huber"}, "imitation.loss must be one of"),
         ([1], "imitation must be a dict"),
     ],
 )
@@ -104,6 +106,38 @@ def test_student_reproduces_a_constant_radius_teacher_on_unseen_states():
         err = np.abs(radii - 1.1)
         # The untrained actor is ~0.03 m off; a student that learned the teacher is within mm.
         assert err.mean() < 0.005 and err.max() < 0.02, (err.mean(), err.max())
+    finally:
+        venv.close()
+
+
+@pytest.mark.parametrize("loss", ["mse", "l1"])
+def test_l1_fits_the_median_and_mse_the_mean_of_split_labels(loss):
+    """Oracle: on one state labelled 70 % with a and 30 % with b (a teacher that splits between
+    two manoeuvres), the MSE minimiser is the mean 0.7 a + 0.3 b and the L1 minimiser the
+    per-dimension median, a."""
+    from raven_gym.training.imitation import TeacherData
+
+    cfg = TrainConfig(
+        env_id="RavenMeta-v0", n_envs=1, vec_env="dummy", n_workers=1, env_kwargs=ENV,
+        policy_kwargs={"actor_arch": [16], "critic_arch": [16]},
+        algo_kwargs={"n_steps": 32, "batch_size": 32},
+    )
+    venv = build_venv(cfg, seed=0)
+    try:
+        model = build_model(cfg, venv)
+        obs = venv.reset()
+        raw = {k: np.repeat(venv.get_original_obs()[k][:1], 100, axis=0) for k in obs}
+        a, b = np.array([0.5, -0.2, 0.3]), np.array([-0.5, 0.6, -0.3])
+        actions = np.array([a] * 70 + [b] * 30, dtype=np.float32)
+        data = TeacherData(obs=raw, actions=actions, rewards=np.zeros(100),
+                           starts=np.r_[True, np.zeros(99, dtype=bool)], episodes=[], resets=1)
+        spec = {"epochs": 300, "batch_size": 100, "learning_rate": 3e-3, "value_coef": 0.0,
+                "loss": loss}
+        warm_start(model, venv, data, spec, gamma=0.98, seed=0, normalize=False)
+        got, _ = model.predict(venv.normalize_obs({k: v[:1] for k, v in raw.items()}),
+                               deterministic=True)
+        want = 0.7 * a + 0.3 * b if loss == "mse" else a
+        np.testing.assert_allclose(got[0], want, atol=0.03)
     finally:
         venv.close()
 

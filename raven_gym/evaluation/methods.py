@@ -43,6 +43,7 @@ from raven_gym._validation import (
     require_non_negative,
     require_positive,
 )
+from raven_gym.config import MpcConfig
 from raven_gym.envs.observations import nav_obs_dim
 from raven_gym.envs.raven_meta import action_from_radius
 
@@ -280,6 +281,13 @@ class InflationHeuristic:
         return np.clip(a, -1.0, 1.0).astype(np.float32)
 
 
+#: ``MpcCommand(anchored=False)``: the controller's "control tick" for the first move's rate
+#: bound du_max * dt [s]; at 100 s the bound (>= 100 m/s) is far wider than the input box, so
+#: the first move is limited by the box alone.
+FREE_FIRST_MOVE_S = 100.0
+_REST = np.zeros(3)
+
+
 @dataclass
 class MpcCommand:
     """The MPC baseline acting through ``DirectNav-v0``'s velocity-command interface.
@@ -293,18 +301,58 @@ class MpcCommand:
     command (the command actually sent), so it can label states a learned policy visits. It is
     the teacher of the end-to-end policy's imitation warm start. With ``decimation=1`` it
     reproduces ``MPC <radius> m`` on ``RavenMeta-v0`` up to the float32 rounding of the
-    observation. With ``decimation`` d > 1 a command is held for d control ticks, which the
-    MPC (planning per tick) does not know.
+    observation. With ``decimation`` d > 1 every command is held for d control ticks; the
+    MPC then plans for that hold: its first move may differ from the previous command by
+    ``du_max * d * ctrl_dt`` (the change the robot's slew limiter makes during the hold)
+    instead of one tick's ``du_max * ctrl_dt``, so the command is the velocity the plan wants
+    at the end of the hold. (Planning per tick but holding for d ticks would turn the
+    rate-bounded first move into a d-times slower controller.)
+
+    ``lookahead`` j > 0 returns the plan's input j MPC steps ahead (``inputs[j]``, the velocity
+    the plan wants j · dt_mpc seconds from now) instead of the rate-bounded first move: the
+    robot's own slew limiter then ramps towards it at its acceleration limits. As a label it
+    depends on where the plan goes rather than on how hard the MPC may accelerate this tick,
+    which is what a learned policy can imitate (measured in the README, "DirectNav by
+    imitation of the MPC"); its closed loop is another controller than ``MPC <radius> m``.
+
+    ``anchored=False`` plans as if from rest: the previous command given to the MPC is zero
+    (its input-rate cost on the first move then pulls towards 0 instead of towards the command
+    sent) and the first move's rate bound is dropped (the input box limits it; the later moves
+    keep theirs). The label is then a function of the pose, the goal and the obstacles alone,
+    not of the previous command in the observation. A student regressing on anchored labels
+    can copy its own previous command instead of reading the scene (the two are strongly
+    correlated along a trajectory, and on a student's states the anchored teacher follows the
+    student's command): the copycat failure of behaviour cloning. Labels that do not depend on
+    that input remove the shortcut.
     """
 
     radius: float = 1.0
+    lookahead: int = 0
+    decimation: int | None = None
+    anchored: bool = True
     name: str = ""
     env_id: str = "DirectNav-v0"
 
     def __post_init__(self) -> None:
         self.radius = require_positive("radius", self.radius)
+        self.lookahead = require_int("lookahead", self.lookahead, minimum=0)
+        horizon = MpcConfig().horizon  # the controller's configuration (the defaults)
+        if self.lookahead >= horizon:
+            raise ValueError(
+                f"lookahead must be < the MPC horizon of {horizon} steps, got {self.lookahead}"
+            )
+        if self.decimation is not None:
+            self.decimation = require_int("decimation", self.decimation, minimum=1)
+        if not isinstance(self.anchored, bool):
+            raise ValueError(f"anchored must be True or False, got {self.anchored!r}")
         if not self.name:
             self.name = f"MPC command {format_radius(self.radius)} m"
+            if not self.anchored:
+                self.name += ", free first move"
+            if self.lookahead:
+                self.name += f", lookahead {self.lookahead}"
+            if self.decimation:
+                self.name += f", held {self.decimation} ticks"
         self._controller: Any = None
         self._k = 0
         self._lo: list[float] = []
@@ -312,22 +360,31 @@ class MpcCommand:
 
     @property
     def key(self) -> str:
-        return f"mpc_command_{format_radius(self.radius)}"
+        suffix = f"_ahead{self.lookahead}" if self.lookahead else ""
+        suffix += f"_dec{self.decimation}" if self.decimation else ""
+        suffix += "" if self.anchored else "_free"
+        return f"mpc_command_{format_radius(self.radius)}{suffix}"
 
     def env_kwargs(self) -> dict[str, Any]:
-        return {}
+        """``{"decimation": d}`` when the method sets the command rate, else ``{}``."""
+        return {} if self.decimation is None else {"decimation": self.decimation}
 
     def params(self) -> dict[str, Any]:
-        return {"method": "mpc_command", "radius": self.radius}
+        return {"method": "mpc_command", "radius": self.radius, "lookahead": self.lookahead,
+                "decimation": self.decimation, "anchored": self.anchored}
 
     def reset(self, env: Any, info: Mapping[str, Any]) -> None:
         from raven_gym.planning.controller import DavgCfMpcController
 
         u = env.unwrapped
-        if self._controller is None or self._k != int(u.num_obstacles):
+        # One decision per env step: ctrl_dt * decimation seconds (see the docstring); not
+        # anchored: a first-move rate bound wider than the input box.
+        step = float(u.dt) if self.anchored else FREE_FIRST_MOVE_S
+        if (self._controller is None or self._k != int(u.num_obstacles)
+                or self._controller.ctrl_dt != step):
             self._k = int(u.num_obstacles)
             self._controller = DavgCfMpcController.baseline(
-                self.radius, num_obstacles=self._k, ctrl_dt=float(u.ctrl_dt)
+                self.radius, num_obstacles=self._k, ctrl_dt=step
             )
         self._controller.reset()
         self._lo = [float(v) for v in u.u_min]
@@ -339,10 +396,14 @@ class MpcCommand:
         pose = np.array([x[0], x[1], math.atan2(x[2], x[3])])
         goal = np.array([x[4], x[5], math.atan2(x[6], x[7])])
         centers = np.ascontiguousarray(x[12 : 12 + 2 * k].reshape(k, 2))
-        # The rate bounds start from the command actually sent (the observation's previous
-        # command), which differs from this controller's own last output when a student acts.
-        self._controller.set_previous_command(x[12 + 4 * k : 12 + 4 * k + 3])
-        command, _ = self._controller.command(pose, goal, centers)
+        # Anchored: the rate bounds start from the command actually sent (the observation's
+        # previous command), which differs from this controller's own last output when a
+        # student acts. Not anchored: from rest, whatever was sent.
+        self._controller.set_previous_command(
+            x[12 + 4 * k : 12 + 4 * k + 3] if self.anchored else _REST)
+        command, info = self._controller.command(pose, goal, centers)
+        if self.lookahead:
+            command = info["mpc"].inputs[self.lookahead]
         a = [c / hi if c >= 0.0 else -c / lo if lo < 0.0 else 0.0
              for c, lo, hi in zip(command.tolist(), self._lo, self._hi)]
         return np.clip(np.array(a), -1.0, 1.0).astype(np.float32)

@@ -57,7 +57,16 @@ IMITATION_DEFAULTS: dict[str, Any] = {
     "value_coef": 1.0,
     "dagger_rounds": 0,
     "dagger_steps": 20_000,
+    "augment": False,
+    "loss": "mse",
 }
+
+#: Actor losses of the regression: ``"mse"`` ||mode π(o) − a||² (the conditional mean of the
+#: teacher's actions), ``"l1"`` ||mode π(o) − a||₁ (their conditional median per dimension: where
+#: the teacher's actions at similar states split between two manoeuvres, e.g. passing an
+#: obstacle left or right, the median follows the majority instead of averaging them into a
+#: command that goes between).
+ACTOR_LOSSES = ("mse", "l1")
 
 
 def teacher_names() -> tuple[str, ...]:
@@ -93,6 +102,10 @@ def check_imitation(spec: Any) -> dict[str, Any]:
         v = out[key]
         if not isinstance(v, int) or isinstance(v, bool) or v < 1:
             raise ValueError(f"imitation.{key} must be a positive int, got {v!r}")
+    if out["loss"] not in ACTOR_LOSSES:
+        raise ValueError(f"imitation.loss must be one of {ACTOR_LOSSES}, got {out['loss']!r}")
+    if not isinstance(out["augment"], bool):
+        raise ValueError(f"imitation.augment must be true or false, got {out['augment']!r}")
     v = out["dagger_rounds"]
     if not isinstance(v, int) or isinstance(v, bool) or v < 0:
         raise ValueError(f"imitation.dagger_rounds must be an int >= 0, got {v!r}")
@@ -245,16 +258,43 @@ def student(model: Any, venv: Any) -> Callable[[dict[str, np.ndarray]], np.ndarr
     return act
 
 
+def _normalizer(venv: Any) -> Callable[[str, th.Tensor], th.Tensor]:
+    """``venv.normalize_obs`` for one key of a raw torch batch (identity without obs
+    normalisation): clip((o - mean) / sqrt(var + eps), -clip_obs, clip_obs)."""
+    if not getattr(venv, "norm_obs", False):
+        return lambda key, x: x
+    keys = set(venv.norm_obs_keys)
+    stats = {
+        k: (th.as_tensor(venv.obs_rms[k].mean, dtype=th.float32),
+            th.as_tensor(np.sqrt(venv.obs_rms[k].var + venv.epsilon), dtype=th.float32))
+        for k in keys
+    }
+    clip = float(venv.clip_obs)
+
+    def normalize(key: str, x: th.Tensor) -> th.Tensor:
+        if key not in keys:
+            return x
+        mean, std = stats[key]
+        return th.clamp((x - mean) / std, -clip, clip)
+
+    return normalize
+
+
 def warm_start(model: Any, venv: Any, data: TeacherData, spec: Mapping[str, Any],
-               gamma: float, seed: int, *, normalize: bool = True) -> dict[str, float]:
+               gamma: float, seed: int, *, normalize: bool = True,
+               symmetry: Any = None) -> dict[str, float]:
     """Update ``venv``'s normaliser with ``data`` (unless ``normalize=False``: already done) and
-    fit ``model.policy`` to it (the module docstring, steps 2-3). Returns the dataset size and
-    the first and last epoch's losses."""
+    fit ``model.policy`` to it (the module docstring, steps 2-3). With ``symmetry`` (a
+    :class:`~raven_gym.training.symmetry.TaskSymmetry`) every minibatch sample is replaced by
+    its image under a fresh random symmetry (raw observation, action; the return is invariant)
+    before it is normalised. Returns the dataset size and the first and last epoch's
+    losses."""
     policy = model.policy
     if normalize:
         update_normalizer(venv, data, gamma)
     obs = {k: v.copy() for k, v in data.obs.items()}
-    if getattr(venv, "norm_obs", False):
+    norm = _normalizer(venv)
+    if getattr(venv, "norm_obs", False) and symmetry is None:
         obs = venv.normalize_obs(obs)
     rewards = data.rewards
     if getattr(venv, "norm_reward", False):
@@ -282,8 +322,16 @@ def warm_start(model: Any, venv: Any, data: TeacherData, spec: Mapping[str, Any]
         for lo in range(0, n, int(spec["batch_size"])):
             idx = perm[lo : lo + int(spec["batch_size"])]
             batch = {k: v[idx] for k, v in obs_t.items()}
+            target = act_t[idx]
+            if symmetry is not None:
+                g = symmetry.sample(len(idx), gen)
+                batch = {k: norm(k, symmetry.apply_obs(v, g)) for k, v in batch.items()}
+                target = symmetry.apply_action(target, g)
             mode = policy.get_distribution(batch).mode()
-            actor_loss = ((mode - act_t[idx]) ** 2).sum(dim=1).mean()
+            if spec.get("loss", "mse") == "l1":
+                actor_loss = (mode - target).abs().sum(dim=1).mean()
+            else:
+                actor_loss = ((mode - target) ** 2).sum(dim=1).mean()
             value_loss = ((policy.predict_values(batch).flatten() - ret_t[idx]) ** 2).mean()
             loss = actor_loss + float(spec["value_coef"]) * value_loss
             optim.zero_grad()
@@ -310,9 +358,19 @@ def run_imitation(model: Any, venv: Any, env_id: str, env_kwargs: Mapping[str, A
     rounds (the student acts for ``dagger_steps`` steps, the teacher labels, the aggregated
     dataset is refitted). Returns the last fit's statistics plus, per round, the student's
     episode success/fall rates and mean max penetration on its own rollouts."""
+    symmetry = None
+    if spec.get("augment"):
+        from raven_gym.training.symmetry import TaskSymmetry
+
+        probe = gym.make(env_id, **dict(env_kwargs))
+        try:
+            symmetry = TaskSymmetry.for_env(probe)
+        finally:
+            probe.close()
     data = collect(env_id, env_kwargs, spec, seed)
     teacher = episode_stats(data.episodes, "teacher")
-    stats: dict[str, Any] = warm_start(model, venv, data, spec, gamma, seed)
+    stats: dict[str, Any] = warm_start(model, venv, data, spec, gamma, seed,
+                                       symmetry=symmetry)
     rounds = []
     for r in range(int(spec["dagger_rounds"])):
         new = collect(env_id, env_kwargs, spec, seed, actor=student(model, venv),
@@ -322,7 +380,8 @@ def run_imitation(model: Any, venv: Any, env_id: str, env_kwargs: Mapping[str, A
                        **episode_stats(new.episodes, "student")})
         update_normalizer(venv, new, gamma)
         data = concat(data, new)
-        stats = warm_start(model, venv, data, spec, gamma, seed + r + 1, normalize=False)
+        stats = warm_start(model, venv, data, spec, gamma, seed + r + 1, normalize=False,
+                           symmetry=symmetry)
     stats.update(teacher)
     if rounds:
         stats["dagger"] = rounds
