@@ -14,9 +14,9 @@ so columns compare pair by pair. Methods: ``mpc`` (DAVG + cf-MPC with a fixed pl
 one column per ``--radius``), ``mpc_command`` (the same planner and MPC sending their
 command through ``DirectNav-v0``, held ``--command-decimation`` ticks, optionally the plan's
 input ``--lookahead`` MPC steps ahead), ``heuristic`` (radii of obstacles ahead grow with
-(speed + c · |yaw rate|) × (delay + lag)), ``rl`` (a trained ``DirectNav-v0`` policy) and ``raven`` (a
-trained ``RavenMeta-v0`` meta-policy), the last two loaded from ``--model`` directories written
-by ``train.py``.
+(speed + c · |yaw rate|) × (delay + lag)), ``rl`` (a trained ``DirectNav-v0`` policy) and
+``raven`` (a trained ``RavenMeta-v0`` meta-policy), the last two loaded from ``--model``
+directories written by ``train.py``.
 
 Outputs: the tables on stdout; ``--render rerun`` / ``--out FILE.rrd`` a rerun recording of the
 first ``--record`` episodes of every column (never a viewer; open it with ``rerun FILE.rrd``);
