@@ -123,6 +123,9 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--heuristic-cap", type=positive, default=1.5, help="heuristic r_cap [m]")
     g.add_argument("--heuristic-turn-lever", type=non_negative, default=0.0,
                    help="heuristic yaw-rate lever c [m] (0: speed only)")
+    g.add_argument("--mpc-lookahead", type=_integer(0), default=0,
+                   help="mpc: send the plan's input this many MPC steps ahead "
+                        "(MpcConfig.command_lookahead; 0: the first move, the paper's MPC)")
     g.add_argument("--lookahead", type=_integer(0), default=0,
                    help="mpc_command: send the plan's input this many MPC steps ahead (0: the "
                         "first move)")
@@ -263,7 +266,11 @@ def make_methods(p: argparse.ArgumentParser, a: argparse.Namespace) -> list[tupl
     methods: list[tuple[str, Any]] = []
     for name in a.method:
         if name == "mpc":
-            methods += [(name, FixedRadiusMpc(radius=r)) for r in a.radius]
+            try:
+                methods += [(name, FixedRadiusMpc(radius=r, lookahead=a.mpc_lookahead))
+                            for r in a.radius]
+            except ValueError as exc:
+                p.error(f"--mpc-lookahead: {exc}")
         elif name == "mpc_command":
             try:
                 methods += [(name, MpcCommand(radius=r, lookahead=a.lookahead,

@@ -153,6 +153,11 @@ class MpcConfig:
             accuracy far below the locomotion noise).
         max_plan_age: a previous plan older than this is stale and not reused by the
             ``fallback_shifted`` path after a solver failure [s].
+        command_lookahead: the command sent is the plan's input this many MPC steps ahead
+            (0, the default: its first move, the paper's MPC); the next tick's rate bounds start
+            from the command sent. A lead of j · dt seconds that compensates the locomotion lag
+            and delay (measured in the README, "A stronger classical alternative"). Must be
+            < ``horizon``.
     """
 
     horizon: int = 20
@@ -173,9 +178,16 @@ class MpcConfig:
     max_iter: int = 4000
     polishing: bool = False
     max_plan_age: float = 0.5
+    command_lookahead: int = 0
 
     def __post_init__(self) -> None:
         require_int("horizon", self.horizon, minimum=1)
+        require_int("command_lookahead", self.command_lookahead, minimum=0)
+        if self.command_lookahead >= self.horizon:
+            raise ValueError(
+                f"command_lookahead must be < horizon={self.horizon}, "
+                f"got {self.command_lookahead!r}"
+            )
         require_positive("dt", self.dt)
         for name in ("u_min", "u_max", "du_max", "r_u", "r_du"):
             _float_tuple(self, name, 3, "vx, vy, wz")

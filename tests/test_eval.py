@@ -67,6 +67,7 @@ def _usage_error(capsys, argv: list[str], *, main: bool = False) -> str:
         (["--heuristic-cap", "0.9"], "--heuristic-cap"),
         (["--reference", "rl"], "--reference"),
         (["--lookahead", "-1"], "--lookahead"),
+        (["--mpc-lookahead", "-2"], "--mpc-lookahead"),
         (["--command-decimation", "0"], "--command-decimation"),
         (["--model", "models/x"], "--model"),  # no learned method listed
         (["--method", "rl", "raven", "--model", "d"], "--model"),  # ambiguous

@@ -430,6 +430,33 @@ def test_mpc_command_on_direct_nav_reproduces_the_mpc_baseline():
         MpcCommand(0.0)
 
 
+def test_command_lookahead_sends_the_plan_ahead():
+    """MpcConfig.command_lookahead j: from rest with the goal straight ahead the MPC
+    accelerates as hard as its rate bounds allow, so (analytic) its first move is
+    du_max * ctrl_dt = 0.02 m/s and its input j steps ahead 0.02 + j * du_max * dt_mpc; the
+    sent command is that input, and the next tick's bounds start from it (second command
+    0.42 + 0.02 + 0.4 = 0.84 m/s at j = 4). j = 0 is the paper's MPC (0.02, 0.04, ...)."""
+    expected = {0: [0.02, 0.04], 4: [0.42, 0.84]}
+    for j, want in expected.items():
+        method = FixedRadiusMpc(1.0, lookahead=j)
+        env = gym.make("RavenMeta-v0", delay=0.0, sigma_pos=0.0, sigma_psi=0.0, sigma_obs=0.0,
+                       num_obstacles=1, **method.env_kwargs())
+        obs, info = env.reset(seed=0, options={"start": [0.0, 0.0, 0.0], "goal": [4.0, 0.0, 0.0],
+                                               "obstacles": [[0.0, 3.0]]})
+        method.reset(env, info)
+        got = []
+        for _ in range(2):
+            obs, _, _, _, info = env.step(method.act(obs, env))
+            got.append(info["command"][0])
+        np.testing.assert_allclose(got, want, atol=1e-4)
+        env.close()
+    assert FixedRadiusMpc(1.1, lookahead=4).params() == {"method": "mpc", "radius": 1.1,
+                                                          "lookahead": 4}
+    assert FixedRadiusMpc(1.1, lookahead=4).key == "mpc_1.1_lead4"
+    with pytest.raises(ValueError, match="command_lookahead"):
+        MpcConfig(command_lookahead=20)
+
+
 def test_free_first_move_labels_do_not_depend_on_the_previous_command():
     """``anchored=False``: the label is a function of the geometry, not of the previous
     command in the observation (the same observation with two different previous commands

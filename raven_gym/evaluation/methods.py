@@ -137,7 +137,9 @@ def _radius_range(*radii: float) -> dict[str, float]:
 @dataclass
 class FixedRadiusMpc:
     """The paper's MPC baseline: ``RavenMeta-v0``'s DAVG + cf-MPC inner loop with every planning
-    radius fixed at ``radius`` [m] (the paper uses 1.0 m).
+    radius fixed at ``radius`` [m] (the paper uses 1.0 m). ``lookahead`` j > 0 runs it with
+    ``MpcConfig.command_lookahead = j`` (the command sent is the plan's input j MPC steps
+    ahead: the lead-compensated MPC).
 
     The constant meta action is the inverse of the env's radius map,
     a = 2 (radius − r_min) / (r_max − r_min) − 1; :meth:`env_kwargs` widens [r_min, r_max] from
@@ -145,24 +147,37 @@ class FixedRadiusMpc:
     """
 
     radius: float = 1.0
+    lookahead: int = 0
     name: str = ""
     env_id: str = "RavenMeta-v0"
 
     def __post_init__(self) -> None:
         self.radius = require_positive("radius", self.radius)
+        self.lookahead = require_int("lookahead", self.lookahead, minimum=0)
+        MpcConfig(command_lookahead=self.lookahead)  # the horizon check
         if not self.name:
             self.name = f"MPC {format_radius(self.radius)} m"
+            if self.lookahead:
+                self.name += f", lead {self.lookahead}"
         self._action: np.ndarray | None = None
 
     @property
     def key(self) -> str:
-        return f"mpc_{format_radius(self.radius)}"
+        suffix = f"_lead{self.lookahead}" if self.lookahead else ""
+        return f"mpc_{format_radius(self.radius)}{suffix}"
 
     def env_kwargs(self) -> dict[str, Any]:
-        return _radius_range(self.radius)
+        """The radius range, and with a lookahead ``mpc_config.command_lookahead``."""
+        kwargs: dict[str, Any] = _radius_range(self.radius)
+        if self.lookahead:
+            kwargs["mpc_config"] = {"command_lookahead": self.lookahead}
+        return kwargs
 
     def params(self) -> dict[str, Any]:
-        return {"method": "mpc", "radius": self.radius}
+        out: dict[str, Any] = {"method": "mpc", "radius": self.radius}
+        if self.lookahead:
+            out["lookahead"] = self.lookahead
+        return out
 
     def reset(self, env: Any, info: Mapping[str, Any]) -> None:
         u = env.unwrapped

@@ -181,7 +181,10 @@ class DavgCfMpcController:
         # Everything passed on is checked by the caller or built here from checked arrays.
         result: MpcResult = self.mpc.solve_trusted(state, reference.states, centers, mpc_radii,
                                                    self._u_prev)
-        command = result.command.copy()  # the caller's own (info["mpc"] keeps its copy)
+        lead = self.mpc.config.command_lookahead
+        # The caller's own copy (info["mpc"] keeps the plan); with a lookahead, the plan's
+        # input that many MPC steps ahead (MpcConfig.command_lookahead).
+        command = (result.inputs[lead] if lead else result.command).copy()
         self._u_prev = command.copy()
         info = {
             "plan_status": path.status,
