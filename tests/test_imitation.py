@@ -77,9 +77,11 @@ def test_discounted_sums_match_a_double_loop():
     np.testing.assert_allclose(discounted(v, starts, gamma, forward=False), back, rtol=1e-12)
 
 
-def test_student_reproduces_a_constant_radius_teacher_on_unseen_states():
+@pytest.mark.parametrize("augment", [False, True])
+def test_student_reproduces_a_constant_radius_teacher_on_unseen_states(augment):
     """Teacher: MPC with every radius 1.1 m. After the warm start the deterministic actor must
-    command 1.1 m (the teacher's known answer) on observations from other seeds."""
+    command 1.1 m (the teacher's known answer) on observations from other seeds; with the
+    symmetry augmentation too (the answer is invariant under every relabelling and mirror)."""
     cfg = TrainConfig(
         env_id="RavenMeta-v0", n_envs=2, vec_env="dummy", n_workers=1, env_kwargs=ENV,
         policy_kwargs={"actor_arch": [32, 32], "critic_arch": [32, 32]},
@@ -93,7 +95,17 @@ def test_student_reproduces_a_constant_radius_teacher_on_unseen_states():
         data = collect(cfg.env_id, env_objects(cfg.env_kwargs), cfg.imitation, seed=0)
         assert len(data.actions) == 3000 and data.starts[0]
         count0 = venv.obs_rms["actor"].count
-        stats = warm_start(model, venv, data, cfg.imitation, gamma=0.98, seed=0)
+        symmetry = None
+        if augment:
+            import gymnasium as gym
+
+            from raven_gym.training.symmetry import TaskSymmetry
+
+            probe = gym.make(cfg.env_id, **ENV)
+            symmetry = TaskSymmetry.for_env(probe)
+            probe.close()
+        stats = warm_start(model, venv, data, cfg.imitation, gamma=0.98, seed=0,
+                           symmetry=symmetry)
         assert venv.obs_rms["actor"].count == pytest.approx(count0 + 3000)
         assert stats["actor_mse_last"] < 0.1 * stats["actor_mse_first"]
         assert stats["value_mse_last"] < stats["value_mse_first"]

@@ -154,7 +154,7 @@ class FixedRadiusMpc:
     def __post_init__(self) -> None:
         self.radius = require_positive("radius", self.radius)
         self.lookahead = require_int("lookahead", self.lookahead, minimum=0)
-        MpcConfig(command_lookahead=self.lookahead)  # the horizon check
+        _lead_config(self.lookahead)  # the horizon check
         if not self.name:
             self.name = f"MPC {format_radius(self.radius)} m"
             if self.lookahead:
@@ -296,6 +296,15 @@ class InflationHeuristic:
         return np.clip(a, -1.0, 1.0).astype(np.float32)
 
 
+def _lead_config(lookahead: int) -> MpcConfig:
+    """The MPC configuration of a method with ``lookahead`` (``MpcConfig.command_lookahead``);
+    ``ValueError`` naming ``lookahead`` when it is not below the horizon."""
+    try:
+        return MpcConfig(command_lookahead=lookahead)
+    except ValueError as exc:
+        raise ValueError(f"lookahead: {exc}") from None
+
+
 #: ``MpcCommand(anchored=False)``: the controller's "control tick" for the first move's rate
 #: bound du_max * dt [s]; at 100 s the bound (>= 100 m/s) is far wider than the input box, so
 #: the first move is limited by the box alone.
@@ -324,7 +333,8 @@ class MpcCommand:
     rate-bounded first move into a d-times slower controller.)
 
     ``lookahead`` j > 0 returns the plan's input j MPC steps ahead (``inputs[j]``, the velocity
-    the plan wants j · dt_mpc seconds from now) instead of the rate-bounded first move: the
+    the plan wants j · dt_mpc seconds from now; the controller's ``MpcConfig.command_lookahead``)
+    instead of the rate-bounded first move: the
     robot's own slew limiter then ramps towards it at its acceleration limits. As a label it
     depends on where the plan goes rather than on how hard the MPC may accelerate this tick,
     which is what a learned policy can imitate (measured in the README, "DirectNav by
@@ -351,11 +361,7 @@ class MpcCommand:
     def __post_init__(self) -> None:
         self.radius = require_positive("radius", self.radius)
         self.lookahead = require_int("lookahead", self.lookahead, minimum=0)
-        horizon = MpcConfig().horizon  # the controller's configuration (the defaults)
-        if self.lookahead >= horizon:
-            raise ValueError(
-                f"lookahead must be < the MPC horizon of {horizon} steps, got {self.lookahead}"
-            )
+        self._mpc_config = _lead_config(self.lookahead)
         if self.decimation is not None:
             self.decimation = require_int("decimation", self.decimation, minimum=1)
         if not isinstance(self.anchored, bool):
@@ -389,6 +395,7 @@ class MpcCommand:
                 "decimation": self.decimation, "anchored": self.anchored}
 
     def reset(self, env: Any, info: Mapping[str, Any]) -> None:
+        from raven_gym.planning.cfmpc import CfMpc
         from raven_gym.planning.controller import DavgCfMpcController
 
         u = env.unwrapped
@@ -399,7 +406,8 @@ class MpcCommand:
                 or self._controller.ctrl_dt != step):
             self._k = int(u.num_obstacles)
             self._controller = DavgCfMpcController.baseline(
-                self.radius, num_obstacles=self._k, ctrl_dt=step
+                self.radius, num_obstacles=self._k, ctrl_dt=step,
+                mpc=CfMpc(self._mpc_config, self._k, step),
             )
         self._controller.reset()
         self._lo = [float(v) for v in u.u_min]
@@ -416,9 +424,7 @@ class MpcCommand:
         # student acts. Not anchored: from rest, whatever was sent.
         self._controller.set_previous_command(
             x[12 + 4 * k : 12 + 4 * k + 3] if self.anchored else _REST)
-        command, info = self._controller.command(pose, goal, centers)
-        if self.lookahead:
-            command = info["mpc"].inputs[self.lookahead]
+        command, _ = self._controller.command(pose, goal, centers)
         a = [c / hi if c >= 0.0 else -c / lo if lo < 0.0 else 0.0
              for c, lo, hi in zip(command.tolist(), self._lo, self._hi)]
         return np.clip(np.array(a), -1.0, 1.0).astype(np.float32)

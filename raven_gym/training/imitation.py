@@ -258,28 +258,6 @@ def student(model: Any, venv: Any) -> Callable[[dict[str, np.ndarray]], np.ndarr
     return act
 
 
-def _normalizer(venv: Any) -> Callable[[str, th.Tensor], th.Tensor]:
-    """``venv.normalize_obs`` for one key of a raw torch batch (identity without obs
-    normalisation): clip((o - mean) / sqrt(var + eps), -clip_obs, clip_obs)."""
-    if not getattr(venv, "norm_obs", False):
-        return lambda key, x: x
-    keys = set(venv.norm_obs_keys)
-    stats = {
-        k: (th.as_tensor(venv.obs_rms[k].mean, dtype=th.float32),
-            th.as_tensor(np.sqrt(venv.obs_rms[k].var + venv.epsilon), dtype=th.float32))
-        for k in keys
-    }
-    clip = float(venv.clip_obs)
-
-    def normalize(key: str, x: th.Tensor) -> th.Tensor:
-        if key not in keys:
-            return x
-        mean, std = stats[key]
-        return th.clamp((x - mean) / std, -clip, clip)
-
-    return normalize
-
-
 def warm_start(model: Any, venv: Any, data: TeacherData, spec: Mapping[str, Any],
                gamma: float, seed: int, *, normalize: bool = True,
                symmetry: Any = None) -> dict[str, float]:
@@ -293,8 +271,8 @@ def warm_start(model: Any, venv: Any, data: TeacherData, spec: Mapping[str, Any]
     if normalize:
         update_normalizer(venv, data, gamma)
     obs = {k: v.copy() for k, v in data.obs.items()}
-    norm = _normalizer(venv)
-    if getattr(venv, "norm_obs", False) and symmetry is None:
+    norm_obs = getattr(venv, "norm_obs", False)
+    if norm_obs and symmetry is None:
         obs = venv.normalize_obs(obs)
     rewards = data.rewards
     if getattr(venv, "norm_reward", False):
@@ -325,7 +303,10 @@ def warm_start(model: Any, venv: Any, data: TeacherData, spec: Mapping[str, Any]
             target = act_t[idx]
             if symmetry is not None:
                 g = symmetry.sample(len(idx), gen)
-                batch = {k: norm(k, symmetry.apply_obs(v, g)) for k, v in batch.items()}
+                batch = {k: symmetry.apply_obs(v, g) for k, v in batch.items()}
+                if norm_obs:
+                    batch = {k: tensor(v) for k, v in venv.normalize_obs(
+                        {k: v.numpy() for k, v in batch.items()}).items()}
                 target = symmetry.apply_action(target, g)
             mode = policy.get_distribution(batch).mode()
             if spec.get("loss", "mse") == "l1":
