@@ -934,3 +934,36 @@ def test_fall_reason_reported_in_info() -> None:
     assert info["fall_reason"] == "obstacle"
     # The robot's trunk centre stops short of the cylinder by at least part of its depth.
     assert 0.5 < info["pose"][0] < 1.6
+
+
+@pytest.mark.parametrize("meta", [False, True])
+def test_actor_fields_name_the_slices_the_observation_builder_fills(meta):
+    """Oracle: nav_features with recognisable inputs; each named slice holds exactly its input
+    (world-frame entries at the identity pose, where the body frame equals the world frame)."""
+    from raven_gym.envs.observations import (
+        actor_fields,
+        field_indices,
+        nav_features,
+        nav_obs_dim,
+    )
+
+    k = 3
+    centers = np.array([[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]])
+    prev_cmd = np.array([0.7, -0.2, 0.3])
+    prev_act = np.array([0.1, 0.2, 0.3]) if meta else None
+    x = np.array(nav_features(np.zeros(3), np.array([8.0, 9.0, 0.0]), centers, prev_cmd,
+                              prev_act))
+    fields = actor_fields(k, meta)
+    assert sum(s.stop - s.start for s in fields.values()) == nav_obs_dim(k, meta) == len(x)
+    np.testing.assert_array_equal(x[fields["robot_pose_world"]], [0, 0, 0, 1])
+    np.testing.assert_array_equal(x[fields["goal_pose_world"]], [8, 9, 0, 1])
+    np.testing.assert_array_equal(x[fields["goal_pose_body"]], [8, 9, 0, 1])
+    np.testing.assert_array_equal(x[fields["obstacles_world"]], centers.ravel())
+    np.testing.assert_array_equal(x[fields["obstacles_body"]], centers.ravel())
+    np.testing.assert_array_equal(x[fields["previous_command"]], prev_cmd)
+    assert ("previous_action" in fields) == meta
+    if meta:
+        np.testing.assert_array_equal(x[fields["previous_action"]], prev_act)
+    assert field_indices(["previous_command", 0], k, meta) == [0, 24, 25, 26]
+    with pytest.raises(ValueError, match="unknown observation field 'velocity'.*previous_command"):
+        field_indices(["velocity"], k, meta)

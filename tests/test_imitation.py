@@ -122,16 +122,18 @@ def test_student_reproduces_a_constant_radius_teacher_on_unseen_states(augment):
         venv.close()
 
 
-@pytest.mark.parametrize("loss", ["mse", "l1"])
+@pytest.mark.parametrize("loss", ["mse", "l1", "nll"])
 def test_l1_fits_the_median_and_mse_the_mean_of_split_labels(loss):
     """Oracle: on one state labelled 70 % with a and 30 % with b (a teacher that splits between
-    two manoeuvres), the MSE minimiser is the mean 0.7 a + 0.3 b and the L1 minimiser the
-    per-dimension median, a."""
+    two manoeuvres), the MSE minimiser is the mean 0.7 a + 0.3 b, the L1 minimiser the
+    per-dimension median, a, and the mixture's maximum-likelihood fit has components at a
+    (weight 0.7) and b (0.3), so its deterministic action is a."""
     from raven_gym.training.imitation import TeacherData
 
+    dist = {"action_dist": "mixture", "mixture_components": 2} if loss == "nll" else {}
     cfg = TrainConfig(
         env_id="RavenMeta-v0", n_envs=1, vec_env="dummy", n_workers=1, env_kwargs=ENV,
-        policy_kwargs={"actor_arch": [16], "critic_arch": [16]},
+        policy_kwargs={"actor_arch": [16], "critic_arch": [16], **dist},
         algo_kwargs={"n_steps": 32, "batch_size": 32},
     )
     venv = build_venv(cfg, seed=0)
@@ -150,6 +152,16 @@ def test_l1_fits_the_median_and_mse_the_mean_of_split_labels(loss):
                                deterministic=True)
         want = 0.7 * a + 0.3 * b if loss == "mse" else a
         np.testing.assert_allclose(got[0], want, atol=0.03)
+        if loss == "nll":
+            import torch as th
+
+            d = model.policy.get_distribution(
+                {k: th.as_tensor(v) for k, v in venv.normalize_obs(
+                    {k: v[:1] for k, v in raw.items()}).items()})
+            order = th.softmax(d.logits[0], 0).argsort(descending=True)
+            np.testing.assert_allclose(th.softmax(d.logits[0], 0)[order].detach().numpy(),
+                                       [0.7, 0.3], atol=0.02)
+            np.testing.assert_allclose(d.means[0, order].detach().numpy(), [a, b], atol=0.03)
     finally:
         venv.close()
 

@@ -19,6 +19,7 @@ import raven_gym  # noqa: E402, F401
 from raven_gym.training.deploy import ActorPolicy  # noqa: E402
 from raven_gym.training.policy import (  # noqa: E402
     AsymmetricActorCriticPolicy,
+    GaussianMixtureDistribution,
     TanhGaussianDistribution,
     log1m_tanh_sq,
 )
@@ -199,6 +200,10 @@ def test_constructor_parameters_round_trip():
         ({"action_dist": "beta"}, "action_dist"),
         ({"policy_obs_key": "state"}, "policy_obs_key"),
         ({"value_obs_key": "privileged"}, "value_obs_key"),
+        ({"action_dist": "mixture", "mixture_components": 0}, "mixture_components"),
+        ({"actor_exclude": [27]}, "actor_exclude"),
+        ({"actor_exclude": ["x"]}, "actor_exclude"),
+        ({"actor_exclude": list(range(27))}, "actor_exclude"),
     ],
 )
 def test_bad_policy_arguments_raise(kwargs, match):
@@ -210,3 +215,88 @@ def test_plain_box_observation_raises():
     env = gym.make("DirectNav-v0", privileged_obs=False)
     with pytest.raises(ValueError, match="Dict observation"):
         PPO(AsymmetricActorCriticPolicy, env, device="cpu")
+
+
+def _mixture(logits, means, log_offsets, log_std):
+    """A GaussianMixtureDistribution with the given (M,), (M, A), (M, A) parameters, one state."""
+    m, a = np.asarray(means).shape
+    d = GaussianMixtureDistribution(a, m)
+    head = np.concatenate([logits, np.ravel(means), np.ravel(log_offsets)])
+    return d.proba_distribution(th.tensor(head, dtype=th.float64)[None],
+                                th.tensor(log_std, dtype=th.float64))
+
+
+def test_mixture_log_prob_matches_the_weighted_gaussian_densities():
+    """Oracle: log sum_k softmax(l)_k prod_i N(a_i; mu_ki, s_ki), written out with numpy."""
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        logits = rng.normal(0, 1, 3)
+        means = rng.normal(0, 0.7, (3, 2))
+        offsets = rng.uniform(-1.0, 0.5, (3, 2))
+        log_std = rng.uniform(-0.5, 0.3, 2)
+        a = rng.uniform(-1, 1, 2)
+        w = np.exp(logits) / np.exp(logits).sum()
+        s = np.exp(log_std + offsets)
+        dens = np.prod(np.exp(-0.5 * ((a - means) / s) ** 2) / (s * math.sqrt(2 * math.pi)),
+                       axis=1)
+        got = _mixture(logits, means, offsets, log_std).log_prob(th.tensor(a)[None]).item()
+        assert got == pytest.approx(math.log(np.sum(w * dens)), rel=1e-9)
+
+
+def test_mixture_density_integrates_to_one_and_mode_is_the_heaviest_mean():
+    dist = _mixture(np.log([0.3, 0.7]), [[-0.6], [0.5]], [[-1.0], [-1.5]], [0.0])
+    a = np.linspace(-4, 4, 200_001)
+    p = np.exp(dist.log_prob(th.tensor(a)[:, None]).numpy())
+    assert np.trapezoid(p, a) == pytest.approx(1.0, abs=1e-6)
+    assert dist.mode().item() == pytest.approx(0.5)
+    assert dist.entropy() is None  # PPO then estimates it from the log-probabilities
+
+
+def test_mixture_samples_follow_the_weights_and_components():
+    """200k samples: the share near each mean is its weight (components well apart), and the
+    spread around each mean is its standard deviation."""
+    th.manual_seed(0)
+    n = 200_000
+    d = GaussianMixtureDistribution(1, 2)
+    head = th.tensor([math.log(0.25), math.log(0.75), -2.0, 2.0, math.log(0.1), math.log(0.3)],
+                     dtype=th.float64)
+    d.proba_distribution(head.repeat(n, 1), th.zeros(1, dtype=th.float64))
+    x = d.sample().numpy().ravel()
+    left = x < 0
+    assert left.mean() == pytest.approx(0.25, abs=0.005)
+    assert x[left].std() == pytest.approx(0.1, rel=0.02)
+    assert x[~left].mean() == pytest.approx(2.0, abs=0.005)
+    assert x[~left].std() == pytest.approx(0.3, rel=0.02)
+
+
+def test_mixture_policy_trains_with_ppo_and_deploys_with_the_same_actions(tmp_path):
+    model, env = _model("mixture", mixture_components=3, actor_arch=(32,), critic_arch=(32,))
+    model.learn(64)  # PPO's update with the entropy estimated from log-probabilities
+    obs = _obs_batch(env)
+    ref, _ = model.predict(obs, deterministic=True)
+    policy = ActorPolicy.from_model(model)
+    np.testing.assert_array_equal(policy.predict(obs["actor"]), ref)
+    scripted = th.jit.script(policy.module)
+    scripted.save(str(tmp_path / "actor.pt"))
+    with th.no_grad():
+        got = th.jit.load(str(tmp_path / "actor.pt"))(th.as_tensor(obs["actor"])).numpy()
+    np.testing.assert_array_equal(got, ref)
+    stochastic = policy.predict(obs["actor"], deterministic=False)
+    assert stochastic.shape == ref.shape and np.abs(stochastic).max() <= 1.0
+
+
+def test_actor_exclude_hides_those_entries_from_the_actor_only():
+    model, env = _model("clipped", actor_exclude=[24, 25, 26], actor_arch=(32,))
+    obs = _obs_batch(env)
+    ref, _ = model.predict(obs, deterministic=True)
+    hidden = {k: v.copy() for k, v in obs.items()}
+    hidden["actor"][:, 24:27] += 3.0
+    got, _ = model.predict(hidden, deterministic=True)
+    np.testing.assert_array_equal(got, ref)
+    seen = {k: v.copy() for k, v in obs.items()}
+    seen["actor"][:, 8:10] += 3.0
+    got, _ = model.predict(seen, deterministic=True)
+    assert np.abs(got - ref).max() > 1e-4
+    policy = ActorPolicy.from_model(model)
+    np.testing.assert_array_equal(policy.predict(hidden["actor"]), ref)
+    assert model.policy._get_constructor_parameters()["actor_exclude"] == (24, 25, 26)

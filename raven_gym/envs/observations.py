@@ -31,6 +31,40 @@ def nav_obs_dim(num_obstacles: int, meta: bool) -> int:
     return 15 + (5 if meta else 4) * num_obstacles
 
 
+def actor_fields(num_obstacles: int, meta: bool) -> dict[str, slice]:
+    """The named slices of the actor vector (the table above), in order: ``robot_pose_world``,
+    ``goal_pose_world``, ``goal_pose_body``, ``obstacles_world``, ``obstacles_body``,
+    ``previous_command`` and, for ``RavenMeta-v0`` (``meta``), ``previous_action``."""
+    k = int(num_obstacles)
+    sizes = [("robot_pose_world", 4), ("goal_pose_world", 4), ("goal_pose_body", 4),
+             ("obstacles_world", 2 * k), ("obstacles_body", 2 * k), ("previous_command", 3)]
+    if meta:
+        sizes.append(("previous_action", k))
+    out, start = {}, 0
+    for name, size in sizes:
+        out[name] = slice(start, start + size)
+        start += size
+    return out
+
+
+def field_indices(names: list[str] | tuple[str, ...], num_obstacles: int, meta: bool) -> list[int]:
+    """The actor-vector indices of the named fields (:func:`actor_fields`); plain ints pass
+    through. Raises ``ValueError`` naming an unknown field and listing the known ones."""
+    fields = actor_fields(num_obstacles, meta)
+    out: list[int] = []
+    for name in names:
+        if isinstance(name, str):
+            if name not in fields:
+                raise ValueError(
+                    f"unknown observation field {name!r}; fields: {sorted(fields)}")
+            out.extend(range(fields[name].start, fields[name].stop))
+        elif isinstance(name, (int, np.integer)) and not isinstance(name, bool):
+            out.append(int(name))
+        else:
+            raise ValueError(f"observation fields are names or indices, got {name!r}")
+    return sorted(set(out))
+
+
 def nav_features(
     pose: np.ndarray,
     goal: np.ndarray,

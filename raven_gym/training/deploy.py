@@ -18,6 +18,8 @@ import numpy as np
 import torch as th
 from torch import nn
 
+from raven_gym.training.policy import MIXTURE_LOG_STD_BOUNDS
+
 MODEL_FILE = "model.zip"
 NORMALIZER_FILE = "vecnormalize.pkl"
 
@@ -27,7 +29,10 @@ class ActorModule(nn.Module):
 
     x_n = clip((x - mean) / sqrt(var + eps), -clip, clip) (float64, then float32, as SB3's
     VecNormalize), a = tanh(W h(x_n)) for the squashed Gaussian, clip(W h(x_n), -1, 1) for the
-    clipped one; h is the actor MLP.
+    clipped one; h is the actor MLP on the entries ``keep`` of x_n (the policy's
+    ``actor_exclude`` removed). For the mixture (``components`` M > 0) W h(x_n) is the head's
+    [logits, means, log-std offsets] and the action is the clipped mean of the heaviest
+    component.
     """
 
     def __init__(
@@ -38,22 +43,44 @@ class ActorModule(nn.Module):
         std: np.ndarray,
         clip: float,
         squash: bool,
+        keep: np.ndarray | None = None,
+        components: int = 0,
     ) -> None:
         super().__init__()
         self.policy_net = policy_net
         self.action_net = action_net
         self.register_buffer("mean", th.as_tensor(np.asarray(mean, dtype=np.float64)))
         self.register_buffer("std", th.as_tensor(np.asarray(std, dtype=np.float64)))
+        keep = np.arange(len(mean)) if keep is None else np.asarray(keep)
+        self.register_buffer("keep", th.as_tensor(keep, dtype=th.long))
         self.clip = float(clip)
         self.squash = bool(squash)
+        self.components = int(components)
 
     def normalize(self, x: th.Tensor) -> th.Tensor:
         xn = (x.to(th.float64) - self.mean) / self.std
         return th.clamp(xn, -self.clip, self.clip).to(th.float32)
 
+    def head(self, x: th.Tensor) -> th.Tensor:
+        """The action head's output (B, ·) for raw actor observations x (B, d)."""
+        return self.action_net(self.policy_net(self.normalize(x).index_select(-1, self.keep)))
+
+    def mixture(self, x: th.Tensor) -> tuple[th.Tensor, th.Tensor, th.Tensor]:
+        """Mixture head split: logits (B, M), means (B, M, A), log-std offsets (B, M, A)."""
+        h = self.head(x)
+        k = self.components
+        a = (h.shape[-1] - k) // (2 * k)
+        means = h[:, k : k + k * a].reshape(h.shape[0], k, a)
+        offsets = h[:, k + k * a :].reshape(h.shape[0], k, a)
+        return h[:, :k], means, offsets
+
     def mean_action(self, x: th.Tensor) -> th.Tensor:
-        """Pre-squash Gaussian mean (B, A)."""
-        return self.action_net(self.policy_net(self.normalize(x)))
+        """Pre-squash Gaussian mean (B, A); for the mixture its heaviest component's mean."""
+        if self.components > 0:
+            logits, means, _ = self.mixture(x)
+            idx = logits.argmax(dim=-1)
+            return means[th.arange(means.shape[0]), idx]
+        return self.head(x)
 
     def forward(self, x: th.Tensor) -> th.Tensor:
         mu = self.mean_action(x)
@@ -100,6 +127,9 @@ class ActorPolicy:
             std,
             clip,
             squash=policy.action_dist_name == "squashed",
+            keep=policy.mlp_extractor.actor_keep.cpu().numpy(),
+            components=(policy.mixture_components if policy.action_dist_name == "mixture"
+                        else 0),
         )
         return cls(module, policy.log_std.cpu(), dim)
 
@@ -116,6 +146,13 @@ class ActorPolicy:
         with th.no_grad():
             if deterministic:
                 a = self.module(xt)
+            elif self.module.components > 0:
+                logits, means, offsets = self.module.mixture(xt)
+                k = th.distributions.Categorical(logits=logits).sample()
+                rows = th.arange(means.shape[0])
+                lo, hi = MIXTURE_LOG_STD_BOUNDS
+                std = th.clamp(self.log_std + offsets[rows, k], lo, hi).exp()
+                a = th.clamp(means[rows, k] + std * th.randn_like(std), -1.0, 1.0)
             else:
                 mu = self.module.mean_action(xt)
                 u = mu + th.exp(self.log_std) * th.randn_like(mu)

@@ -18,6 +18,8 @@ before the first PPO update of a fresh run (``TrainConfig.imitation``; a resumed
 
        L = mean ||mode π(o) − a_teacher||² + value_coef · mean (V(o) − G)²
 
+   (the actor term with ``"loss": "mse"``, the default; ``"l1"`` takes ||·||₁ instead and
+   ``"nll"`` the negative log-likelihood −log π(a_teacher | o), see :data:`ACTOR_LOSSES`),
    where ``mode π(o)`` is the deterministic action (tanh of the mean for the squashed Gaussian,
    the mean for the clipped one), ``a_teacher`` the teacher's action clipped to the action box and
    G_t = Σ_k γ^k r̃_{t+k} the discounted return of the *normalised* rewards r̃ (what PPO's critic
@@ -66,7 +68,12 @@ IMITATION_DEFAULTS: dict[str, Any] = {
 #: the teacher's actions at similar states split between two manoeuvres, e.g. passing an
 #: obstacle left or right, the median follows the majority instead of averaging them into a
 #: command that goes between).
-ACTOR_LOSSES = ("mse", "l1")
+#: ``"nll"`` −log π(a | o), the negative log-likelihood of the teacher's action under the
+#: policy's distribution: with ``action_dist="mixture"`` the components spread over the
+#: manoeuvres the teacher chooses between, and the deterministic action (the heaviest
+#: component's mean) commits to one; with a Gaussian and its fixed log-std it is the squared
+#: error scaled by 1/(2σ²).
+ACTOR_LOSSES = ("mse", "l1", "nll")
 
 
 def teacher_names() -> tuple[str, ...]:
@@ -308,11 +315,14 @@ def warm_start(model: Any, venv: Any, data: TeacherData, spec: Mapping[str, Any]
                     batch = {k: tensor(v) for k, v in venv.normalize_obs(
                         {k: v.numpy() for k, v in batch.items()}).items()}
                 target = symmetry.apply_action(target, g)
-            mode = policy.get_distribution(batch).mode()
-            if spec.get("loss", "mse") == "l1":
-                actor_loss = (mode - target).abs().sum(dim=1).mean()
+            dist = policy.get_distribution(batch)
+            loss_name = spec.get("loss", "mse")
+            if loss_name == "nll":
+                actor_loss = -dist.log_prob(target).mean()
+            elif loss_name == "l1":
+                actor_loss = (dist.mode() - target).abs().sum(dim=1).mean()
             else:
-                actor_loss = ((mode - target) ** 2).sum(dim=1).mean()
+                actor_loss = ((dist.mode() - target) ** 2).sum(dim=1).mean()
             value_loss = ((policy.predict_values(batch).flatten() - ret_t[idx]) ** 2).mean()
             loss = actor_loss + float(spec["value_coef"]) * value_loss
             optim.zero_grad()

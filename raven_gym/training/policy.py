@@ -25,6 +25,19 @@ Action distributions (``action_dist``):
   keeps the mean away from the saturated tails).
 * ``"clipped"``: SB3's diagonal Gaussian; actions are clipped to [-1, 1] by SB3/the env, the
   log-prob and entropy are the Gaussian's.
+* ``"mixture"``: a mixture of ``mixture_components`` (M) diagonal Gaussians whose weights,
+  means and standard deviations all depend on the state (a mixture density network head):
+
+      p(a | o) = sum_k w_k(o) N(a; mu_k(o), diag(sigma_k(o)^2)),
+      log sigma_k(o) = clamp(log_std + s_k(o), -6, 1)
+
+  (``log_std`` a learned per-dimension offset starting at ``log_std_init``, s_k the head's
+  output). The log-density is the exact log-sum-exp over the components; the entropy has no
+  closed form and is left to PPO's estimate from the log-probabilities (SB3's
+  ``entropy() is None`` path); the deterministic action (``mode``) is the mean of the
+  heaviest component, so where the demonstrations at similar states split between two
+  manoeuvres (passing an obstacle on the left or on the right) the policy commits to one
+  instead of averaging them into a command between. Actions are clipped like ``"clipped"``.
 """
 
 from __future__ import annotations
@@ -40,7 +53,7 @@ from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from torch import nn
 
-ACTION_DISTS = ("squashed", "clipped")
+ACTION_DISTS = ("squashed", "clipped", "mixture")
 ACTIVATIONS: dict[str, type[nn.Module]] = {
     "silu": nn.SiLU,
     "tanh": nn.Tanh,
@@ -88,6 +101,80 @@ class TanhGaussianDistribution(DiagGaussianDistribution):
         return th.tanh(u), self._log_prob_u(u)
 
 
+#: Bounds of a mixture component's log standard deviation (numerical safety of the NLL).
+MIXTURE_LOG_STD_BOUNDS = (-6.0, 1.0)
+
+
+class GaussianMixtureDistribution(DiagGaussianDistribution):
+    """Mixture of M diagonal Gaussians over an m-dimensional action (the module docstring).
+
+    The head's output per state is ``[logits (M), means (M*m), log-std offsets (M*m)]``; it
+    goes through SB3's Gaussian code path (``action_net`` and ``log_std`` from
+    :meth:`proba_distribution_net`), so PPO, ``predict`` and saving work unchanged.
+    """
+
+    def __init__(self, action_dim: int, components: int) -> None:
+        super().__init__(action_dim)
+        self.components = int(components)
+        self.logits: th.Tensor | None = None
+        self.means: th.Tensor | None = None
+        self.stds: th.Tensor | None = None
+
+    def proba_distribution_net(
+        self, latent_dim: int, log_std_init: float = 0.0
+    ) -> tuple[nn.Module, nn.Parameter]:
+        m, k = self.action_dim, self.components
+        head = nn.Linear(latent_dim, k * (1 + 2 * m))
+        log_std = nn.Parameter(th.ones(m) * log_std_init, requires_grad=True)
+        return head, log_std
+
+    def proba_distribution(  # type: ignore[override]
+        self, mean_actions: th.Tensor, log_std: th.Tensor
+    ) -> GaussianMixtureDistribution:
+        m, k = self.action_dim, self.components
+        self.logits = mean_actions[..., :k]
+        self.means = mean_actions[..., k : k + k * m].reshape(*mean_actions.shape[:-1], k, m)
+        offsets = mean_actions[..., k + k * m :].reshape(*mean_actions.shape[:-1], k, m)
+        lo, hi = MIXTURE_LOG_STD_BOUNDS
+        self.stds = th.clamp(log_std + offsets, lo, hi).exp()
+        self.distribution = None  # type: ignore[assignment]
+        return self
+
+    def _component_log_probs(self, actions: th.Tensor) -> th.Tensor:
+        """log w_k + log N(a; mu_k, sigma_k), shape (..., M)."""
+        assert self.means is not None and self.stds is not None and self.logits is not None
+        z = (actions.unsqueeze(-2) - self.means) / self.stds
+        log_n = (-0.5 * z**2 - th.log(self.stds) - 0.5 * math.log(2.0 * math.pi)).sum(-1)
+        return th.log_softmax(self.logits, dim=-1) + log_n
+
+    def log_prob(self, actions: th.Tensor) -> th.Tensor:
+        return th.logsumexp(self._component_log_probs(actions), dim=-1)
+
+    def entropy(self) -> th.Tensor | None:  # type: ignore[override]
+        return None
+
+    def _pick(self, index: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
+        assert self.means is not None and self.stds is not None
+        idx = index[..., None, None].expand(*index.shape, 1, self.action_dim)
+        return self.means.gather(-2, idx).squeeze(-2), self.stds.gather(-2, idx).squeeze(-2)
+
+    def sample(self) -> th.Tensor:
+        assert self.logits is not None
+        k = th.distributions.Categorical(logits=self.logits).sample()
+        mean, std = self._pick(k)
+        return mean + std * th.randn_like(mean)
+
+    def mode(self) -> th.Tensor:
+        assert self.logits is not None
+        return self._pick(self.logits.argmax(dim=-1))[0]
+
+    def log_prob_from_params(
+        self, mean_actions: th.Tensor, log_std: th.Tensor
+    ) -> tuple[th.Tensor, th.Tensor]:
+        actions = self.actions_from_params(mean_actions, log_std)
+        return actions, self.log_prob(actions)
+
+
 class DictPassthrough(BaseFeaturesExtractor):
     """Features extractor that hands the (preprocessed) Dict observation on unchanged; the
     key selection happens in :class:`AsymmetricMlpExtractor` so that each network provably
@@ -116,8 +203,9 @@ def mlp(in_dim: int, arch: tuple[int, ...], activation_fn: type[nn.Module]) -> n
 
 
 class AsymmetricMlpExtractor(nn.Module):
-    """Two separate MLPs: ``policy_net`` on ``features[policy_obs_key]`` (B, d_actor) and
-    ``value_net`` on ``features[value_obs_key]`` (B, d_critic); latents (B, arch[-1])."""
+    """Two separate MLPs: ``policy_net`` on ``features[policy_obs_key]`` (B, d_actor) without
+    the entries ``actor_exclude`` and ``value_net`` on ``features[value_obs_key]`` (B,
+    d_critic); latents (B, arch[-1])."""
 
     def __init__(
         self,
@@ -128,20 +216,28 @@ class AsymmetricMlpExtractor(nn.Module):
         activation_fn: type[nn.Module],
         policy_obs_key: str,
         value_obs_key: str,
+        actor_exclude: tuple[int, ...] = (),
     ) -> None:
         super().__init__()
         self.policy_obs_key = policy_obs_key
         self.value_obs_key = value_obs_key
-        self.policy_net = mlp(actor_dim, actor_arch, activation_fn)
+        keep = [i for i in range(actor_dim) if i not in set(actor_exclude)]
+        # Not persistent: the index set is rebuilt from the constructor arguments on load.
+        self.register_buffer("actor_keep", th.as_tensor(keep, dtype=th.long), persistent=False)
+        self._select = len(keep) != actor_dim
+        self.policy_net = mlp(len(keep), actor_arch, activation_fn)
         self.value_net = mlp(critic_dim, critic_arch, activation_fn)
-        self.latent_dim_pi = actor_arch[-1] if actor_arch else actor_dim
+        self.latent_dim_pi = actor_arch[-1] if actor_arch else len(keep)
         self.latent_dim_vf = critic_arch[-1] if critic_arch else critic_dim
 
     def forward(self, features: dict[str, th.Tensor]) -> tuple[th.Tensor, th.Tensor]:
         return self.forward_actor(features), self.forward_critic(features)
 
     def forward_actor(self, features: dict[str, th.Tensor]) -> th.Tensor:
-        return self.policy_net(features[self.policy_obs_key])
+        x = features[self.policy_obs_key]
+        if self._select:
+            x = x.index_select(-1, self.actor_keep)
+        return self.policy_net(x)
 
     def forward_critic(self, features: dict[str, th.Tensor]) -> th.Tensor:
         return self.value_net(features[self.value_obs_key])
@@ -169,6 +265,10 @@ class AsymmetricActorCriticPolicy(ActorCriticPolicy):
         policy_obs_key: observation key of the actor (default ``"actor"``).
         value_obs_key: observation key of the critic (default ``"critic"``).
         log_std_init: initial log standard deviation of the (pre-squash) Gaussian.
+        mixture_components: number of Gaussians of ``action_dist="mixture"`` (default 4).
+        actor_exclude: indices of the actor observation the actor network does not read
+            (default none; ``train.py`` configs may name observation fields instead, see
+            :func:`raven_gym.envs.observations.actor_fields`). The critic reads its key whole.
     """
 
     def __init__(
@@ -183,6 +283,8 @@ class AsymmetricActorCriticPolicy(ActorCriticPolicy):
         action_dist: str = "squashed",
         policy_obs_key: str = "actor",
         value_obs_key: str = "critic",
+        mixture_components: int = 4,
+        actor_exclude: tuple[int, ...] | list[int] = (),
         **kwargs: Any,
     ) -> None:
         self.actor_arch = _arch("actor_arch", actor_arch)
@@ -212,6 +314,22 @@ class AsymmetricActorCriticPolicy(ActorCriticPolicy):
             raise ValueError(
                 f"action_dist='squashed' needs the action space [-1, 1], got {action_space!r}"
             )
+        if (isinstance(mixture_components, bool) or not isinstance(mixture_components, int)
+                or mixture_components < 1):
+            raise ValueError(
+                f"mixture_components must be a positive int, got {mixture_components!r}")
+        dim = int(observation_space[policy_obs_key].shape[0])
+        try:
+            exclude = tuple(sorted({int(i) for i in actor_exclude}))
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"actor_exclude must be a list of indices, got {actor_exclude!r}") from None
+        if any(i < 0 or i >= dim for i in exclude) or len(exclude) >= dim:
+            raise ValueError(
+                f"actor_exclude must be indices in [0, {dim}) leaving at least one, got "
+                f"{list(actor_exclude)!r}")
+        self.mixture_components = mixture_components
+        self.actor_exclude = exclude
         self.activation = activation
         self.action_dist_name = action_dist
         self.policy_obs_key = policy_obs_key
@@ -237,12 +355,21 @@ class AsymmetricActorCriticPolicy(ActorCriticPolicy):
             self.activation_fn,
             self.policy_obs_key,
             self.value_obs_key,
+            self.actor_exclude,
         ).to(self.device)
 
     def _build(self, lr_schedule: Any) -> None:
         if self.action_dist_name == "squashed":
             self.action_dist = TanhGaussianDistribution(int(np.prod(self.action_space.shape)))
+        elif self.action_dist_name == "mixture":
+            self.action_dist = GaussianMixtureDistribution(
+                int(np.prod(self.action_space.shape)), self.mixture_components)
         super()._build(lr_schedule)
+        if self.action_dist_name == "mixture":
+            # The orthogonal init's output gain 0.01 starts every component at the same mean,
+            # and identical components receive identical gradients: start them apart (in
+            # place, so the optimizer keeps its references).
+            self.action_net.reset_parameters()
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
@@ -255,6 +382,8 @@ class AsymmetricActorCriticPolicy(ActorCriticPolicy):
             action_dist=self.action_dist_name,
             policy_obs_key=self.policy_obs_key,
             value_obs_key=self.value_obs_key,
+            mixture_components=self.mixture_components,
+            actor_exclude=self.actor_exclude,
         )
         return data
 
@@ -264,6 +393,7 @@ __all__ = [
     "AsymmetricActorCriticPolicy",
     "AsymmetricMlpExtractor",
     "DictPassthrough",
+    "GaussianMixtureDistribution",
     "TanhGaussianDistribution",
     "log1m_tanh_sq",
 ]

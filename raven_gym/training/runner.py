@@ -26,6 +26,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
@@ -280,13 +281,35 @@ def build_venv(
     )
 
 
+def resolve_policy_kwargs(cfg: TrainConfig) -> dict[str, Any]:
+    """``cfg.policy_kwargs`` with ``actor_exclude``'s observation field names
+    (:func:`~raven_gym.envs.observations.actor_fields`, e.g. ``"previous_command"``) turned
+    into the actor-vector indices of ``cfg.env_id`` at its obstacle count."""
+    kwargs = dict(cfg.policy_kwargs)
+    names = kwargs.get("actor_exclude")
+    if names and any(isinstance(n, str) for n in names):
+        from raven_gym.envs.observations import field_indices
+
+        probe = gym.make(cfg.env_id, **env_objects(cfg.env_kwargs))
+        try:
+            k = int(probe.unwrapped.num_obstacles)
+        finally:
+            probe.close()
+        try:
+            kwargs["actor_exclude"] = field_indices(
+                list(names), k, meta=cfg.env_id.startswith("RavenMeta"))
+        except ValueError as exc:
+            raise ValueError(f"policy_kwargs.actor_exclude: {exc}") from None
+    return kwargs
+
+
 def build_model(cfg: TrainConfig, venv: VecEnv) -> Any:
     """A new ``cfg.algo`` model with :class:`AsymmetricActorCriticPolicy` on ``venv``."""
     try:
         return get_algo(cfg.algo)(
             AsymmetricActorCriticPolicy,
             venv,
-            policy_kwargs=dict(cfg.policy_kwargs),
+            policy_kwargs=resolve_policy_kwargs(cfg),
             seed=cfg.seed,
             device="cpu",
             verbose=0,
