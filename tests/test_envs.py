@@ -965,5 +965,5 @@ def test_actor_fields_name_the_slices_the_observation_builder_fills(meta):
     if meta:
         np.testing.assert_array_equal(x[fields["previous_action"]], prev_act)
     assert field_indices(["previous_command", 0], k, meta) == [0, 24, 25, 26]
-    with pytest.raises(ValueError, match="unknown observation field 'velocity'.*previous_command"):
+    with pytest.raises(ValueError, match=r"unknown observation field 'velocity'.*previous_command"):
         field_indices(["velocity"], k, meta)
