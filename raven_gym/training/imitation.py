@@ -252,6 +252,15 @@ def episode_stats(episodes: list[Any], prefix: str) -> dict[str, float]:
     }
 
 
+def _summary(stats: Mapping[str, float]) -> str:
+    """'success 0.97, falls 0.01, max penetration 0.004 m' from :func:`episode_stats`."""
+    get = {k.split("_", 1)[1]: v for k, v in stats.items()}
+    if not get:
+        return "no finished episode"
+    return (f"success {get['success_rate']:.3f}, falls {get['fall_rate']:.3f}, "
+            f"max penetration {get['max_penetration']:.4f} m")
+
+
 def student(model: Any, venv: Any) -> Callable[[dict[str, np.ndarray]], np.ndarray]:
     """The deterministic action of ``model`` on one raw observation (normalised by ``venv``)."""
 
@@ -344,11 +353,14 @@ def warm_start(model: Any, venv: Any, data: TeacherData, spec: Mapping[str, Any]
 
 
 def run_imitation(model: Any, venv: Any, env_id: str, env_kwargs: Mapping[str, Any],
-                  spec: Mapping[str, Any], gamma: float, seed: int) -> dict[str, Any]:
+                  spec: Mapping[str, Any], gamma: float, seed: int,
+                  progress: Callable[[str], None] | None = None) -> dict[str, Any]:
     """The whole warm start: teacher rollouts and a fit, then ``spec["dagger_rounds"]`` DAgger
     rounds (the student acts for ``dagger_steps`` steps, the teacher labels, the aggregated
     dataset is refitted). Returns the last fit's statistics plus, per round, the student's
-    episode success/fall rates and mean max penetration on its own rollouts."""
+    episode success/fall rates and mean max penetration on its own rollouts. ``progress``
+    (e.g. ``print``) receives a line after the teacher's rollouts and after each round."""
+    say = progress or (lambda line: None)
     symmetry = None
     if spec.get("augment"):
         from raven_gym.training.symmetry import TaskSymmetry
@@ -360,6 +372,7 @@ def run_imitation(model: Any, venv: Any, env_id: str, env_kwargs: Mapping[str, A
             probe.close()
     data = collect(env_id, env_kwargs, spec, seed)
     teacher = episode_stats(data.episodes, "teacher")
+    say(f"imitation: {len(data.actions)} teacher steps, " + _summary(teacher))
     stats: dict[str, Any] = warm_start(model, venv, data, spec, gamma, seed,
                                        symmetry=symmetry)
     rounds = []
@@ -369,6 +382,8 @@ def run_imitation(model: Any, venv: Any, env_id: str, env_kwargs: Mapping[str, A
         rounds.append({"round": r + 1,
                        "student_episodes": sum(m is not None for m in new.episodes),
                        **episode_stats(new.episodes, "student")})
+        say(f"imitation: DAgger round {r + 1}/{int(spec['dagger_rounds'])}, student "
+            + _summary(episode_stats(new.episodes, "student")))
         update_normalizer(venv, new, gamma)
         data = concat(data, new)
         stats = warm_start(model, venv, data, spec, gamma, seed + r + 1, normalize=False,

@@ -326,7 +326,8 @@ def _imitate(cfg: TrainConfig, model: Any, venv: VecNormalize, env_kwargs: dict[
 
     t0 = time.perf_counter()
     gamma = float(cfg.algo_kwargs.get("gamma", 0.99))
-    stats = run_imitation(model, venv, cfg.env_id, env_kwargs, cfg.imitation, gamma, cfg.seed)
+    stats = run_imitation(model, venv, cfg.env_id, env_kwargs, cfg.imitation, gamma, cfg.seed,
+                          progress=lambda line: print(line, flush=True))
     stats["wall_time"] = time.perf_counter() - t0
     for k, v in stats.items():
         if isinstance(v, float):
