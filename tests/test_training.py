@@ -445,3 +445,26 @@ def test_curve_writer_compacts_the_recording_on_close(tmp_path):
     steps = [r["step"] for r in read_curves(tmp_path / "curves.jsonl")]
     assert steps == [1024 * i for i in range(60)]
     _verify_rrd(tmp_path / "train.rrd")
+
+
+def test_every_shipped_config_builds_its_policy():
+    """Policy arguments of every shipped config are accepted (names in ``actor_exclude``
+    resolved for the env: DirectNav-v0-dagger hides the previous command, entries 24-26)."""
+    import dataclasses
+
+    from raven_gym.training.config import shipped_configs
+    from raven_gym.training.runner import build_raw_venv
+
+    for name in shipped_configs():
+        cfg = dataclasses.replace(shipped_config(name), n_envs=1, vec_env="dummy", n_workers=1)
+        venv = build_raw_venv(cfg, seed=0)
+        try:
+            model = build_model(cfg, venv)
+        finally:
+            venv.close()
+        params = model.policy._get_constructor_parameters()
+        if name == "DirectNav-v0-dagger":
+            assert params["action_dist"] == "mixture"
+            assert params["actor_exclude"] == (24, 25, 26)
+        else:
+            assert params["actor_exclude"] == ()

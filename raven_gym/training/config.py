@@ -203,7 +203,9 @@ def shipped_config(name: str) -> TrainConfig:
     ``"DirectNav-v0-easy"`` (no obstacles, a close goal, a progress reward: learns in ~20k
     steps; used by the learning test and the action-distribution comparison) or
     ``"DirectNav-v0-shaped"`` (re-weighted reward terms and a curriculum from close, unblocked
-    goals to the full task: the settings of the shipped DirectNav model)."""
+    goals to the full task: the earlier PPO-only DirectNav model) or ``"DirectNav-v0-dagger"``
+    (a mixture-head actor without the previous command, DAgger from the hold-aware MPC: the
+    shipped DirectNav models); :func:`shipped_configs` lists every name."""
     names = shipped_configs()
     if name not in names:
         raise ValueError(f"config name must be one of {names}, got {name!r}")
