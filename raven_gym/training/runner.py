@@ -178,14 +178,27 @@ def _model_card(out: Path, cfg: TrainConfig, meta: dict[str, Any], steps: int, w
     ]
     imit = meta.get("imitation")
     if imit:
+        rounds = imit.get("dagger") or []
+        loss = cfg.imitation.get("loss", "mse")
         lines += [
             f"Warm start: imitation of `{imit['teacher']}` `{json.dumps(imit['teacher_kwargs'])}`"
-            f" on {int(imit['steps']):,} teacher steps ({imit['wall_time']:.0f} s; actor MSE "
+            f" on {int(imit['steps']):,} teacher-labelled steps"
+            + (f" ({len(rounds)} DAgger rounds)" if rounds else "")
+            + f" ({imit['wall_time']:.0f} s; actor loss ({loss}) "
             f"{imit['actor_mse_first']:.3g} -> {imit['actor_mse_last']:.3g}), then "
             + (f"{steps:,} {cfg.algo.upper()} steps." if steps else
                f"no {cfg.algo.upper()} update (the warm-started policy, `--timesteps 0`)."),
             "",
         ]
+        if rounds:
+            lines += [
+                "Student on its own rollouts, per DAgger round (success / falls):",
+                "",
+                "    " + ", ".join(
+                    f"{r['round']}: {r.get('student_success_rate', float('nan')):.2f} / "
+                    f"{r.get('student_fall_rate', float('nan')):.2f}" for r in rounds),
+                "",
+            ]
     init = meta.get("init_from")
     if init:
         lines += [
