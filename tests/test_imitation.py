@@ -226,11 +226,15 @@ def test_train_py_runs_the_warm_start_once(tmp_path):
     assert json.loads((out / "eval.json").read_text())[-1]["step"] == 0
     meta = json.loads((out / "config.json").read_text())["meta"]
     assert meta["imitation"]["teacher"] == "heuristic" and meta["imitation"]["steps"] == 100
-    assert "Warm start: imitation of `heuristic`" in (out / "README.md").read_text()
+    card = (out / "README.md").read_text()
+    assert "Warm start: imitation of `heuristic`" in card
+    assert card.splitlines()[0].endswith("imitation of `heuristic`, no PPO steps on RavenMeta-v0")
     rows = [json.loads(x) for x in (out / "curves.jsonl").read_text().splitlines()]
     assert rows[0]["step"] == 0 and "imitation/actor_mse_last" in rows[0]["values"]
     run("--resume", str(out), "--timesteps", "64")
     assert PPO.load(out / "model.zip", device="cpu").num_timesteps == 64
+    title = (out / "README.md").read_text().splitlines()[0]
+    assert title.endswith("imitation of `heuristic` + PPO on RavenMeta-v0"), title
     rows = [json.loads(x) for x in (out / "curves.jsonl").read_text().splitlines()]
     assert sum("imitation/actor_mse_last" in r["values"] for r in rows) == 1
     assert json.loads((out / "config.json").read_text())["meta"]["imitation"] == meta["imitation"]

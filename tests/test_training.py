@@ -240,6 +240,7 @@ def test_train_py_end_to_end_and_resume(tmp_path, env_id):
     _verify_rrd(out / "train.rrd")
     card = (out / "README.md").read_text()
     assert "--timesteps 512" in card and "| seed | 3 |" in card
+    assert card.splitlines()[0] == f"# {out.name}: PPO on {env_id}"
 
     res = _run_train(["--resume", str(out), "--timesteps", "1024"])
     assert res.returncode == 0, res.stderr[-3000:]

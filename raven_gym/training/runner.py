@@ -157,8 +157,15 @@ def _truncate_history(out: Path, step: int) -> None:
 
 def _model_card(out: Path, cfg: TrainConfig, meta: dict[str, Any], steps: int, wall: float,
                 final_eval: dict[str, Any] | None) -> str:
+    imit = meta.get("imitation")
+    algo = cfg.algo.upper()
+    if imit:
+        how = "DAgger" if imit.get("dagger") else "imitation"
+        how = f"{how} of `{imit['teacher']}`" + (f" + {algo}" if steps else f", no {algo} steps")
+    else:
+        how = algo
     lines = [
-        f"# {out.name}: {cfg.algo.upper()} on {cfg.env_id}",
+        f"# {out.name}: {how} on {cfg.env_id}",
         "",
         "| | |",
         "|---|---|",
@@ -176,7 +183,6 @@ def _model_card(out: Path, cfg: TrainConfig, meta: dict[str, Any], steps: int, w
         f"Env kwargs: `{json.dumps(cfg.env_kwargs)}`",
         "",
     ]
-    imit = meta.get("imitation")
     if imit:
         rounds = imit.get("dagger") or []
         loss = cfg.imitation.get("loss", "mse")
