@@ -59,6 +59,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--pen-ratio", type=float, default=0.25, help="selection bar ρ (0.25)")
     p.add_argument("--models", default=str(ROOT / "models"), help="folder of the model dirs")
     p.add_argument("--out", default=str(ROOT / "docs" / "results"), help="output folder")
+    p.add_argument("--cache-dir", default=str(ROOT / "runs"),
+                   help="where the raw results are pickled before the artifacts are written "
+                        "(runs/; table1_<backend>.pkl)")
     p.add_argument("--workers", type=int, default=2, help="worker processes (2)")
     p.add_argument("--chunk", type=int, default=None, help="episodes per task (10)")
     p.add_argument("--quick", action="store_true", help="a few episodes: a smoke test")
@@ -108,9 +111,10 @@ def _terminate(signum: int, frame: object) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, _terminate)
+    cache_dir = Path(build_parser().parse_args(argv).cache_dir)
     for cfg in configs(argv):
         print(f"== {cfg.locomotion} backend -> {cfg.out}", flush=True)
-        cache = ROOT / "runs" / f"table1_{cfg.locomotion}.pkl"
+        cache = cache_dir / f"table1_{cfg.locomotion}.pkl"
         t1.run_table1(cfg, log=lambda s: print(s, flush=True), cache=cache)
     return 0
 

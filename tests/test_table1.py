@@ -220,7 +220,10 @@ def test_quick_mode_writes_every_artifact(tmp_path, capsys):
     models = tmp_path / "models"
     models.mkdir()
     out = tmp_path / "results"
-    assert _script().main(["--quick", "--out", str(out), "--models", str(models)]) == 0
+    cache = tmp_path / "cache"
+    assert _script().main(["--quick", "--out", str(out), "--models", str(models),
+                           "--cache-dir", str(cache)]) == 0
+    assert (cache / "table1_base.pkl").is_file()  # not in the checkout's runs/
     text = capsys.readouterr().out
     assert "RAVEN skipped" in text and "RL skipped" in text and "goals:" in text
     d = out / "base"
