@@ -464,8 +464,39 @@ def test_every_shipped_config_builds_its_policy():
         finally:
             venv.close()
         params = model.policy._get_constructor_parameters()
-        if name == "DirectNav-v0-dagger":
+        if name in ("DirectNav-v0-dagger", "DirectNav-v0-finetune"):
             assert params["action_dist"] == "mixture"
             assert params["actor_exclude"] == (24, 25, 26)
         else:
             assert params["actor_exclude"] == ()
+
+
+def test_shipped_init_from_configs_fit_the_shipped_models():
+    """A config that starts from a shipped model (``init_from``) builds a policy that the
+    model's parameters load into, and an env whose spaces are the model's."""
+    import dataclasses
+
+    import torch
+
+    from raven_gym.training.config import shipped_configs
+    from raven_gym.training.runner import _check_init_from, _init_from, build_raw_venv
+
+    checked = 0
+    for name in shipped_configs():
+        cfg = shipped_config(name)
+        if cfg.init_from is None:
+            continue
+        cfg = dataclasses.replace(cfg, n_envs=1, vec_env="dummy", n_workers=1,
+                                  init_from=str(ROOT / cfg.init_from))
+        src = _check_init_from(cfg)
+        venv = build_raw_venv(cfg, seed=0)
+        try:
+            model = build_model(cfg, venv)
+        finally:
+            venv.close()
+        _init_from(model, PPO, src / "model.zip", cfg.init_from)
+        theirs = PPO.load(src / "model.zip", device="cpu").policy.state_dict()
+        for k, v in model.policy.state_dict().items():
+            assert torch.equal(v, theirs[k]), (name, k)
+        checked += 1
+    assert checked >= 1
