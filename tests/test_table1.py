@@ -235,6 +235,11 @@ def test_quick_mode_writes_every_artifact(tmp_path, capsys):
     for p in d.glob("*.png"):
         assert p.stat().st_size > 15_000
     table = json.loads((d / "table_noise.json").read_text())
+    import mujoco
+    import numpy
+
+    assert table["versions"]["mujoco"] == mujoco.__version__
+    assert table["versions"]["numpy"] == numpy.__version__
     labels = {(c["label"], c["delay"]) for c in table["columns"]}
     assert len(labels) == 3 * 2  # three methods x the quick delays 0, 0.06
     for c in table["columns"]:
@@ -247,7 +252,8 @@ def test_quick_mode_writes_every_artifact(tmp_path, capsys):
     assert tuning["best_radius"]["value"] in (1.0, 1.2)
     md = (d / "table1.md").read_text()
     for part in ("## Goals", "## Tuning", "## Table I, no noise", "## Table I, noise",
-                 "Paired differences", "(paper_scenario.png)", "(tradeoff_0.06s.png)"):  # fmt: skip
+                 "Paired differences", "(paper_scenario.png)", "(tradeoff_0.06s.png)",
+                 "k·(|v| + 1 m·|ω|)·(delay + 0.15 s)", f"mujoco {mujoco.__version__}"):  # fmt: skip
         assert part in md
     goals = json.loads((d / "goals.json").read_text())
     assert {g["status"] for g in goals["goals"]} == {"not evaluated"}

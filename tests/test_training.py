@@ -233,6 +233,10 @@ def test_train_py_end_to_end_and_resume(tmp_path, env_id):
     assert saved["env_id"] == env_id and saved["seed"] == 3
     assert saved["env_kwargs"]["delay"] == [0.0, 0.06] and saved["env_kwargs"]["sigma_pos"] == 0.01
     assert saved["meta"]["versions"]["raven_gym"] == raven_gym.__version__
+    import mujoco
+
+    assert saved["meta"]["versions"]["mujoco"] == mujoco.__version__
+    assert saved["meta"]["versions"]["numpy"] == np.__version__
     assert "--timesteps 512" in saved["meta"]["commands"][0]
     assert read_state(out)["num_timesteps"] == 512
     evals = json.loads((out / "eval.json").read_text())

@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 import raven_gym
+from raven_gym._versions import package_versions
 from raven_gym.evaluation.runner import Column, EpisodeResult, TraceObserver, run_column
 from raven_gym.evaluation.stats import column_intervals, paired_differences
 from raven_gym.evaluation.table1 import (
@@ -74,6 +75,7 @@ def _header(result: Table1Result) -> dict[str, Any]:
     cfg = result.config
     return {
         "raven_gym_version": raven_gym.__version__,
+        "versions": package_versions(),
         "command": cfg.command,
         "locomotion": cfg.locomotion,
         "eval_seeds": _seed_range(cfg.eval_seed, cfg.episodes),
@@ -268,8 +270,8 @@ def write_markdown(result: Table1Result, figures: Mapping[str, Path]) -> Path:
         f"σ_pos = {sig[0]:g} m, σ_ψ = {sig[1]:g} rad, σ_obs = {sig[2]:g} m (the training "
         f"default). {cfg.confidence:.0%} intervals: Wilson for rates, Student t for means; "
         f"paired differences are t intervals of the per-seed differences. Wall time "
-        f"{result.wall_s / 60:.1f} min with {cfg.workers} worker processes; raven_gym "
-        f"{raven_gym.__version__}.",
+        f"{result.wall_s / 60:.1f} min with {cfg.workers} worker processes; "
+        + ", ".join(f"{k} {v}" for k, v in package_versions().items()) + ".",
         "",
         f"Parameters: delays {_values(cfg.delays)} s; sweep radii {_values(cfg.sweep_radii)} m; "
         f"heuristic gains {_values(cfg.heuristic_gains)}; curve radii "
@@ -305,7 +307,9 @@ def write_markdown(result: Table1Result, figures: Mapping[str, Path]) -> Path:
             result.tuning_radii, ref, result.radius.value, result.radius.admissible, "radius (m)"
         ),
         "",
-        "Heuristic r_i = clip(1.0 + k·|v|·(delay + 0.15 s), 1.0, 1.5) m for obstacles ahead: "
+        "Heuristic r_i = clip(1.0 + k·("
+        + ("|v|" if cfg.heuristic_turn_lever == 0 else f"|v| + {cfg.heuristic_turn_lever:g} m·|ω|")
+        + ")·(delay + 0.15 s), 1.0, 1.5) m for obstacles ahead: "
         f"gain **k = {result.gain.value:g}** — {result.gain.reason}.",
         "",
         _sweep_table(result.tuning_gains, ref, result.gain.value, result.gain.admissible, "gain k"),

@@ -33,6 +33,7 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.logger import HumanOutputFormat, Logger
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecNormalize
 
+from raven_gym._versions import package_versions
 from raven_gym.training.algos import get_algo
 from raven_gym.training.callbacks import (
     CheckpointCallback,
@@ -86,17 +87,16 @@ def env_objects(env_kwargs: dict[str, Any]) -> dict[str, Any]:
 
 
 def _versions() -> dict[str, str]:
-    import gymnasium
     import stable_baselines3
 
     import raven_gym
 
     return {
+        **package_versions(),
+        # the imported modules' own strings (torch's carries its build, e.g. "+cpu")
         "raven_gym": raven_gym.__version__,
         "stable_baselines3": stable_baselines3.__version__,
         "torch": th.__version__,
-        "gymnasium": gymnasium.__version__,
-        "python": sys.version.split()[0],
     }
 
 
@@ -175,6 +175,8 @@ def _model_card(out: Path, cfg: TrainConfig, meta: dict[str, Any], steps: int, w
         f"| parallel envs | {cfg.n_envs} ({cfg.vec_env}, {cfg.n_workers} workers) |",
         f"| raven_gym / SB3 / torch | {meta['versions']['raven_gym']} / "
         f"{meta['versions']['stable_baselines3']} / {meta['versions']['torch']} |",
+        f"| MuJoCo / numpy | {meta['versions'].get('mujoco', 'n/a')} / "
+        f"{meta['versions'].get('numpy', 'n/a')} |",
         "",
         "Command (every segment, in order):",
         "",
