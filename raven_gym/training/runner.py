@@ -86,20 +86,6 @@ def env_objects(env_kwargs: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _versions() -> dict[str, str]:
-    import stable_baselines3
-
-    import raven_gym
-
-    return {
-        **package_versions(),
-        # the imported modules' own strings (torch's carries its build, e.g. "+cpu")
-        "raven_gym": raven_gym.__version__,
-        "stable_baselines3": stable_baselines3.__version__,
-        "torch": th.__version__,
-    }
-
-
 def _rng_state() -> dict[str, Any]:
     return {
         "python": random.getstate(),
@@ -426,7 +412,7 @@ def train(
             (out / stale).unlink(missing_ok=True)
         state = None
         meta = {"commands": [command]}
-    meta["versions"] = _versions()
+    meta["versions"] = package_versions()
     _write_config(out, cfg, meta)
 
     th.set_num_threads(cfg.torch_threads)
