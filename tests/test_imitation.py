@@ -43,6 +43,8 @@ ENV = {"r_min": 0.9, "r_max": 1.2, "max_episode_seconds": 1.0, "decimation": 2}
         ({"teacher": "mpc", "dagger_rounds": -1}, "imitation.dagger_rounds must be an int >= 0"),
         ({"teacher": "mpc", "augment": "yes"}, "imitation.augment must be true or false"),
         ({"teacher": "mpc", "loss": "huber"}, "imitation.loss must be one of"),
+        ({"teacher": "mpc", "fall_window": -1}, "imitation.fall_window must be an int >= 0"),
+        ({"teacher": "mpc", "fall_weight": -2}, "imitation.fall_weight must be a number >= 0"),
         ([1], "imitation must be a dict"),
     ],
 )
@@ -238,3 +240,77 @@ def test_train_py_runs_the_warm_start_once(tmp_path):
     rows = [json.loads(x) for x in (out / "curves.jsonl").read_text().splitlines()]
     assert sum("imitation/actor_mse_last" in r["values"] for r in rows) == 1
     assert json.loads((out / "config.json").read_text())["meta"]["imitation"] == meta["imitation"]
+
+
+def test_fall_weights_match_a_brute_force_episode_walk():
+    """Oracle: walk every episode separately; a falling episode's last ``window`` samples (or
+    all of it, if shorter) weigh ``weight``, everything else 1."""
+    from raven_gym.training.imitation import fall_weights
+
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        lengths = rng.integers(1, 12, size=rng.integers(1, 8))
+        fell = rng.random(len(lengths)) < 0.5
+        starts = np.concatenate([np.r_[True, np.zeros(n - 1, dtype=bool)] for n in lengths])
+        ends = np.cumsum(lengths) - 1
+        window = int(rng.integers(0, 6))
+        got = fall_weights(starts, ends[fell], window, 4.0)
+        want = []
+        for n, f in zip(lengths, fell):
+            seg = [1.0] * n
+            if f:
+                for j in range(max(0, n - window), n):
+                    seg[j] = 4.0
+            want.extend(seg)
+        np.testing.assert_array_equal(got, want)
+
+
+def test_collect_weights_the_last_steps_of_falling_episodes():
+    """A student that drives straight ahead at full speed falls into the obstacles of most
+    random scenarios: exactly the last ``fall_window`` recorded steps of each episode whose
+    metrics say it fell carry ``fall_weight`` (the episodes are told apart by ``starts``)."""
+    spec = check_imitation({"teacher": "mpc_command", "teacher_kwargs": {"radius": 1.1},
+                            "fall_weight": 3.0, "fall_window": 4})
+    env_kwargs = {"max_episode_seconds": 4.0, "decimation": 5}
+    data = collect("DirectNav-v0", env_kwargs, spec, seed=0, steps=400,
+                   actor=lambda obs: np.array([1.0, 0.0, 0.0], dtype=np.float32))
+    bounds = [*np.flatnonzero(data.starts), len(data.starts)]
+    falls = 0
+    for j, m in enumerate(data.episodes):
+        w = data.weights[bounds[j] : bounds[j + 1]]
+        want = np.ones(len(w))
+        if m.fell:
+            falls += 1
+            want[-4:] = 3.0
+        np.testing.assert_array_equal(w, want)
+    assert 2 <= falls < len(data.episodes), (falls, len(data.episodes))  # both branches
+    assert np.all(data.weights[bounds[len(data.episodes)] :] == 1.0)  # the cut-off episode
+
+
+def test_fall_weight_shifts_the_mse_fit_to_the_weighted_mean():
+    """Oracle: the weighted squared error's minimiser on one state is the weighted mean of its
+    labels; 70 labels a (weight 1) and 30 labels b (weight 7/3) give (a + b) / 2."""
+    from raven_gym.training.imitation import TeacherData
+
+    cfg = TrainConfig(
+        env_id="RavenMeta-v0", n_envs=1, vec_env="dummy", n_workers=1, env_kwargs=ENV,
+        policy_kwargs={"actor_arch": [16], "critic_arch": [16]},
+        algo_kwargs={"n_steps": 32, "batch_size": 32},
+    )
+    venv = build_venv(cfg, seed=0)
+    try:
+        model = build_model(cfg, venv)
+        obs = venv.reset()
+        raw = {k: np.repeat(venv.get_original_obs()[k][:1], 100, axis=0) for k in obs}
+        a, b = np.array([0.5, -0.2, 0.3]), np.array([-0.5, 0.6, -0.3])
+        actions = np.array([a] * 70 + [b] * 30, dtype=np.float32)
+        data = TeacherData(obs=raw, actions=actions, rewards=np.zeros(100),
+                           starts=np.r_[True, np.zeros(99, dtype=bool)], episodes=[], resets=1,
+                           weights=np.r_[np.ones(70), np.full(30, 7.0 / 3.0)])
+        spec = {"epochs": 300, "batch_size": 100, "learning_rate": 3e-3, "value_coef": 0.0}
+        warm_start(model, venv, data, spec, gamma=0.98, seed=0, normalize=False)
+        got, _ = model.predict(venv.normalize_obs({k: v[:1] for k, v in raw.items()}),
+                               deterministic=True)
+        np.testing.assert_allclose(got[0], 0.5 * a + 0.5 * b, atol=0.03)
+    finally:
+        venv.close()

@@ -25,6 +25,11 @@ before the first PPO update of a fresh run (``TrainConfig.imitation``; a resumed
    G_t = Σ_k γ^k r̃_{t+k} the discounted return of the *normalised* rewards r̃ (what PPO's critic
    regresses on), summed to the end of the episode. The log standard deviation is not changed
    (it keeps ``log_std_init``), so PPO explores around the imitated behaviour.
+   With ``fall_weight`` w ≠ 1 the actor term is a weighted mean instead: the last
+   ``fall_window`` samples (env steps) of every recorded episode that ended in a fall weigh w,
+   the others 1 (:func:`fall_weights`). In DAgger rounds these are the states from which the
+   student went on to fall, where its fit matters most and which the aggregated dataset holds
+   least of (a falling episode ends early).
 
 Teachers are the evaluation's methods (:mod:`raven_gym.evaluation.methods`), built from
 ``{"teacher": name, "teacher_kwargs": {...}}``: ``"heuristic"`` and ``"mpc"`` (planning radii,
@@ -61,6 +66,8 @@ IMITATION_DEFAULTS: dict[str, Any] = {
     "dagger_steps": 20_000,
     "augment": False,
     "loss": "mse",
+    "fall_weight": 1.0,
+    "fall_window": 20,
 }
 
 #: Actor losses of the regression: ``"mse"`` ||mode π(o) − a||² (the conditional mean of the
@@ -116,7 +123,10 @@ def check_imitation(spec: Any) -> dict[str, Any]:
     v = out["dagger_rounds"]
     if not isinstance(v, int) or isinstance(v, bool) or v < 0:
         raise ValueError(f"imitation.dagger_rounds must be an int >= 0, got {v!r}")
-    for key in ("learning_rate", "value_coef"):
+    v = out["fall_window"]
+    if not isinstance(v, int) or isinstance(v, bool) or v < 0:
+        raise ValueError(f"imitation.fall_window must be an int >= 0 (env steps), got {v!r}")
+    for key in ("learning_rate", "value_coef", "fall_weight"):
         v = out[key]
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not v >= 0:
             raise ValueError(f"imitation.{key} must be a number >= 0, got {v!r}")
@@ -139,8 +149,10 @@ class TeacherData:
     """Teacher rollouts: ``obs`` key -> (T, d) float32 raw observations (the training envs'
     ``Dict`` observation), ``actions`` (T, m),
     ``rewards`` (T,), ``starts`` (T,) True at the first step of each episode, per-episode
-    metrics (``episode_metrics`` of the last step of each finished episode) and ``resets``, the
-    number of episodes started (the last one may be cut off by the step budget)."""
+    metrics (``episode_metrics`` of the last step of each finished episode), ``resets``, the
+    number of episodes started (the last one may be cut off by the step budget), and
+    ``weights`` (T,), each sample's weight in the regression (:func:`fall_weights`; all ones
+    when not given)."""
 
     obs: dict[str, np.ndarray]
     actions: np.ndarray
@@ -148,6 +160,27 @@ class TeacherData:
     starts: np.ndarray
     episodes: list[Any]
     resets: int
+    weights: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.weights is None:
+            self.weights = np.ones(len(self.actions), dtype=np.float64)
+
+
+def fall_weights(starts: np.ndarray, fell_at: Any, window: int, weight: float) -> np.ndarray:
+    """Per-sample regression weights (T,): ``weight`` for the last ``window`` samples of every
+    episode that ended in a fall, 1 elsewhere. ``starts`` (T,) marks each episode's first
+    sample; ``fell_at`` holds the indices of the samples whose step ended in a fall (the
+    last sample of such an episode). The window never reaches back into the previous
+    episode."""
+    starts = np.asarray(starts, dtype=bool)
+    w = np.ones(len(starts), dtype=np.float64)
+    if window <= 0:
+        return w
+    first = np.maximum.accumulate(np.where(starts, np.arange(len(starts)), 0))
+    for t in np.asarray(fell_at, dtype=int).ravel():
+        w[max(int(first[t]), int(t) - window + 1) : int(t) + 1] = weight
+    return w
 
 
 def collect(env_id: str, env_kwargs: Mapping[str, Any], spec: Mapping[str, Any],
@@ -162,7 +195,7 @@ def collect(env_id: str, env_kwargs: Mapping[str, Any], spec: Mapping[str, Any],
     env = gym.make(env_id, **dict(env_kwargs))
     low, high = env.action_space.low, env.action_space.high
     obs_rows: dict[str, list[np.ndarray]] = {}
-    actions, rewards, starts, episodes = [], [], [], []
+    actions, rewards, starts, episodes, fell_at = [], [], [], [], []
     try:
         episode = first_episode
         while len(actions) < steps:
@@ -181,17 +214,22 @@ def collect(env_id: str, env_kwargs: Mapping[str, Any], spec: Mapping[str, Any],
                 rewards.append(float(reward))
                 if terminated or truncated:
                     episodes.append(info.get("episode_metrics"))
+                    if info.get("fell"):
+                        fell_at.append(len(actions) - 1)
                     break
             episode += 1
     finally:
         env.close()
+    starts_arr = np.asarray(starts, dtype=bool)
     return TeacherData(
         obs={k: np.stack(v) for k, v in obs_rows.items()},
         actions=np.stack(actions),
         rewards=np.asarray(rewards, dtype=np.float64),
-        starts=np.asarray(starts, dtype=bool),
+        starts=starts_arr,
         episodes=episodes,
         resets=episode - first_episode,
+        weights=fall_weights(starts_arr, fell_at, int(spec.get("fall_window", 0)),
+                             float(spec.get("fall_weight", 1.0))),
     )
 
 
@@ -234,6 +272,7 @@ def concat(a: TeacherData, b: TeacherData) -> TeacherData:
         starts=np.concatenate([a.starts, b.starts]),
         episodes=[*a.episodes, *b.episodes],
         resets=a.resets + b.resets,
+        weights=np.concatenate([a.weights, b.weights]),
     )
 
 
@@ -304,6 +343,8 @@ def warm_start(model: Any, venv: Any, data: TeacherData, spec: Mapping[str, Any]
     obs_t = {k: tensor(v) for k, v in obs.items()}
     act_t = tensor(data.actions)
     ret_t = tensor(returns)
+    w_t = tensor(data.weights)
+    weighted = bool(np.any(data.weights != 1.0))
     n = len(act_t)
     params = [p for name, p in policy.named_parameters() if name != "log_std"]
     optim = th.optim.Adam(params, lr=float(spec["learning_rate"]))
@@ -327,11 +368,16 @@ def warm_start(model: Any, venv: Any, data: TeacherData, spec: Mapping[str, Any]
             dist = policy.get_distribution(batch)
             loss_name = spec.get("loss", "mse")
             if loss_name == "nll":
-                actor_loss = -dist.log_prob(target).mean()
+                per_sample = -dist.log_prob(target)
             elif loss_name == "l1":
-                actor_loss = (dist.mode() - target).abs().sum(dim=1).mean()
+                per_sample = (dist.mode() - target).abs().sum(dim=1)
             else:
-                actor_loss = ((dist.mode() - target) ** 2).sum(dim=1).mean()
+                per_sample = ((dist.mode() - target) ** 2).sum(dim=1)
+            if weighted:
+                w = w_t[idx]
+                actor_loss = (w * per_sample).sum() / w.sum()
+            else:
+                actor_loss = per_sample.mean()
             value_loss = ((policy.predict_values(batch).flatten() - ret_t[idx]) ** 2).mean()
             loss = actor_loss + float(spec["value_coef"]) * value_loss
             optim.zero_grad()
@@ -403,6 +449,7 @@ __all__ = [
     "concat",
     "discounted",
     "episode_stats",
+    "fall_weights",
     "make_teacher",
     "run_imitation",
     "student",
