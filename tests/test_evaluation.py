@@ -221,6 +221,25 @@ def test_heuristic_turn_term_adds_the_yaw_rate_lever() -> None:
         h.radii(np.zeros(4), obstacles)
 
 
+def test_heuristic_reach_inflates_only_obstacles_ahead_and_near() -> None:
+    # Hand-computed: k = 0.4, delay 0.1 s + lag 0.15 s, c = 0, reach 2.5 m, command (0.6, 0, 0):
+    # inflated radius 1 + 0.4 * 0.6 * 0.25 = 1.06 for obstacles ahead within 2.5 m.
+    h = InflationHeuristic(gain=0.4, lag=0.15, delay=0.1, reach=2.5)
+    env = gym.make(h.env_id, **h.env_kwargs())
+    obs, info = env.reset(seed=0)
+    h.reset(env, info)
+    env.close()
+    obstacles = np.array([[2.0, 1.0], [2.0, 2.0], [-1.0, 0.5], [2.5, 0.0]])
+    # ahead 2.24 m | ahead 2.83 m | behind 1.1 m | ahead exactly at the reach
+    np.testing.assert_allclose(h.radii(np.array([0.6, 0.0, 0.0]), obstacles),
+                               [1.06, 1.0, 1.0, 1.06], atol=1e-12)
+    h.reach = None  # the default: every obstacle ahead
+    np.testing.assert_allclose(h.radii(np.array([0.6, 0.0, 0.0]), obstacles),
+                               [1.06, 1.06, 1.0, 1.06], atol=1e-12)
+    with pytest.raises(ValueError, match="reach"):
+        InflationHeuristic(reach=0.0)
+
+
 class ConstantRadiusPolicy:
     """A real policy object: the meta action of one radius for every obstacle."""
 

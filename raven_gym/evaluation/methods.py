@@ -199,6 +199,8 @@ class InflationHeuristic:
         r_i = clip(r_base + k · (|v| + c · |ω|) · (delay + lag), r_base, r_cap)   if  v · o_i > 0
         r_i = r_base                                                               otherwise
 
+    (with ``reach`` set, "v · o_i > 0 and ‖o_i‖ ≤ reach")
+
     with v = (v_x, v_y) the previous velocity command in the body frame (part of the actor
     observation; the MPC's own output, so it carries no estimation noise), |v| its norm [m/s],
     ω its yaw rate [rad/s], o_i the estimated body-frame position of obstacle i [m] (so
@@ -218,6 +220,8 @@ class InflationHeuristic:
         r_cap: largest radius [m] (>= r_base); the env's r_max is widened to it if needed.
         delay: command delay [s] to assume; ``None`` (default) uses the env's actual delay.
         turn_lever: c [m], the weight of the yaw rate |ω| beside the speed |v| (0 disables).
+        reach: only obstacles whose centre is within this distance [m] of the robot (and
+            ahead) are inflated; ``None`` (default): every obstacle ahead.
     """
 
     r_base: float = 1.0
@@ -226,6 +230,7 @@ class InflationHeuristic:
     r_cap: float = 1.5
     delay: float | None = None
     turn_lever: float = 0.0
+    reach: float | None = None
     name: str = "Heuristic"
     key: str = "heuristic"
     env_id: str = "RavenMeta-v0"
@@ -240,6 +245,8 @@ class InflationHeuristic:
             raise ValueError(f"r_cap must be >= r_base = {self.r_base}, got {self.r_cap}")
         if self.delay is not None:
             self.delay = require_non_negative("delay", self.delay)
+        if self.reach is not None:
+            self.reach = require_positive("reach", self.reach)
         self._delay_s = 0.0
         self._k = 0
         self._r_min, self._r_max = _R_MIN, _R_MAX
@@ -256,6 +263,7 @@ class InflationHeuristic:
             "r_cap": self.r_cap,
             "delay": self.delay,
             "turn_lever": self.turn_lever,
+            "reach": self.reach,
         }
 
     def reset(self, env: Any, info: Mapping[str, Any]) -> None:
@@ -282,6 +290,8 @@ class InflationHeuristic:
         grow = self.gain * speed * (self._delay_s + self.lag)
         r = np.full(o.shape[0], self.r_base)
         ahead = o @ vxy > 0.0
+        if self.reach is not None:
+            ahead &= np.hypot(o[:, 0], o[:, 1]) <= self.reach
         r[ahead] = min(self.r_base + grow, self.r_cap)
         return r
 
