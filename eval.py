@@ -123,6 +123,9 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--heuristic-cap", type=positive, default=1.5, help="heuristic r_cap [m]")
     g.add_argument("--heuristic-turn-lever", type=non_negative, default=0.0,
                    help="heuristic yaw-rate lever c [m] (0: speed only)")
+    g.add_argument("--heuristic-reach", type=non_negative, default=0.0,
+                   help="heuristic: inflate only obstacles ahead within this distance [m] "
+                        "(0: every obstacle ahead)")
     g.add_argument("--mpc-lookahead", type=_integer(0), default=0,
                    help="mpc: send the plan's input this many MPC steps ahead "
                         "(MpcConfig.command_lookahead; 0: the first move, the paper's MPC)")
@@ -288,6 +291,7 @@ def make_methods(p: argparse.ArgumentParser, a: argparse.Namespace) -> list[tupl
                         lag=a.heuristic_lag,
                         r_cap=a.heuristic_cap,
                         turn_lever=a.heuristic_turn_lever,
+                        reach=a.heuristic_reach or None,
                     ),
                 )
             )

@@ -203,6 +203,8 @@ def test_config_rejects_overlapping_seeds_and_bad_sweeps():
         Table1Config(delays=(0.0,), curve_delays=(0.06,))
     with pytest.raises(ValueError, match="duplicates"):
         Table1Config(heuristic_gains=(1.0, 1.0))
+    with pytest.raises(ValueError, match="heuristic_reach"):
+        Table1Config(heuristic_reach=-1.0)
 
 
 # ---------------------------------------------------------------- the script, quick mode
@@ -250,10 +252,12 @@ def test_quick_mode_writes_every_artifact(tmp_path, capsys):
     tuning = json.loads((d / "tuning.json").read_text())
     assert [e["seed"] for e in tuning["radii"]["1"]["episodes"]] == [200000, 200001]
     assert tuning["best_radius"]["value"] in (1.0, 1.2)
+    assert tuning["heuristic"] == {"turn_lever": 1.0, "reach": 2.0}
     md = (d / "table1.md").read_text()
     for part in ("## Goals", "## Tuning", "## Table I, no noise", "## Table I, noise",
                  "Paired differences", "(paper_scenario.png)", "(tradeoff_0.06s.png)",
-                 "k·(|v| + 1 m·|ω|)·(delay + 0.15 s)", f"mujoco {mujoco.__version__}"):  # fmt: skip
+                 "k·(|v| + 1 m·|ω|)·(delay + 0.15 s)", "for obstacles ahead within 2 m",
+                 f"mujoco {mujoco.__version__}"):  # fmt: skip
         assert part in md
     goals = json.loads((d / "goals.json").read_text())
     assert {g["status"] for g in goals["goals"]} == {"not evaluated"}

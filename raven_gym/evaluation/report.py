@@ -92,6 +92,7 @@ def write_json(result: Table1Result) -> list[Path]:
     tuning = {
         **_header(result),
         "setting": {**cfg.settings()["noise"], "delay": cfg.tuning_delay},
+        "heuristic": {"turn_lever": cfg.heuristic_turn_lever, "reach": cfg.heuristic_reach},
         "selection_rule": {
             "pen_ratio": cfg.pen_ratio,
             "min_success": 0.99,
@@ -309,7 +310,9 @@ def write_markdown(result: Table1Result, figures: Mapping[str, Path]) -> Path:
         "",
         "Heuristic r_i = clip(1.0 + k·("
         + ("|v|" if cfg.heuristic_turn_lever == 0 else f"|v| + {cfg.heuristic_turn_lever:g} m·|ω|")
-        + ")·(delay + 0.15 s), 1.0, 1.5) m for obstacles ahead: "
+        + ")·(delay + 0.15 s), 1.0, 1.5) m for obstacles ahead"
+        + ("" if cfg.heuristic_reach is None else f" within {cfg.heuristic_reach:g} m")
+        + ": "
         f"gain **k = {result.gain.value:g}** — {result.gain.reason}.",
         "",
         _sweep_table(result.tuning_gains, ref, result.gain.value, result.gain.admissible, "gain k"),

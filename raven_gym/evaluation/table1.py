@@ -69,6 +69,9 @@ SWEEP_RADII = tuple(round(0.9 + 0.05 * i, 2) for i in range(11))
 HEURISTIC_GAINS = (0.1, 0.25, 0.5, 1.0, 2.0, 3.0)
 #: Turn lever c [m] of the heuristic (its yaw-rate term, fixed while k is tuned).
 HEURISTIC_TURN_LEVER = 1.0
+#: Only obstacles ahead within this distance [m] are inflated by the Table I heuristic (the
+#: same reach as the RAVEN models' imitation teacher); ``None``: every obstacle ahead.
+HEURISTIC_REACH: float | None = 2.0
 #: Label of the reference column of the paired differences and the goals.
 REFERENCE = "MPC 1.0 m"
 RAVEN = "RAVEN"
@@ -440,6 +443,7 @@ class Table1Config:
     curve_delays: tuple[float, ...] = (0.06, 0.12)
     heuristic_gains: tuple[float, ...] = HEURISTIC_GAINS
     heuristic_turn_lever: float = HEURISTIC_TURN_LEVER
+    heuristic_reach: float | None = HEURISTIC_REACH
     pen_ratio: float = 0.25
     models: dict[str, Path | None] = field(default_factory=dict)
     paper_scenario: str = "paper"
@@ -477,6 +481,8 @@ class Table1Config:
         self.heuristic_turn_lever = require_non_negative(
             "heuristic_turn_lever", self.heuristic_turn_lever
         )
+        if self.heuristic_reach is not None:
+            self.heuristic_reach = require_positive("heuristic_reach", self.heuristic_reach)
         self.workers = require_int("workers", self.workers, minimum=1)
         self.chunk = require_int("chunk", self.chunk, minimum=1)
 
@@ -575,6 +581,8 @@ def run_table1(
         tune_kwargs = {**noisy, "delay": cfg.tuning_delay}
         radius_specs = {r: mpc_spec(r) for r in cfg.sweep_radii}
         lever = {"turn_lever": cfg.heuristic_turn_lever}
+        if cfg.heuristic_reach is not None:
+            lever["reach"] = cfg.heuristic_reach
         gain_specs = {k: heuristic_spec(k, **lever) for k in cfg.heuristic_gains}
         jobs = [Job.make(s, tune_kwargs, tuning_seeds) for s in radius_specs.values()]
         jobs += [Job.make(s, tune_kwargs, tuning_seeds) for s in gain_specs.values()]
@@ -707,6 +715,7 @@ __all__ = [
     "DELAYS",
     "EVAL_SEED",
     "HEURISTIC_GAINS",
+    "HEURISTIC_REACH",
     "HEURISTIC_TURN_LEVER",
     "SWEEP_RADII",
     "TRAINING_NOISE",
