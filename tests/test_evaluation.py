@@ -236,8 +236,17 @@ def test_heuristic_reach_inflates_only_obstacles_ahead_and_near() -> None:
     h.reach = None  # the default: every obstacle ahead
     np.testing.assert_allclose(h.radii(np.array([0.6, 0.0, 0.0]), obstacles),
                                [1.06, 1.06, 1.0, 1.06], atol=1e-12)
+    # a 1 m ramp around 2 m: full growth within 1.5 m, half at 2 m, none from 2.5 m on
+    h.reach, h.reach_ramp = 2.0, 1.0
+    ramp = np.array([[1.5, 0.0], [2.0, 0.0], [0.0, 2.25], [2.5, 0.0], [-1.0, 0.0]])
+    np.testing.assert_allclose(h.radii(np.array([0.6, 0.6, 0.0]), ramp),
+                               [1.0 + 0.4 * 0.6 * 2 ** 0.5 * 0.25,
+                                1.0 + 0.5 * 0.4 * 0.6 * 2 ** 0.5 * 0.25,
+                                1.0 + 0.25 * 0.4 * 0.6 * 2 ** 0.5 * 0.25, 1.0, 1.0], atol=1e-12)
     with pytest.raises(ValueError, match="reach"):
         InflationHeuristic(reach=0.0)
+    with pytest.raises(ValueError, match="reach_ramp"):
+        InflationHeuristic(reach=2.0, reach_ramp=-1.0)
 
 
 class ConstantRadiusPolicy:

@@ -222,6 +222,9 @@ class InflationHeuristic:
         turn_lever: c [m], the weight of the yaw rate |ω| beside the speed |v| (0 disables).
         reach: only obstacles whose centre is within this distance [m] of the robot (and
             ahead) are inflated; ``None`` (default): every obstacle ahead.
+        reach_ramp: width w [m] of a linear fade of the growth around ``reach``: full within
+            reach − w/2, none beyond reach + w/2 (0, the default: a step at ``reach``; a
+            smooth teacher is easier to imitate).
     """
 
     r_base: float = 1.0
@@ -231,6 +234,7 @@ class InflationHeuristic:
     delay: float | None = None
     turn_lever: float = 0.0
     reach: float | None = None
+    reach_ramp: float = 0.0
     name: str = "Heuristic"
     key: str = "heuristic"
     env_id: str = "RavenMeta-v0"
@@ -247,6 +251,7 @@ class InflationHeuristic:
             self.delay = require_non_negative("delay", self.delay)
         if self.reach is not None:
             self.reach = require_positive("reach", self.reach)
+        self.reach_ramp = require_non_negative("reach_ramp", self.reach_ramp)
         self._delay_s = 0.0
         self._k = 0
         self._r_min, self._r_max = _R_MIN, _R_MAX
@@ -264,6 +269,7 @@ class InflationHeuristic:
             "delay": self.delay,
             "turn_lever": self.turn_lever,
             "reach": self.reach,
+            "reach_ramp": self.reach_ramp,
         }
 
     def reset(self, env: Any, info: Mapping[str, Any]) -> None:
@@ -290,9 +296,15 @@ class InflationHeuristic:
         grow = self.gain * speed * (self._delay_s + self.lag)
         r = np.full(o.shape[0], self.r_base)
         ahead = o @ vxy > 0.0
+        fade = np.ones(o.shape[0])
         if self.reach is not None:
-            ahead &= np.hypot(o[:, 0], o[:, 1]) <= self.reach
-        r[ahead] = min(self.r_base + grow, self.r_cap)
+            dist = np.hypot(o[:, 0], o[:, 1])
+            if self.reach_ramp > 0.0:
+                fade = np.clip((self.reach + 0.5 * self.reach_ramp - dist) / self.reach_ramp,
+                               0.0, 1.0)
+            else:
+                ahead &= dist <= self.reach
+        r[ahead] = np.minimum(self.r_base + grow * fade[ahead], self.r_cap)
         return r
 
     def act(self, obs: Any, env: Any) -> np.ndarray:
