@@ -126,6 +126,9 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--heuristic-reach", type=non_negative, default=0.0,
                    help="heuristic: inflate only obstacles ahead within this distance [m] "
                         "(0: every obstacle ahead)")
+    g.add_argument("--heuristic-reach-ramp", type=non_negative, default=0.0,
+                   help="heuristic: width [m] of a linear fade of the growth around the reach "
+                        "(0: a step)")
     g.add_argument("--mpc-lookahead", type=_integer(0), default=0,
                    help="mpc: send the plan's input this many MPC steps ahead "
                         "(MpcConfig.command_lookahead; 0: the first move, the paper's MPC)")
@@ -292,6 +295,7 @@ def make_methods(p: argparse.ArgumentParser, a: argparse.Namespace) -> list[tupl
                         r_cap=a.heuristic_cap,
                         turn_lever=a.heuristic_turn_lever,
                         reach=a.heuristic_reach or None,
+                        reach_ramp=a.heuristic_reach_ramp,
                     ),
                 )
             )

@@ -58,7 +58,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the heuristic's yaw-rate lever c [m] (1.0; 0 = speed only)")
     p.add_argument("--heuristic-reach", type=float, default=None,
                    help="the heuristic inflates obstacles ahead within this distance [m] "
-                        "(2.0; 0 = every obstacle ahead)")
+                        "(default: every obstacle ahead)")
+    p.add_argument("--heuristic-reach-ramp", type=float, default=None,
+                   help="width [m] of the linear fade around the reach (0: a step)")
     p.add_argument("--pen-ratio", type=float, default=0.25, help="selection bar ρ (0.25)")
     p.add_argument("--models", default=str(ROOT / "models"), help="folder of the model dirs")
     p.add_argument("--out", default=str(ROOT / "docs" / "results"), help="output folder")
@@ -82,6 +84,8 @@ def configs(argv: Sequence[str] | None = None) -> list[t1.Table1Config]:
             base[name] = tuple(v) if isinstance(v, list) else v
     if a.heuristic_reach is not None:
         base["heuristic_reach"] = a.heuristic_reach if a.heuristic_reach > 0 else None
+    if a.heuristic_reach_ramp is not None:
+        base["heuristic_reach_ramp"] = a.heuristic_reach_ramp
     if "sweep_radii" in base and "curve_radii" not in base:
         base["curve_radii"] = base["sweep_radii"]
     command = shlex.join(["python", "docs/make_results.py", *(sys.argv[1:] if argv is None

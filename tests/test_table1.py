@@ -205,6 +205,8 @@ def test_config_rejects_overlapping_seeds_and_bad_sweeps():
         Table1Config(heuristic_gains=(1.0, 1.0))
     with pytest.raises(ValueError, match="heuristic_reach"):
         Table1Config(heuristic_reach=-1.0)
+    with pytest.raises(ValueError, match="needs heuristic_reach"):
+        Table1Config(heuristic_reach_ramp=1.0)
 
 
 # ---------------------------------------------------------------- the script, quick mode
@@ -224,7 +226,8 @@ def test_quick_mode_writes_every_artifact(tmp_path, capsys):
     out = tmp_path / "results"
     cache = tmp_path / "cache"
     assert _script().main(["--quick", "--out", str(out), "--models", str(models),
-                           "--cache-dir", str(cache)]) == 0
+                           "--cache-dir", str(cache), "--heuristic-reach", "2",
+                           "--heuristic-reach-ramp", "1"]) == 0
     assert (cache / "table1_base.pkl").is_file()  # not in the checkout's runs/
     text = capsys.readouterr().out
     assert "RAVEN skipped" in text and "RL skipped" in text and "goals:" in text
@@ -252,7 +255,7 @@ def test_quick_mode_writes_every_artifact(tmp_path, capsys):
     tuning = json.loads((d / "tuning.json").read_text())
     assert [e["seed"] for e in tuning["radii"]["1"]["episodes"]] == [200000, 200001]
     assert tuning["best_radius"]["value"] in (1.0, 1.2)
-    assert tuning["heuristic"] == {"turn_lever": 1.0, "reach": 2.0}
+    assert tuning["heuristic"] == {"turn_lever": 1.0, "reach": 2.0, "reach_ramp": 1.0}
     md = (d / "table1.md").read_text()
     for part in ("## Goals", "## Tuning", "## Table I, no noise", "## Table I, noise",
                  "Paired differences", "(paper_scenario.png)", "(tradeoff_0.06s.png)",

@@ -92,7 +92,8 @@ def write_json(result: Table1Result) -> list[Path]:
     tuning = {
         **_header(result),
         "setting": {**cfg.settings()["noise"], "delay": cfg.tuning_delay},
-        "heuristic": {"turn_lever": cfg.heuristic_turn_lever, "reach": cfg.heuristic_reach},
+        "heuristic": {"turn_lever": cfg.heuristic_turn_lever, "reach": cfg.heuristic_reach,
+                      "reach_ramp": cfg.heuristic_reach_ramp},
         "selection_rule": {
             "pen_ratio": cfg.pen_ratio,
             "min_success": 0.99,
@@ -312,6 +313,8 @@ def write_markdown(result: Table1Result, figures: Mapping[str, Path]) -> Path:
         + ("|v|" if cfg.heuristic_turn_lever == 0 else f"|v| + {cfg.heuristic_turn_lever:g} m·|ω|")
         + ")·(delay + 0.15 s), 1.0, 1.5) m for obstacles ahead"
         + ("" if cfg.heuristic_reach is None else f" within {cfg.heuristic_reach:g} m")
+        + (f" (faded linearly over ±{cfg.heuristic_reach_ramp / 2:g} m)"
+           if cfg.heuristic_reach_ramp > 0 else "")
         + ": "
         f"gain **k = {result.gain.value:g}** — {result.gain.reason}.",
         "",

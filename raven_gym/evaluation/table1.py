@@ -69,9 +69,9 @@ SWEEP_RADII = tuple(round(0.9 + 0.05 * i, 2) for i in range(11))
 HEURISTIC_GAINS = (0.1, 0.25, 0.5, 1.0, 2.0, 3.0)
 #: Turn lever c [m] of the heuristic (its yaw-rate term, fixed while k is tuned).
 HEURISTIC_TURN_LEVER = 1.0
-#: Only obstacles ahead within this distance [m] are inflated by the Table I heuristic (the
-#: same reach as the RAVEN models' imitation teacher); ``None``: every obstacle ahead.
-HEURISTIC_REACH: float | None = 2.0
+#: Only obstacles ahead within this distance [m] are inflated by the Table I heuristic
+#: (``InflationHeuristic.reach``); ``None`` (the default): every obstacle ahead.
+HEURISTIC_REACH: float | None = None
 #: Label of the reference column of the paired differences and the goals.
 REFERENCE = "MPC 1.0 m"
 RAVEN = "RAVEN"
@@ -444,6 +444,7 @@ class Table1Config:
     heuristic_gains: tuple[float, ...] = HEURISTIC_GAINS
     heuristic_turn_lever: float = HEURISTIC_TURN_LEVER
     heuristic_reach: float | None = HEURISTIC_REACH
+    heuristic_reach_ramp: float = 0.0
     pen_ratio: float = 0.25
     models: dict[str, Path | None] = field(default_factory=dict)
     paper_scenario: str = "paper"
@@ -483,6 +484,11 @@ class Table1Config:
         )
         if self.heuristic_reach is not None:
             self.heuristic_reach = require_positive("heuristic_reach", self.heuristic_reach)
+        self.heuristic_reach_ramp = require_non_negative(
+            "heuristic_reach_ramp", self.heuristic_reach_ramp
+        )
+        if self.heuristic_reach_ramp > 0 and self.heuristic_reach is None:
+            raise ValueError("heuristic_reach_ramp needs heuristic_reach")
         self.workers = require_int("workers", self.workers, minimum=1)
         self.chunk = require_int("chunk", self.chunk, minimum=1)
 
@@ -583,6 +589,7 @@ def run_table1(
         lever = {"turn_lever": cfg.heuristic_turn_lever}
         if cfg.heuristic_reach is not None:
             lever["reach"] = cfg.heuristic_reach
+            lever["reach_ramp"] = cfg.heuristic_reach_ramp
         gain_specs = {k: heuristic_spec(k, **lever) for k in cfg.heuristic_gains}
         jobs = [Job.make(s, tune_kwargs, tuning_seeds) for s in radius_specs.values()]
         jobs += [Job.make(s, tune_kwargs, tuning_seeds) for s in gain_specs.values()]
