@@ -212,7 +212,7 @@ def test_train_py_runs_the_warm_start_once(tmp_path):
         "policy_kwargs": {"actor_arch": [32, 32], "critic_arch": [32, 32]},
         "algo_kwargs": {"n_steps": 32, "batch_size": 32, "n_epochs": 1},
         "imitation": {"teacher": "heuristic", "teacher_kwargs": {"gain": 0.5}, "steps": 100,
-                      "epochs": 2},
+                      "epochs": 2, "fall_weight": 4.0, "fall_window": 7},
         "eval_every": 0, "eval_episodes": 1, "checkpoint_every": 0,
     }))
     out = tmp_path / "run"
@@ -230,6 +230,7 @@ def test_train_py_runs_the_warm_start_once(tmp_path):
     assert meta["imitation"]["teacher"] == "heuristic" and meta["imitation"]["steps"] == 100
     card = (out / "README.md").read_text()
     assert "Warm start: imitation of `heuristic`" in card
+    assert "the last 7 steps before each fall weighted 4" in card
     assert card.splitlines()[0].endswith("imitation of `heuristic`, no PPO steps on RavenMeta-v0")
     rows = [json.loads(x) for x in (out / "curves.jsonl").read_text().splitlines()]
     assert rows[0]["step"] == 0 and "imitation/actor_mse_last" in rows[0]["values"]
