@@ -124,14 +124,18 @@ def test_student_reproduces_a_constant_radius_teacher_on_unseen_states(augment):
         venv.close()
 
 
-@pytest.mark.parametrize("loss", ["mse", "l1", "nll"])
+@pytest.mark.parametrize("loss", ["mse", "l1", "nll", "mse-weighted"])
 def test_l1_fits_the_median_and_mse_the_mean_of_split_labels(loss):
     """Oracle: on one state labelled 70 % with a and 30 % with b (a teacher that splits between
     two manoeuvres), the MSE minimiser is the mean 0.7 a + 0.3 b, the L1 minimiser the
     per-dimension median, a, and the mixture's maximum-likelihood fit has components at a
-    (weight 0.7) and b (0.3), so its deterministic action is a."""
+    (weight 0.7) and b (0.3), so its deterministic action is a. With the b samples weighted
+    7/3 (``TeacherData.weights``, as ``fall_weight`` sets them) the weighted squared error's
+    minimiser is the weighted mean, (a + b) / 2."""
     from raven_gym.training.imitation import TeacherData
 
+    weights = np.r_[np.ones(70), np.full(30, 7.0 / 3.0)] if loss == "mse-weighted" else None
+    loss = loss.split("-")[0]
     dist = {"action_dist": "mixture", "mixture_components": 2} if loss == "nll" else {}
     cfg = TrainConfig(
         env_id="RavenMeta-v0", n_envs=1, vec_env="dummy", n_workers=1, env_kwargs=ENV,
@@ -146,13 +150,16 @@ def test_l1_fits_the_median_and_mse_the_mean_of_split_labels(loss):
         a, b = np.array([0.5, -0.2, 0.3]), np.array([-0.5, 0.6, -0.3])
         actions = np.array([a] * 70 + [b] * 30, dtype=np.float32)
         data = TeacherData(obs=raw, actions=actions, rewards=np.zeros(100),
-                           starts=np.r_[True, np.zeros(99, dtype=bool)], episodes=[], resets=1)
+                           starts=np.r_[True, np.zeros(99, dtype=bool)], episodes=[], resets=1,
+                           weights=weights)
         spec = {"epochs": 300, "batch_size": 100, "learning_rate": 3e-3, "value_coef": 0.0,
                 "loss": loss}
         warm_start(model, venv, data, spec, gamma=0.98, seed=0, normalize=False)
         got, _ = model.predict(venv.normalize_obs({k: v[:1] for k, v in raw.items()}),
                                deterministic=True)
-        want = 0.7 * a + 0.3 * b if loss == "mse" else a
+        want = {"mse": 0.7 * a + 0.3 * b, "l1": a, "nll": a}[loss]
+        if weights is not None:
+            want = 0.5 * a + 0.5 * b
         np.testing.assert_allclose(got[0], want, atol=0.03)
         if loss == "nll":
             import torch as th
@@ -286,32 +293,3 @@ def test_collect_weights_the_last_steps_of_falling_episodes():
         np.testing.assert_array_equal(w, want)
     assert 2 <= falls < len(data.episodes), (falls, len(data.episodes))  # both branches
     assert np.all(data.weights[bounds[len(data.episodes)] :] == 1.0)  # the cut-off episode
-
-
-def test_fall_weight_shifts_the_mse_fit_to_the_weighted_mean():
-    """Oracle: the weighted squared error's minimiser on one state is the weighted mean of its
-    labels; 70 labels a (weight 1) and 30 labels b (weight 7/3) give (a + b) / 2."""
-    from raven_gym.training.imitation import TeacherData
-
-    cfg = TrainConfig(
-        env_id="RavenMeta-v0", n_envs=1, vec_env="dummy", n_workers=1, env_kwargs=ENV,
-        policy_kwargs={"actor_arch": [16], "critic_arch": [16]},
-        algo_kwargs={"n_steps": 32, "batch_size": 32},
-    )
-    venv = build_venv(cfg, seed=0)
-    try:
-        model = build_model(cfg, venv)
-        obs = venv.reset()
-        raw = {k: np.repeat(venv.get_original_obs()[k][:1], 100, axis=0) for k in obs}
-        a, b = np.array([0.5, -0.2, 0.3]), np.array([-0.5, 0.6, -0.3])
-        actions = np.array([a] * 70 + [b] * 30, dtype=np.float32)
-        data = TeacherData(obs=raw, actions=actions, rewards=np.zeros(100),
-                           starts=np.r_[True, np.zeros(99, dtype=bool)], episodes=[], resets=1,
-                           weights=np.r_[np.ones(70), np.full(30, 7.0 / 3.0)])
-        spec = {"epochs": 300, "batch_size": 100, "learning_rate": 3e-3, "value_coef": 0.0}
-        warm_start(model, venv, data, spec, gamma=0.98, seed=0, normalize=False)
-        got, _ = model.predict(venv.normalize_obs({k: v[:1] for k, v in raw.items()}),
-                               deterministic=True)
-        np.testing.assert_allclose(got[0], 0.5 * a + 0.5 * b, atol=0.03)
-    finally:
-        venv.close()
