@@ -468,7 +468,8 @@ def test_every_shipped_config_builds_its_policy():
         finally:
             venv.close()
         params = model.policy._get_constructor_parameters()
-        if name in ("DirectNav-v0-dagger", "DirectNav-v0-finetune"):
+        if name in ("DirectNav-v0-dagger", "DirectNav-v0-dagger-fallweight",
+                    "DirectNav-v0-finetune"):
             assert params["action_dist"] == "mixture"
             assert params["actor_exclude"] == (24, 25, 26)
         else:
