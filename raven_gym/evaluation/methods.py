@@ -296,14 +296,14 @@ class InflationHeuristic:
         grow = self.gain * speed * (self._delay_s + self.lag)
         r = np.full(o.shape[0], self.r_base)
         ahead = o @ vxy > 0.0
-        fade = np.ones(o.shape[0])
+        fade = np.ones(o.shape[0])  # share of the growth each obstacle gets (the reach)
         if self.reach is not None:
             dist = np.hypot(o[:, 0], o[:, 1])
             if self.reach_ramp > 0.0:
                 fade = np.clip((self.reach + 0.5 * self.reach_ramp - dist) / self.reach_ramp,
                                0.0, 1.0)
             else:
-                ahead &= dist <= self.reach
+                fade = (dist <= self.reach).astype(np.float64)
         r[ahead] = np.minimum(self.r_base + grow * fade[ahead], self.r_cap)
         return r
 

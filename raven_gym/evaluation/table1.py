@@ -586,11 +586,10 @@ def run_table1(
         # 1. Tuning.
         tune_kwargs = {**noisy, "delay": cfg.tuning_delay}
         radius_specs = {r: mpc_spec(r) for r in cfg.sweep_radii}
-        lever = {"turn_lever": cfg.heuristic_turn_lever}
+        shape = {"turn_lever": cfg.heuristic_turn_lever}  # fixed while the gain is tuned
         if cfg.heuristic_reach is not None:
-            lever["reach"] = cfg.heuristic_reach
-            lever["reach_ramp"] = cfg.heuristic_reach_ramp
-        gain_specs = {k: heuristic_spec(k, **lever) for k in cfg.heuristic_gains}
+            shape.update(reach=cfg.heuristic_reach, reach_ramp=cfg.heuristic_reach_ramp)
+        gain_specs = {k: heuristic_spec(k, **shape) for k in cfg.heuristic_gains}
         jobs = [Job.make(s, tune_kwargs, tuning_seeds) for s in radius_specs.values()]
         jobs += [Job.make(s, tune_kwargs, tuning_seeds) for s in gain_specs.values()]
         log(f"tuning: {len(jobs)} candidates x {len(tuning_seeds)} episodes")
@@ -617,7 +616,7 @@ def run_table1(
         methods = [
             mpc_spec(1.0, REFERENCE),
             mpc_spec(radius.value, f"Best fixed {format_radius(radius.value)} m"),
-            heuristic_spec(gain.value, f"Heuristic k={gain.value:g}", **lever),
+            heuristic_spec(gain.value, f"Heuristic k={gain.value:g}", **shape),
             *learned_specs(cfg.models, notes),
         ]
         for n in notes:

@@ -228,8 +228,11 @@ def collect(env_id: str, env_kwargs: Mapping[str, Any], spec: Mapping[str, Any],
         starts=starts_arr,
         episodes=episodes,
         resets=episode - first_episode,
-        weights=fall_weights(starts_arr, fell_at, int(spec.get("fall_window", 0)),
-                             float(spec.get("fall_weight", 1.0))),
+        weights=fall_weights(
+            starts_arr, fell_at,
+            int(spec.get("fall_window", IMITATION_DEFAULTS["fall_window"])),
+            float(spec.get("fall_weight", IMITATION_DEFAULTS["fall_weight"])),
+        ),
     )
 
 
@@ -344,6 +347,7 @@ def warm_start(model: Any, venv: Any, data: TeacherData, spec: Mapping[str, Any]
     act_t = tensor(data.actions)
     ret_t = tensor(returns)
     w_t = tensor(data.weights)
+    # all-ones weights take the plain mean, so unweighted fits stay bit for bit as before
     weighted = bool(np.any(data.weights != 1.0))
     n = len(act_t)
     params = [p for name, p in policy.named_parameters() if name != "log_std"]
