@@ -293,3 +293,155 @@ def test_collect_weights_the_last_steps_of_falling_episodes():
         np.testing.assert_array_equal(w, want)
     assert 2 <= falls < len(data.episodes), (falls, len(data.episodes))  # both branches
     assert np.all(data.weights[bounds[len(data.episodes)] :] == 1.0)  # the cut-off episode
+
+
+def _dagger_setup(rounds: int = 2):
+    cfg = TrainConfig(
+        env_id="RavenMeta-v0", n_envs=1, vec_env="dummy", n_workers=1, env_kwargs=ENV,
+        policy_kwargs={"actor_arch": [16], "critic_arch": [16]},
+        algo_kwargs={"n_steps": 32, "batch_size": 32},
+        imitation={"teacher": "heuristic", "teacher_kwargs": {"gain": 0.5}, "steps": 40,
+                   "epochs": 3, "batch_size": 16, "dagger_rounds": rounds, "dagger_steps": 30,
+                   "fall_weight": 3.0},
+    )
+    venv = build_venv(cfg, seed=0)
+    return cfg, venv, build_model(cfg, venv)
+
+
+def _params(model) -> dict[str, np.ndarray]:
+    return {k: v.detach().numpy().copy() for k, v in model.policy.state_dict().items()}
+
+
+def test_an_interrupted_dagger_run_resumes_to_the_same_policy_bit_for_bit(tmp_path):
+    """Oracle: the same warm start run through without interruption. The first run is killed
+    (an exception from its progress callback) right after round 1 of 3 was saved; a fresh
+    model and normaliser resumed from the state must end with identical parameters,
+    normaliser statistics and per-round statistics, and must not repeat round 1."""
+    from raven_gym.training.imitation import read_state, run_imitation
+
+    cfg, venv, model = _dagger_setup(3)
+    try:
+        ref = run_imitation(model, venv, cfg.env_id, env_objects(cfg.env_kwargs), cfg.imitation,
+                            gamma=0.98, seed=0)
+        ref_params, ref_obs_rms = _params(model), venv.obs_rms["actor"].mean.copy()
+        ref_ret_var = float(venv.ret_rms.var)
+    finally:
+        venv.close()
+
+    state = tmp_path / "imitation_state.pkl"
+
+    class Killed(Exception):
+        pass
+
+    def kill_after_round_1(line: str) -> None:
+        if line.startswith("imitation: DAgger round 1/"):
+            raise Killed
+
+    cfg, venv, model = _dagger_setup(3)
+    try:
+        with pytest.raises(Killed):
+            run_imitation(model, venv, cfg.env_id, env_objects(cfg.env_kwargs), cfg.imitation,
+                          gamma=0.98, seed=0, progress=kill_after_round_1, state_path=state)
+    finally:
+        venv.close()
+    saved = read_state(state)
+    assert len(saved["rounds"]) == 1 and len(saved["data"].actions) == 40 + 30
+
+    lines: list[str] = []  # the "resumed" line shows the saved rounds were not rerun
+    cfg, venv, model = _dagger_setup(3)
+    try:
+        assert any(np.abs(v - _params(model)[k]).max() > 0 for k, v in ref_params.items())
+        out = run_imitation(model, venv, cfg.env_id, env_objects(cfg.env_kwargs), cfg.imitation,
+                            gamma=0.98, seed=0, progress=lines.append, state_path=state)
+        for k, v in ref_params.items():
+            np.testing.assert_array_equal(_params(model)[k], v, err_msg=k)
+        np.testing.assert_array_equal(venv.obs_rms["actor"].mean, ref_obs_rms)
+        assert float(venv.ret_rms.var) == ref_ret_var
+    finally:
+        venv.close()
+    assert lines[0].startswith("imitation: resumed after 1/3 DAgger rounds (70 steps")
+    assert [x.split(",")[0] for x in lines[1:]] == ["imitation: DAgger round 2/3",
+                                                     "imitation: DAgger round 3/3"]
+    assert out["dagger"] == ref["dagger"] and out["steps"] == ref["steps"] == 130
+    assert out["actor_mse_last"] == ref["actor_mse_last"]
+    assert out["wall_time"] >= saved["wall_time"]
+
+
+def test_a_resume_state_of_another_run_is_refused_by_name(tmp_path):
+    from raven_gym.training.imitation import read_state, run_imitation
+
+    state = tmp_path / "s.pkl"
+    cfg, venv, model = _dagger_setup(0)
+    try:
+        run_imitation(model, venv, cfg.env_id, env_objects(cfg.env_kwargs), cfg.imitation,
+                      gamma=0.98, seed=0, state_path=state)
+        assert read_state(state)["rounds"] == []
+        other = {**cfg.imitation, "teacher_kwargs": {"gain": 0.25}}
+        with pytest.raises(ValueError, match="belongs to another run: spec differ"):
+            run_imitation(model, venv, cfg.env_id, env_objects(cfg.env_kwargs), other,
+                          gamma=0.98, seed=0, state_path=state)
+        with pytest.raises(ValueError, match="gamma, seed differ"):
+            run_imitation(model, venv, cfg.env_id, env_objects(cfg.env_kwargs), cfg.imitation,
+                          gamma=0.9, seed=1, state_path=state)
+    finally:
+        venv.close()
+    bad = tmp_path / "bad.pkl"
+    bad.write_bytes(__import__("pickle").dumps({"version": 0}))
+    with pytest.raises(ValueError, match="not an imitation state of version 1"):
+        read_state(bad)
+
+
+def test_train_killed_during_dagger_resumes_to_the_run_that_went_through(tmp_path,
+                                                                        monkeypatch):
+    """``train`` killed in the second DAgger round (its rollouts raise) and continued with
+    ``resume=True`` ends, after the warm start and 64 PPO steps, with the parameters of the
+    same run done in one go (oracle); the state file exists only while the warm start runs,
+    and a fresh run into the killed run's directory is refused."""
+    import raven_gym.training.imitation as imitation
+    from raven_gym.training.runner import IMITATION_STATE_FILE, train
+
+    cfg = TrainConfig(
+        env_id="RavenMeta-v0", n_envs=2, vec_env="dummy", n_workers=1, env_kwargs=ENV,
+        total_timesteps=64, eval_every=0, eval_episodes=1, checkpoint_every=0,
+        policy_kwargs={"actor_arch": [16], "critic_arch": [16]},
+        algo_kwargs={"n_steps": 32, "batch_size": 32, "n_epochs": 1},
+        imitation={"teacher": "heuristic", "teacher_kwargs": {"gain": 0.5}, "steps": 40,
+                   "epochs": 2, "batch_size": 16, "dagger_rounds": 2, "dagger_steps": 30},
+    )
+    whole = train(cfg, tmp_path / "whole", command="whole", progress_bar=False)
+    assert not (tmp_path / "whole" / IMITATION_STATE_FILE).exists()
+
+    real, calls = imitation.collect, []
+
+    def dies_in_round_2(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 3:  # teacher rollouts, round 1, round 2
+            raise KeyboardInterrupt
+        return real(*args, **kwargs)
+
+    out = tmp_path / "killed"
+    monkeypatch.setattr(imitation, "collect", dies_in_round_2)
+    with pytest.raises(KeyboardInterrupt):
+        train(cfg, out, command="first", progress_bar=False)
+    monkeypatch.setattr(imitation, "collect", real)
+    assert (out / IMITATION_STATE_FILE).exists() and not (out / "checkpoint").exists()
+    with pytest.raises(ValueError, match="already holds a run; use --resume"):
+        train(cfg, out, command="again", progress_bar=False)
+
+    counted: list[int] = []
+
+    def counting(*args, **kwargs):
+        counted.append(1)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(imitation, "collect", counting)
+    resumed = train(cfg, out, resume=True, command="second", progress_bar=False)
+    assert len(counted) == 1  # only round 2's rollouts: the rest came from the state
+    assert not (out / IMITATION_STATE_FILE).exists()
+    mine, theirs = resumed.policy.state_dict(), whole.policy.state_dict()
+    for k in theirs:
+        np.testing.assert_array_equal(mine[k].numpy(), theirs[k].numpy(), err_msg=k)
+    assert resumed.num_timesteps == whole.num_timesteps == 64
+    meta = json.loads((out / "config.json").read_text())["meta"]
+    assert meta["commands"] == ["first", "second"]
+    assert [r["round"] for r in meta["imitation"]["dagger"]] == [1, 2]

@@ -4,7 +4,8 @@ A hand-made controller that already does the task reasonably (for ``RavenMeta-v0
 delay-aware inflation heuristic, or a fixed planning radius) is a much better starting point for
 PPO than a random network: PPO then only has to *improve* a sensible behaviour instead of finding
 one, which on two CPU cores is the difference between minutes and days. The warm start runs once,
-before the first PPO update of a fresh run (``TrainConfig.imitation``; a resumed run skips it):
+before the first PPO update of a fresh run (``TrainConfig.imitation``; a resumed run skips it
+unless it was killed during it, see "Resuming" below):
 
 1. **Rollouts.** The teacher acts for ``steps`` environment steps in the training env (the full
    task, the training ``env_kwargs``: the same delay and noise distributions as PPO sees), one
@@ -36,12 +37,27 @@ Teachers are the evaluation's methods (:mod:`raven_gym.evaluation.methods`), bui
 for ``RavenMeta-v0``; clipped to the training env's [r_min, r_max] by their own action map) and
 ``"mpc_command"`` (the DAVG + cf-MPC controller's velocity command, for ``DirectNav-v0``). They
 act on the actor observation only.
+
+**Resuming.** With ``state_path``, :func:`run_imitation` writes its state after the first fit and
+after every DAgger round (the aggregated dataset, the policy's parameters, the normaliser's
+statistics, the statistics so far and the wall time; :data:`STATE_VERSION`), atomically. Called
+again with the same path, env, spec, gamma and seed, it restores that state and goes on with
+the next round. Each round's fit starts a fresh optimiser and its own seeded generator and the
+student acts deterministically, so an interrupted and resumed warm start ends with the same
+parameters, bit for bit, as one that ran through (tested). ``train.py --resume DIR`` uses it
+for a run killed during its warm start.
 """
 
 from __future__ import annotations
 
+import copy
+import json
+import os
+import pickle
+import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -52,6 +68,9 @@ import torch as th
 #: training envs' ``seed + i``, the trainer's evaluations ``1000000 + i`` for seeds < 500000,
 #: and the Table I seeds 100000+ / 200000+).
 SEED_OFFSET = 500_000
+
+#: Format of the resume state written by :func:`run_imitation` (``state_path``).
+STATE_VERSION = 1
 
 #: Keys of ``TrainConfig.imitation`` and their defaults (``teacher`` is required).
 IMITATION_DEFAULTS: dict[str, Any] = {
@@ -402,15 +421,62 @@ def warm_start(model: Any, venv: Any, data: TeacherData, spec: Mapping[str, Any]
     }
 
 
+def _normalizer_state(venv: Any) -> dict[str, Any]:
+    return {"obs_rms": copy.deepcopy(getattr(venv, "obs_rms", None)),
+            "ret_rms": copy.deepcopy(getattr(venv, "ret_rms", None))}
+
+
+def _restore_normalizer(venv: Any, saved: Mapping[str, Any]) -> None:
+    for name in ("obs_rms", "ret_rms"):
+        if saved[name] is not None:
+            setattr(venv, name, copy.deepcopy(saved[name]))
+
+
+def _state_key(env_id: str, env_kwargs: Mapping[str, Any], spec: Mapping[str, Any],
+               gamma: float, seed: int) -> dict[str, Any]:
+    """What a resume state must agree on with the run that continues it (in JSON form, so that
+    a config read back from ``config.json`` compares equal: tuples become lists, config
+    dataclasses their repr)."""
+    key = {"env_id": env_id, "env_kwargs": dict(env_kwargs), "spec": dict(spec),
+           "gamma": float(gamma), "seed": int(seed)}
+    return json.loads(json.dumps(key, sort_keys=True, default=repr))
+
+
+def _write_state(path: Path, state: dict[str, Any]) -> None:
+    """Pickle ``state`` to ``path`` through a temporary file, so a kill never leaves half."""
+    tmp = path.with_name(path.name + ".tmp")
+    with tmp.open("wb") as f:
+        pickle.dump(state, f, protocol=pickle.HIGHEST_PROTOCOL)
+    os.replace(tmp, path)
+
+
+def read_state(path: str | Path) -> dict[str, Any]:
+    """The resume state at ``path`` (see the module docstring); ValueError when it is not one
+    (another format version, or not a state at all)."""
+    with Path(path).open("rb") as f:
+        state = pickle.load(f)
+    if not isinstance(state, dict) or state.get("version") != STATE_VERSION:
+        raise ValueError(f"{str(path)!r} is not an imitation state of version {STATE_VERSION}")
+    return state
+
+
 def run_imitation(model: Any, venv: Any, env_id: str, env_kwargs: Mapping[str, Any],
                   spec: Mapping[str, Any], gamma: float, seed: int,
-                  progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+                  progress: Callable[[str], None] | None = None,
+                  state_path: str | Path | None = None) -> dict[str, Any]:
     """The whole warm start: teacher rollouts and a fit, then ``spec["dagger_rounds"]`` DAgger
     rounds (the student acts for ``dagger_steps`` steps, the teacher labels, the aggregated
     dataset is refitted). Returns the last fit's statistics plus, per round, the student's
-    episode success/fall rates and mean max penetration on its own rollouts. ``progress``
-    (e.g. ``print``) receives a line after the teacher's rollouts and after each round."""
+    episode success/fall rates and mean max penetration on its own rollouts, and
+    ``wall_time`` [s] (all segments when resumed). ``progress`` (e.g. ``print``) receives a
+    line after the teacher's rollouts and after each round. With ``state_path`` the state is
+    saved after every fit and an existing state there is continued (module docstring,
+    "Resuming"); ValueError when it belongs to another env, spec, gamma or seed. The file is
+    left in place at the end: the caller removes it once the result is safe."""
     say = progress or (lambda line: None)
+    t0 = time.perf_counter()
+    path = None if state_path is None else Path(state_path)
+    key = _state_key(env_id, env_kwargs, spec, gamma, seed)
     symmetry = None
     if spec.get("augment"):
         from raven_gym.training.symmetry import TaskSymmetry
@@ -420,33 +486,66 @@ def run_imitation(model: Any, venv: Any, env_id: str, env_kwargs: Mapping[str, A
             symmetry = TaskSymmetry.for_env(probe)
         finally:
             probe.close()
-    data = collect(env_id, env_kwargs, spec, seed)
-    teacher = episode_stats(data.episodes, "teacher")
-    say(f"imitation: {len(data.actions)} teacher steps, " + _summary(teacher))
-    stats: dict[str, Any] = warm_start(model, venv, data, spec, gamma, seed,
-                                       symmetry=symmetry)
-    rounds = []
-    for r in range(int(spec["dagger_rounds"])):
+    n_rounds = int(spec["dagger_rounds"])
+    if path is not None and path.exists():
+        saved = read_state(path)
+        if saved["key"] != key:
+            diff = sorted(k for k in key if saved["key"].get(k) != key[k])
+            raise ValueError(
+                f"imitation state {str(path)!r} belongs to another run: {', '.join(diff)} differ"
+            )
+        data, teacher, stats, rounds = (saved["data"], saved["teacher"], saved["stats"],
+                                        saved["rounds"])
+        model.policy.load_state_dict(saved["policy"])
+        _restore_normalizer(venv, saved["normalizer"])
+        wall0 = float(saved["wall_time"])
+        say(f"imitation: resumed after {len(rounds)}/{n_rounds} DAgger rounds "
+            f"({len(data.actions)} steps, {wall0:.0f} s so far)")
+    else:
+        wall0 = 0.0
+        data = collect(env_id, env_kwargs, spec, seed)
+        teacher = episode_stats(data.episodes, "teacher")
+        stats = warm_start(model, venv, data, spec, gamma, seed, symmetry=symmetry)
+        rounds = []
+
+    def save() -> None:
+        if path is not None:
+            _write_state(path, {
+                "version": STATE_VERSION, "key": key, "data": data, "teacher": teacher,
+                "stats": stats, "rounds": rounds,
+                "policy": {k: v.detach().clone() for k, v in model.policy.state_dict().items()},
+                "normalizer": _normalizer_state(venv),
+                "wall_time": wall0 + time.perf_counter() - t0,
+            })
+
+    if not rounds:
+        save()
+        say(f"imitation: {len(data.actions)} teacher steps, " + _summary(teacher))
+    for r in range(len(rounds), n_rounds):
         new = collect(env_id, env_kwargs, spec, seed, actor=student(model, venv),
                       first_episode=data.resets, steps=int(spec["dagger_steps"]))
         rounds.append({"round": r + 1,
                        "student_episodes": sum(m is not None for m in new.episodes),
                        **episode_stats(new.episodes, "student")})
-        say(f"imitation: DAgger round {r + 1}/{int(spec['dagger_rounds'])}, student "
-            + _summary(episode_stats(new.episodes, "student")))
         update_normalizer(venv, new, gamma)
         data = concat(data, new)
         stats = warm_start(model, venv, data, spec, gamma, seed + r + 1, normalize=False,
                            symmetry=symmetry)
+        save()
+        say(f"imitation: DAgger round {r + 1}/{n_rounds}, student "
+            + _summary(episode_stats(new.episodes, "student")))
+    stats = dict(stats)
     stats.update(teacher)
     if rounds:
         stats["dagger"] = rounds
+    stats["wall_time"] = wall0 + time.perf_counter() - t0
     return stats
 
 
 __all__ = [
     "IMITATION_DEFAULTS",
     "SEED_OFFSET",
+    "STATE_VERSION",
     "TeacherData",
     "check_imitation",
     "collect",
@@ -455,6 +554,7 @@ __all__ = [
     "episode_stats",
     "fall_weights",
     "make_teacher",
+    "read_state",
     "run_imitation",
     "student",
     "teacher_names",

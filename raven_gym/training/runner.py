@@ -13,6 +13,10 @@ Output directory::
     README.md          model card (steps, wall time, seed, exact command)
     train.log          the logger's text output
     checkpoint/        latest checkpoint: model.zip, vecnormalize.pkl, state.pkl
+    imitation_state.pkl  only while the imitation warm start runs: its state after the last
+                       fit (dataset, policy, normaliser), so that ``--resume`` continues a run
+                       killed during the warm start with the next DAgger round; removed once
+                       the warm-started policy is checkpointed
 """
 
 from __future__ import annotations
@@ -50,6 +54,7 @@ from raven_gym.training.vec_env import make_vec_env
 CONFIG_FILE = "config.json"
 CHECKPOINT_DIR = "checkpoint"
 STATE_FILE = "state.pkl"
+IMITATION_STATE_FILE = "imitation_state.pkl"
 
 
 class VecRewardScale(VecEnvWrapper):
@@ -330,15 +335,14 @@ def build_model(cfg: TrainConfig, venv: VecEnv) -> Any:
 
 
 def _imitate(cfg: TrainConfig, model: Any, venv: VecNormalize, env_kwargs: dict[str, Any],
-             logger: Logger) -> dict[str, Any]:
-    """The imitation warm start of ``cfg.imitation`` (logged at env step 0)."""
+             logger: Logger, state_path: Path) -> dict[str, Any]:
+    """The imitation warm start of ``cfg.imitation`` (logged at env step 0), saving its state
+    to ``state_path`` after every fit and continuing a state found there."""
     from raven_gym.training.imitation import run_imitation
 
-    t0 = time.perf_counter()
     gamma = float(cfg.algo_kwargs.get("gamma", 0.99))
     stats = run_imitation(model, venv, cfg.env_id, env_kwargs, cfg.imitation, gamma, cfg.seed,
-                          progress=lambda line: print(line, flush=True))
-    stats["wall_time"] = time.perf_counter() - t0
+                          progress=lambda line: print(line, flush=True), state_path=state_path)
     for k, v in stats.items():
         if isinstance(v, float):
             logger.record(f"imitation/{k}", v)
@@ -400,13 +404,24 @@ def train(
     out = Path(out_dir)
     command = command if command is not None else " ".join([sys.executable, *sys.argv])
     ckpt = out / CHECKPOINT_DIR
-    if resume:
+    imitation_state = out / IMITATION_STATE_FILE
+    # a run killed during its warm start has no checkpoint yet, only the imitation's state
+    imitating = bool(cfg.imitation) and (
+        not resume or (imitation_state.exists() and not (ckpt / STATE_FILE).exists())
+    )
+    if resume and imitating:
+        state = None
+        meta = json.loads((out / CONFIG_FILE).read_text()).get("meta", {})
+        meta["commands"] = [*meta.get("commands", []), command]
+        _truncate_history(out, 0)
+    elif resume:
         state = read_state(out)
         meta = json.loads((out / CONFIG_FILE).read_text()).get("meta", {})
         meta["commands"] = [*meta.get("commands", []), command]
         _truncate_history(out, int(state["num_timesteps"]))
+        imitation_state.unlink(missing_ok=True)  # left by a kill just after the checkpoint
     else:
-        if (out / MODEL_FILE).exists() or ckpt.exists():
+        if (out / MODEL_FILE).exists() or ckpt.exists() or imitation_state.exists():
             raise ValueError(
                 f"--out {str(out)!r} already holds a run; use --resume {str(out)!r} or a new --out"
             )
@@ -424,7 +439,7 @@ def train(
     start_step = int(state["num_timesteps"]) if state else 0
     init = None if resume or cfg.init_from is None else _check_init_from(cfg)
     # Resumed segments start new episodes with seeds that continue after the earlier ones.
-    normalizer = ckpt if resume else init
+    normalizer = ckpt if state else init
     if normalizer is not None:
         normalizer = normalizer / NORMALIZER_FILE
     try:
@@ -440,7 +455,7 @@ def train(
     text_log = HumanOutputFormat(str(out / "train.log"))
     logger = Logger(folder=str(out), output_formats=[writer, text_log])
     try:
-        if resume:
+        if state:
             model = algo_cls.load(ckpt / MODEL_FILE, env=venv, device="cpu")
             _set_rng_state(state)
         else:
@@ -460,10 +475,13 @@ def train(
             save_run(model, venv, ckpt, wall())
             plot_curves(writer.curves_path, out / "curves.png", f"{cfg.algo} {cfg.env_id}")
 
-        if not resume and cfg.imitation:
-            meta["imitation"] = _imitate(cfg, model, venv, env_kwargs, logger)
+        if imitating:
+            meta["imitation"] = _imitate(cfg, model, venv, env_kwargs, logger, imitation_state)
+            wall0 = float(meta["imitation"]["wall_time"])  # every segment of the warm start
+            t0 = time.perf_counter()
             _write_config(out, cfg, meta)
             checkpoint()  # the warm-started policy at step 0, before any PPO update
+            imitation_state.unlink(missing_ok=True)
 
         seeds = [cfg.eval_seed + i for i in range(cfg.eval_episodes)]
         evaluator = EvalCallback(out / "eval.json", cfg.env_id, env_kwargs, seeds,
@@ -480,7 +498,7 @@ def train(
             model.learn(
                 total_timesteps=remaining,
                 callback=callbacks,
-                reset_num_timesteps=not resume,
+                reset_num_timesteps=not state,
                 progress_bar=progress_bar,
                 log_interval=1,
             )
