@@ -4,6 +4,9 @@
     python docs/make_results.py --locomotion base legged # every backend, one after the other
     python docs/make_results.py --quick                  # a few episodes, seconds (smoke test)
 
+Without flags each backend gets the settings of its shipped table (:data:`SHIPPED`); a flag
+replaces one of them (``--no-shipped``: ``Table1Config``'s defaults instead).
+
 Per backend B it tunes the best fixed radius and the heuristic's gain on the tuning seeds,
 evaluates MPC 1.0 m, the best fixed radius, the heuristic and, when ``models/direct_nav_B`` and
 ``models/raven_meta_B`` exist, RL and RAVEN on the evaluation seeds at every delay without and
@@ -27,6 +30,28 @@ if str(ROOT) not in sys.path:  # run from anywhere: the checkout's package first
 
 from raven_gym.evaluation import table1 as t1  # noqa: E402
 
+#: The settings of the shipped tables, per backend (what a flag given on the command line
+#: replaces): so ``python docs/make_results.py --locomotion base legged`` regenerates both.
+#: ``base``: 100 tuning episodes per candidate, the heuristic given the reach of RAVEN's
+#: teacher; ``legged``: 50 per candidate and a coarser sweep, for CPU (its RAVEN teacher has no
+#: reach, so neither has its heuristic).
+SHIPPED: dict[str, dict[str, object]] = {
+    "base": {
+        "episodes": 200,
+        "tuning_episodes": 100,
+        "curve_radii": (0.95, 1.0, 1.05, 1.1, 1.15, 1.2, 1.3),
+        "heuristic_reach": 2.0,
+        "heuristic_reach_ramp": 1.0,
+    },
+    "legged": {
+        "episodes": 200,
+        "tuning_episodes": 50,
+        "sweep_radii": (1.0, 1.05, 1.1, 1.15, 1.2),
+        "curve_radii": (1.0, 1.05, 1.1, 1.2),
+        "heuristic_gains": (0.1, 0.25, 0.5, 1.0),
+    },
+}
+
 #: --quick: the whole pipeline on a few episodes and a coarse sweep.
 QUICK = {
     "episodes": 2,
@@ -46,21 +71,27 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--locomotion", nargs="+", default=["base"], help="backends (default base)")
     p.add_argument("--episodes", type=int, default=None, help="episodes per column (200)")
-    p.add_argument("--tuning-episodes", type=int, default=None, help="per candidate (200)")
+    p.add_argument("--tuning-episodes", type=int, default=None,
+                   help="per candidate (the shipped tables: base 100, legged 50)")
     p.add_argument("--eval-seed", type=int, default=t1.EVAL_SEED)
     p.add_argument("--tuning-seed", type=int, default=t1.TUNING_SEED)
     p.add_argument("--delays", type=float, nargs="+", default=None, help="[s] (0 0.06 0.12)")
-    p.add_argument("--sweep-radii", type=float, nargs="+", default=None, help="[m] (0.9..1.4)")
-    p.add_argument("--curve-radii", type=float, nargs="+", default=None, help="[m] (= sweep)")
+    p.add_argument("--sweep-radii", type=float, nargs="+", default=None,
+                   help="[m] (base 0.9..1.4, legged 1.0..1.2)")
+    p.add_argument("--curve-radii", type=float, nargs="+", default=None,
+                   help="[m] (the shipped tables': see SHIPPED)")
     p.add_argument("--curve-delays", type=float, nargs="+", default=None, help="[s] (0.06 0.12)")
     p.add_argument("--heuristic-gains", type=float, nargs="+", default=None)
     p.add_argument("--heuristic-turn-lever", type=float, default=None,
                    help="the heuristic's yaw-rate lever c [m] (1.0; 0 = speed only)")
     p.add_argument("--heuristic-reach", type=float, default=None,
                    help="the heuristic inflates obstacles ahead within this distance [m] "
-                        "(default: every obstacle ahead)")
+                        "(base 2, legged: every obstacle ahead; 0: every obstacle ahead)")
     p.add_argument("--heuristic-reach-ramp", type=float, default=None,
-                   help="width [m] of the linear fade around the reach (0: a step)")
+                   help="width [m] of the linear fade around the reach (base 1; 0: a step)")
+    p.add_argument("--no-shipped", action="store_true",
+                   help="start from Table1Config's defaults instead of the shipped tables' "
+                        "settings (SHIPPED)")
     p.add_argument("--pen-ratio", type=float, default=0.25, help="selection bar ρ (0.25)")
     p.add_argument("--models", default=str(ROOT / "models"), help="folder of the model dirs")
     p.add_argument("--out", default=str(ROOT / "docs" / "results"), help="output folder")
@@ -76,22 +107,31 @@ def build_parser() -> argparse.ArgumentParser:
 def configs(argv: Sequence[str] | None = None) -> list[t1.Table1Config]:
     p = build_parser()
     a = p.parse_args(argv)
-    base = dict(QUICK) if a.quick else {}
+    given: dict[str, object] = {}
     for name in ("episodes", "tuning_episodes", "delays", "sweep_radii", "curve_radii",
                  "curve_delays", "heuristic_gains", "heuristic_turn_lever", "chunk"):  # fmt: skip
         v = getattr(a, name)
         if v is not None:
-            base[name] = tuple(v) if isinstance(v, list) else v
+            given[name] = tuple(v) if isinstance(v, list) else v
     if a.heuristic_reach is not None:
-        base["heuristic_reach"] = a.heuristic_reach if a.heuristic_reach > 0 else None
+        given["heuristic_reach"] = a.heuristic_reach if a.heuristic_reach > 0 else None
+        if given["heuristic_reach"] is None:
+            given["heuristic_reach_ramp"] = 0.0
     if a.heuristic_reach_ramp is not None:
-        base["heuristic_reach_ramp"] = a.heuristic_reach_ramp
-    if "sweep_radii" in base and "curve_radii" not in base:
-        base["curve_radii"] = base["sweep_radii"]
+        given["heuristic_reach_ramp"] = a.heuristic_reach_ramp
+    if "sweep_radii" in given and "curve_radii" not in given:
+        given["curve_radii"] = given["sweep_radii"]
     command = shlex.join(["python", "docs/make_results.py", *(sys.argv[1:] if argv is None
                                                                else argv)])  # fmt: skip
     out = []
     for loco in a.locomotion:
+        if a.quick:
+            base = dict(QUICK)
+        elif a.no_shipped:
+            base = {}
+        else:
+            base = dict(SHIPPED.get(loco, {}))
+        base.update(given)
         models = {
             "rl": Path(a.models) / f"direct_nav_{loco}",
             "raven": Path(a.models) / f"raven_meta_{loco}",

@@ -219,6 +219,33 @@ def _script():
     return mod
 
 
+@pytest.mark.parametrize("backend", ["base", "legged"])
+def test_the_bare_command_has_the_settings_of_the_shipped_table(backend):
+    """Oracle: the command recorded in the shipped ``docs/results/<backend>/table1.md``. The
+    bare ``make_results.py --locomotion base legged`` must configure each backend as that
+    command did (all but the worker count and the recorded command line); a flag still wins."""
+    import dataclasses
+    import shlex
+
+    line = next(x for x in (ROOT / "docs" / "results" / backend / "table1.md").read_text()
+                .splitlines() if x.startswith("Regenerate: "))
+    recorded = shlex.split(line.removeprefix("Regenerate: ").strip("`"))[2:]
+    mod = _script()
+    (old,) = mod.configs(recorded)
+    (bare,) = [c for c in mod.configs(["--locomotion", "base", "legged"])
+               if c.locomotion == backend]
+    skip = {"workers", "command"}
+    for f in dataclasses.fields(old):
+        if f.name not in skip:
+            assert getattr(bare, f.name) == getattr(old, f.name), f.name
+    (flagged,) = mod.configs(["--locomotion", backend, "--tuning-episodes", "7",
+                              "--heuristic-reach", "0"])
+    assert flagged.tuning_episodes == 7 and flagged.heuristic_reach is None
+    assert flagged.curve_radii == old.curve_radii
+    (plain,) = mod.configs(["--locomotion", backend, "--no-shipped"])
+    assert plain.tuning_episodes == Table1Config().tuning_episodes
+
+
 @pytest.mark.slow
 def test_quick_mode_writes_every_artifact(tmp_path, capsys):
     models = tmp_path / "models"
