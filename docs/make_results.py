@@ -105,6 +105,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def configs(argv: Sequence[str] | None = None) -> list[t1.Table1Config]:
+    """One ``Table1Config`` per backend given on the command line ``argv``."""
+    return _configs(argv)[0]
+
+
+def _configs(argv: Sequence[str] | None) -> tuple[list[t1.Table1Config], argparse.Namespace]:
+    """The configs and the parsed arguments (parsed once)."""
     p = build_parser()
     a = p.parse_args(argv)
     given: dict[str, object] = {}
@@ -151,7 +157,7 @@ def configs(argv: Sequence[str] | None = None) -> list[t1.Table1Config]:
         except ValueError as exc:
             p.error(str(exc))
         out.append(cfg)
-    return out
+    return out, a
 
 
 def _terminate(signum: int, frame: object) -> None:
@@ -160,8 +166,9 @@ def _terminate(signum: int, frame: object) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, _terminate)
-    cache_dir = Path(build_parser().parse_args(argv).cache_dir)
-    for cfg in configs(argv):
+    cfgs, args = _configs(argv)
+    cache_dir = Path(args.cache_dir)
+    for cfg in cfgs:
         print(f"== {cfg.locomotion} backend -> {cfg.out}", flush=True)
         cache = cache_dir / f"table1_{cfg.locomotion}.pkl"
         t1.run_table1(cfg, log=lambda s: print(s, flush=True), cache=cache)
