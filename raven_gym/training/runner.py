@@ -409,17 +409,13 @@ def train(
     imitating = bool(cfg.imitation) and (
         not resume or (imitation_state.exists() and not (ckpt / STATE_FILE).exists())
     )
-    if resume and imitating:
-        state = None
+    if resume:
+        state = None if imitating else read_state(out)
         meta = json.loads((out / CONFIG_FILE).read_text()).get("meta", {})
         meta["commands"] = [*meta.get("commands", []), command]
-        _truncate_history(out, 0)
-    elif resume:
-        state = read_state(out)
-        meta = json.loads((out / CONFIG_FILE).read_text()).get("meta", {})
-        meta["commands"] = [*meta.get("commands", []), command]
-        _truncate_history(out, int(state["num_timesteps"]))
-        imitation_state.unlink(missing_ok=True)  # left by a kill just after the checkpoint
+        _truncate_history(out, int(state["num_timesteps"]) if state else 0)
+        if state:
+            imitation_state.unlink(missing_ok=True)  # left by a kill just after the checkpoint
     else:
         if (out / MODEL_FILE).exists() or ckpt.exists() or imitation_state.exists():
             raise ValueError(
