@@ -5,6 +5,8 @@
     python train.py --env DirectNav-v0 --timesteps 2000000 --out runs/direct_nav
     python train.py --config my.json --delay 0 0.12 --sigma-pos 0.03
     python train.py --resume runs/direct_nav --timesteps 4000000   # continue to 4M steps
+    python train.py --config dagger32.json --imitation-from runs/dagger24/imitation_data.pkl \
+        --timesteps 0 --out runs/dagger32    # 8 more DAgger rounds on a kept warm start
 
 Defaults come from raven_gym/training/configs/<env>.json; --config FILE overrides them (any
 subset of the TrainConfig fields), the flags override both. Outputs in --out (see
@@ -46,6 +48,13 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--init-from", default=None, metavar="DIR",
                    help="start a fresh run from the policy and normaliser saved in DIR "
                         "(e.g. the same env on another backend)")
+    p.add_argument("--keep-imitation-state", action="store_true",
+                   help="keep the imitation warm start's dataset and state as "
+                        "DIR/imitation_data.pkl, so that a later run can add DAgger rounds")
+    p.add_argument("--imitation-from", default=None, metavar="FILE",
+                   help="continue the imitation state FILE (another run's imitation_data.pkl) "
+                        "instead of starting the warm start afresh: same config, as many or "
+                        "more dagger_rounds")
     p.add_argument("--eval-every", type=int, default=None, help="env steps between evaluations")
     p.add_argument("--eval-episodes", type=int, default=None, help="episodes per evaluation")
     p.add_argument("--checkpoint-every", type=int, default=None,
@@ -159,7 +168,8 @@ def main(argv: list[str] | None = None) -> None:
             raise SystemExit(f"train.py: {exc}") from None
         out = Path(args.out or f"runs/{cfg.env_id}_{cfg.algo}_s{cfg.seed}")
     train(cfg, out, resume=args.resume is not None, command=command,
-          progress_bar=not args.no_progress)
+          progress_bar=not args.no_progress, imitation_from=args.imitation_from,
+          keep_imitation_state=args.keep_imitation_state)
     print(f"saved to {out}")
 
 

@@ -445,3 +445,70 @@ def test_train_killed_during_dagger_resumes_to_the_run_that_went_through(tmp_pat
     meta = json.loads((out / "config.json").read_text())["meta"]
     assert meta["commands"] == ["first", "second"]
     assert [r["round"] for r in meta["imitation"]["dagger"]] == [1, 2]
+
+
+def test_a_kept_warm_start_goes_on_with_more_rounds_to_the_longer_run(tmp_path):
+    """Oracle: one run with 2 DAgger rounds. A run with 1 round that keeps its state
+    (``keep_imitation_state``), continued by a fresh run with 2 rounds (``imitation_from``),
+    must end with the same parameters and per-round statistics while collecting only round
+    2's rollouts; fewer rounds than the state holds, another spec, a missing file and a config
+    without imitation are refused by name."""
+    import dataclasses
+
+    import raven_gym.training.imitation as imitation
+    from raven_gym.training.runner import IMITATION_KEPT_FILE, IMITATION_STATE_FILE, train
+
+    def cfg(rounds: int, **spec) -> TrainConfig:
+        return TrainConfig(
+            env_id="RavenMeta-v0", n_envs=2, vec_env="dummy", n_workers=1, env_kwargs=ENV,
+            total_timesteps=0, eval_every=0, eval_episodes=1, checkpoint_every=0,
+            policy_kwargs={"actor_arch": [16], "critic_arch": [16]},
+            algo_kwargs={"n_steps": 32, "batch_size": 32, "n_epochs": 1},
+            imitation={"teacher": "heuristic", "teacher_kwargs": {"gain": 0.5}, "steps": 40,
+                       "epochs": 2, "batch_size": 16, "dagger_rounds": rounds,
+                       "dagger_steps": 30, **spec},
+        )
+
+    whole = train(cfg(2), tmp_path / "whole", command="whole", progress_bar=False)
+    train(cfg(1), tmp_path / "one", command="one", progress_bar=False,
+          keep_imitation_state=True)
+    kept = tmp_path / "one" / IMITATION_KEPT_FILE
+    assert kept.is_file() and not (tmp_path / "one" / IMITATION_STATE_FILE).exists()
+    assert len(imitation.read_state(kept)["rounds"]) == 1
+
+    real, calls = imitation.collect, []
+
+    def counting(*args, **kwargs):
+        calls.append(1)
+        return real(*args, **kwargs)
+
+    imitation.collect = counting
+    try:
+        more = train(cfg(2), tmp_path / "two", command="two", progress_bar=False,
+                     imitation_from=kept)
+    finally:
+        imitation.collect = real
+    assert len(calls) == 1  # round 2 only
+    assert not (tmp_path / "two" / IMITATION_STATE_FILE).exists()
+    mine, theirs = more.policy.state_dict(), whole.policy.state_dict()
+    for k in theirs:
+        np.testing.assert_array_equal(mine[k].numpy(), theirs[k].numpy(), err_msg=k)
+    meta = json.loads((tmp_path / "two" / "config.json").read_text())["meta"]
+    ref = json.loads((tmp_path / "whole" / "config.json").read_text())["meta"]
+    assert meta["imitation"]["dagger"] == ref["imitation"]["dagger"]
+    assert meta["imitation_from"] == {"file": str(kept), "rounds": 1}
+    assert "went on from the kept state" in (tmp_path / "two" / "README.md").read_text()
+
+    two_kept = tmp_path / "two_kept"
+    train(cfg(2), two_kept, command="k", progress_bar=False, keep_imitation_state=True)
+    with pytest.raises(ValueError, match="holds 2 DAgger rounds, more than dagger_rounds = 1"):
+        train(cfg(1), tmp_path / "fewer", progress_bar=False,
+              imitation_from=two_kept / IMITATION_KEPT_FILE)
+    with pytest.raises(ValueError, match="belongs to another run: spec differ"):
+        train(cfg(3, epochs=3), tmp_path / "other", progress_bar=False, imitation_from=kept)
+    with pytest.raises(ValueError, match="no such file"):
+        train(cfg(2), tmp_path / "none", progress_bar=False,
+              imitation_from=tmp_path / "missing.pkl")
+    with pytest.raises(ValueError, match="no imitation warm start"):
+        train(dataclasses.replace(cfg(2), imitation={}, total_timesteps=64), tmp_path / "noim",
+              progress_bar=False, imitation_from=kept)

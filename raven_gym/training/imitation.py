@@ -42,7 +42,9 @@ act on the actor observation only.
 after every DAgger round (the aggregated dataset, the policy's parameters, the normaliser's
 statistics, the statistics so far and the wall time; :data:`STATE_VERSION`), atomically. Called
 again with the same path, env, spec, gamma and seed, it restores that state and goes on with
-the next round. Each round's fit starts a fresh optimiser and its own seeded generator and the
+the next round. ``dagger_rounds`` may be larger than the saved run's: a finished warm start
+whose state was kept goes on with more rounds (``train.py --keep-imitation-state`` and
+``--imitation-from``), and rounds 1..n are the same whatever the total. Each round's fit starts a fresh optimiser and its own seeded generator and the
 student acts deterministically, so an interrupted and resumed warm start ends with the same
 parameters, bit for bit, as one that ran through (tested). ``train.py --resume DIR`` uses it
 for a run killed during its warm start.
@@ -436,10 +438,18 @@ def _state_key(env_id: str, env_kwargs: Mapping[str, Any], spec: Mapping[str, An
                gamma: float, seed: int) -> dict[str, Any]:
     """What a resume state must agree on with the run that continues it (in JSON form, so that
     a config read back from ``config.json`` compares equal: tuples become lists, config
-    dataclasses their repr)."""
+    dataclasses their repr). ``dagger_rounds`` is left out: a state may be continued with more
+    rounds than the run that wrote it asked for (rounds 1..n do not depend on the total)."""
     key = {"env_id": env_id, "env_kwargs": dict(env_kwargs), "spec": dict(spec),
            "gamma": float(gamma), "seed": int(seed)}
-    return json.loads(json.dumps(key, sort_keys=True, default=repr))
+    return _comparable(json.loads(json.dumps(key, sort_keys=True, default=repr)))
+
+
+def _comparable(key: dict[str, Any]) -> dict[str, Any]:
+    """``key`` without the spec's ``dagger_rounds`` (states written before it was left out of
+    :func:`_state_key` still hold it)."""
+    spec = {k: v for k, v in key.get("spec", {}).items() if k != "dagger_rounds"}
+    return {**key, "spec": spec}
 
 
 def _write_state(path: Path, state: dict[str, Any]) -> None:
@@ -489,13 +499,19 @@ def run_imitation(model: Any, venv: Any, env_id: str, env_kwargs: Mapping[str, A
     n_rounds = int(spec["dagger_rounds"])
     if path is not None and path.exists():
         saved = read_state(path)
-        if saved["key"] != key:
-            diff = sorted(k for k in key if saved["key"].get(k) != key[k])
+        theirs = _comparable(saved["key"])
+        if theirs != key:
+            diff = sorted(k for k in key if theirs.get(k) != key[k])
             raise ValueError(
                 f"imitation state {str(path)!r} belongs to another run: {', '.join(diff)} differ"
             )
         data, teacher, stats, rounds = (saved["data"], saved["teacher"], saved["stats"],
                                         saved["rounds"])
+        if len(rounds) > n_rounds:
+            raise ValueError(
+                f"imitation state {str(path)!r} holds {len(rounds)} DAgger rounds, more than "
+                f"dagger_rounds = {n_rounds}; continue it with dagger_rounds >= {len(rounds)}"
+            )
         model.policy.load_state_dict(saved["policy"])
         _restore_normalizer(venv, saved["normalizer"])
         wall0 = float(saved["wall_time"])

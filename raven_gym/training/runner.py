@@ -17,6 +17,9 @@ Output directory::
                        fit (dataset, policy, normaliser), so that ``--resume`` continues a run
                        killed during the warm start with the next DAgger round; removed once
                        the warm-started policy is checkpointed
+    imitation_data.pkl only with ``keep_imitation_state``: that state after the last DAgger
+                       round, kept so that another run can go on with more rounds
+                       (``imitation_from``)
 """
 
 from __future__ import annotations
@@ -55,6 +58,7 @@ CONFIG_FILE = "config.json"
 CHECKPOINT_DIR = "checkpoint"
 STATE_FILE = "state.pkl"
 IMITATION_STATE_FILE = "imitation_state.pkl"
+IMITATION_KEPT_FILE = "imitation_data.pkl"
 
 
 class VecRewardScale(VecEnvWrapper):
@@ -192,6 +196,13 @@ def _model_card(out: Path, cfg: TrainConfig, meta: dict[str, Any], steps: int, w
                f"no {cfg.algo.upper()} update (the warm-started policy, `--timesteps 0`)."),
             "",
         ]
+        cont = meta.get("imitation_from")
+        if cont:
+            lines += [
+                f"The warm start went on from the kept state `{cont['file']}` (its first fit and "
+                f"{cont['rounds']} DAgger rounds, not rerun here; the wall time includes them).",
+                "",
+            ]
         if rounds:
             lines += [
                 "Student on its own rollouts, per DAgger round (success / falls):",
@@ -398,13 +409,38 @@ def train(
     resume: bool = False,
     command: str | None = None,
     progress_bar: bool = True,
+    imitation_from: str | Path | None = None,
+    keep_imitation_state: bool = False,
 ) -> Any:
     """Train ``cfg`` into ``out_dir`` (``resume``: continue the run saved there up to
-    ``cfg.total_timesteps`` env steps in total). Returns the trained model."""
+    ``cfg.total_timesteps`` env steps in total). Returns the trained model.
+
+    ``imitation_from``: the imitation state of another run (its ``imitation_data.pkl``, or the
+    ``imitation_state.pkl`` of a run killed during its warm start), continued here instead of
+    starting the warm start afresh: the same env, spec, γ and seed, with ``dagger_rounds`` at
+    least the saved run's (so a finished DAgger run goes on with more rounds and ends where one
+    run with that many rounds would). ``keep_imitation_state``: keep the state after the last
+    round as ``imitation_data.pkl`` (the aggregated dataset: ~360 bytes per step for
+    ``DirectNav-v0``) instead of deleting it; a resumed run keeps it when the first segment
+    asked to."""
     out = Path(out_dir)
     command = command if command is not None else " ".join([sys.executable, *sys.argv])
     ckpt = out / CHECKPOINT_DIR
     imitation_state = out / IMITATION_STATE_FILE
+    source = None
+    if imitation_from is not None:
+        from raven_gym.training.imitation import read_state as read_imitation_state
+
+        if resume:
+            raise ValueError("imitation_from starts a fresh run; a resumed run goes on with its "
+                             "own imitation state")
+        if not cfg.imitation:
+            raise ValueError(f"imitation_from {str(imitation_from)!r}: the config has no "
+                             "imitation warm start to continue")
+        source = Path(imitation_from)
+        if not source.is_file():
+            raise ValueError(f"imitation_from {str(imitation_from)!r}: no such file")
+        source_rounds = len(read_imitation_state(source)["rounds"])  # checked before writing
     # a run killed during its warm start has no checkpoint yet, only the imitation's state
     imitating = bool(cfg.imitation) and (
         not resume or (imitation_state.exists() and not (ckpt / STATE_FILE).exists())
@@ -426,6 +462,11 @@ def train(
             (out / stale).unlink(missing_ok=True)
         state = None
         meta = {"commands": [command]}
+        if source is not None:
+            shutil.copyfile(source, imitation_state)
+            meta["imitation_from"] = {"file": str(source), "rounds": source_rounds}
+        if keep_imitation_state:
+            meta["keep_imitation_state"] = True
     meta["versions"] = package_versions()
     _write_config(out, cfg, meta)
 
@@ -477,7 +518,10 @@ def train(
             t0 = time.perf_counter()
             _write_config(out, cfg, meta)
             checkpoint()  # the warm-started policy at step 0, before any PPO update
-            imitation_state.unlink(missing_ok=True)
+            if meta.get("keep_imitation_state"):
+                imitation_state.replace(out / IMITATION_KEPT_FILE)
+            else:
+                imitation_state.unlink(missing_ok=True)
 
         seeds = [cfg.eval_seed + i for i in range(cfg.eval_episodes)]
         evaluator = EvalCallback(out / "eval.json", cfg.env_id, env_kwargs, seeds,
@@ -518,6 +562,8 @@ def train(
 
 
 __all__ = [
+    "IMITATION_KEPT_FILE",
+    "IMITATION_STATE_FILE",
     "CurriculumCallback",
     "VecRewardScale",
     "build_model",
