@@ -8,7 +8,11 @@ from __future__ import annotations
 from stable_baselines3 import PPO
 from stable_baselines3.common.base_class import BaseAlgorithm
 
-ALGOS: dict[str, type[BaseAlgorithm]] = {"ppo": PPO}
+from raven_gym.training.anchored import AnchoredPPO
+
+#: ``ppo``: SB3's PPO; ``ppo_kl``: PPO with a KL penalty towards the policy at the first update
+#: (:class:`~raven_gym.training.anchored.AnchoredPPO`, ``algo_kwargs.anchor_coef``).
+ALGOS: dict[str, type[BaseAlgorithm]] = {"ppo": PPO, "ppo_kl": AnchoredPPO}
 
 
 def register_algo(name: str, cls: type[BaseAlgorithm]) -> None:

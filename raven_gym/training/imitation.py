@@ -44,7 +44,8 @@ statistics, the statistics so far and the wall time; :data:`STATE_VERSION`), ato
 again with the same path, env, spec, gamma and seed, it restores that state and goes on with
 the next round. ``dagger_rounds`` may be larger than the saved run's: a finished warm start
 whose state was kept goes on with more rounds (``train.py --keep-imitation-state`` and
-``--imitation-from``), and rounds 1..n are the same whatever the total. Each round's fit starts a fresh optimiser and its own seeded generator and the
+``--imitation-from``), and rounds 1..n are the same whatever the total. Each round's fit
+starts a fresh optimiser and its own seeded generator and the
 student acts deterministically, so an interrupted and resumed warm start ends with the same
 parameters, bit for bit, as one that ran through (tested). ``train.py --resume DIR`` uses it
 for a run killed during its warm start.
