@@ -469,7 +469,8 @@ def test_every_shipped_config_builds_its_policy():
             venv.close()
         params = model.policy._get_constructor_parameters()
         if name in ("DirectNav-v0-dagger", "DirectNav-v0-dagger-fallweight",
-                    "DirectNav-v0-dagger-fallweight-24", "DirectNav-v0-finetune"):
+                    "DirectNav-v0-dagger-fallweight-24", "DirectNav-v0-finetune",
+                    "DirectNav-v0-finetune-kl"):
             assert params["action_dist"] == "mixture"
             assert params["actor_exclude"] == (24, 25, 26)
         else:
