@@ -454,7 +454,8 @@ def test_curve_writer_compacts_the_recording_on_close(tmp_path):
 
 def test_every_shipped_config_builds_its_policy():
     """Policy arguments of every shipped config are accepted (names in ``actor_exclude``
-    resolved for the env: DirectNav-v0-dagger hides the previous command, entries 24-26)."""
+    resolved for the env: the previous command is entries 24-26); the DAgger recipes and their
+    fine-tunes are mixtures that hide it."""
     import dataclasses
 
     from raven_gym.training.config import shipped_configs
@@ -468,13 +469,13 @@ def test_every_shipped_config_builds_its_policy():
         finally:
             venv.close()
         params = model.policy._get_constructor_parameters()
-        if name in ("DirectNav-v0-dagger", "DirectNav-v0-dagger-fallweight",
-                    "DirectNav-v0-dagger-fallweight-24", "DirectNav-v0-finetune",
-                    "DirectNav-v0-finetune-kl"):
-            assert params["action_dist"] == "mixture"
-            assert params["actor_exclude"] == (24, 25, 26)
-        else:
-            assert params["actor_exclude"] == ()
+        assert params["action_dist"] == cfg.policy_kwargs.get("action_dist", "squashed"), name
+        hides = cfg.policy_kwargs.get("actor_exclude", [])
+        assert hides in ([], ["previous_command"]), name  # the only name shipped configs use
+        assert params["actor_exclude"] == ((24, 25, 26) if hides else ()), name
+        if name.startswith(("DirectNav-v0-dagger", "DirectNav-v0-finetune")):
+            # the mixture recipes and the fine-tunes of their students
+            assert params["action_dist"] == "mixture" and hides, name
 
 
 def test_shipped_init_from_configs_fit_the_shipped_models():

@@ -103,7 +103,12 @@ class AnchoredPPO(PPO):
     def train(self) -> None:
         """One PPO update over the rollout buffer (SB3's clipped surrogate, value loss, entropy
         term, gradient clipping and ``target_kl`` early stop, in the same order), plus
-        ``anchor_coef`` · KL(π_ref ‖ π_θ) when ``anchor_coef`` > 0."""
+        ``anchor_coef`` · KL(π_ref ‖ π_θ) when ``anchor_coef`` > 0.
+
+        Written out rather than calling ``PPO.train``: SB3 builds the minibatch loss inside
+        that method and offers no hook for another term. Kept step for step equal to SB3 2.x
+        by the bit-for-bit test with coefficient 0 (``tests/test_anchored.py``), which fails
+        if an SB3 upgrade changes the update."""
         anchored = self.anchor_coef > 0
         if self.anchor_params is None:
             self.anchor_params = parameters_to_vector(

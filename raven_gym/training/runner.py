@@ -386,6 +386,25 @@ def _check_init_from(cfg: TrainConfig) -> Path:
     return src
 
 
+def _check_imitation_from(cfg: TrainConfig, path: str | Path,
+                          resume: bool) -> tuple[Path, int]:
+    """The imitation state file ``path`` for a fresh run of ``cfg``, checked (readable state,
+    a config with imitation, not a resume) before anything is written, and its DAgger round
+    count; ValueError naming what is wrong."""
+    from raven_gym.training.imitation import read_state as read_imitation_state
+
+    if resume:
+        raise ValueError("imitation_from starts a fresh run; a resumed run goes on with its "
+                         "own imitation state")
+    if not cfg.imitation:
+        raise ValueError(f"imitation_from {str(path)!r}: the config has no imitation warm "
+                         "start to continue")
+    source = Path(path)
+    if not source.is_file():
+        raise ValueError(f"imitation_from {str(path)!r}: no such file")
+    return source, len(read_imitation_state(source)["rounds"])
+
+
 def _init_from(model: Any, algo_cls: Any, path: Path, source: str) -> dict[str, Any]:
     """Copy the policy parameters of the model at ``path`` into ``model`` (spaces checked)."""
     other = algo_cls.load(path, device="cpu")
@@ -427,20 +446,8 @@ def train(
     command = command if command is not None else " ".join([sys.executable, *sys.argv])
     ckpt = out / CHECKPOINT_DIR
     imitation_state = out / IMITATION_STATE_FILE
-    source = None
-    if imitation_from is not None:
-        from raven_gym.training.imitation import read_state as read_imitation_state
-
-        if resume:
-            raise ValueError("imitation_from starts a fresh run; a resumed run goes on with its "
-                             "own imitation state")
-        if not cfg.imitation:
-            raise ValueError(f"imitation_from {str(imitation_from)!r}: the config has no "
-                             "imitation warm start to continue")
-        source = Path(imitation_from)
-        if not source.is_file():
-            raise ValueError(f"imitation_from {str(imitation_from)!r}: no such file")
-        source_rounds = len(read_imitation_state(source)["rounds"])  # checked before writing
+    source = None if imitation_from is None else _check_imitation_from(cfg, imitation_from,
+                                                                        resume)
     # a run killed during its warm start has no checkpoint yet, only the imitation's state
     imitating = bool(cfg.imitation) and (
         not resume or (imitation_state.exists() and not (ckpt / STATE_FILE).exists())
@@ -463,8 +470,8 @@ def train(
         state = None
         meta = {"commands": [command]}
         if source is not None:
-            shutil.copyfile(source, imitation_state)
-            meta["imitation_from"] = {"file": str(source), "rounds": source_rounds}
+            shutil.copyfile(source[0], imitation_state)
+            meta["imitation_from"] = {"file": str(source[0]), "rounds": source[1]}
         if keep_imitation_state:
             meta["keep_imitation_state"] = True
     meta["versions"] = package_versions()
