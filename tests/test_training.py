@@ -338,10 +338,40 @@ def test_init_from_copies_policy_and_normaliser_and_checks_the_source(tmp_path):
     with pytest.raises(ValueError, match="observation_space"):
         train(_small("DirectNav-v0", init_from=str(src), env_kwargs={**SHORT_ENV,
                      "num_obstacles": 2}), tmp_path / "z", progress_bar=False)
-    with pytest.raises(ValueError, match="exclusive"):
-        TrainConfig(init_from=str(src), imitation={"teacher": "heuristic"})
     with pytest.raises(ValueError, match="total_timesteps"):
         TrainConfig(total_timesteps=0)
+
+
+def test_imitation_from_an_init_model_starts_from_its_policy_and_normaliser(tmp_path):
+    """DAgger rounds on top of an existing student (``init_from`` + ``imitation``): with a fit
+    that cannot move the weights (lr 1e-12), the warm-started policy is the source's, not the
+    fresh network the same seed draws; the normaliser's sample count is the source's plus
+    exactly the labelled steps (teacher rollouts + one DAgger round)."""
+    import pickle
+
+    from raven_gym.training import train
+
+    src = tmp_path / "src"
+    a = train(_small("DirectNav-v0", total_timesteps=128, seed=3), src, progress_bar=False)
+    spec = {"teacher": "mpc_command", "teacher_kwargs": {"radius": 1.1}, "steps": 60,
+            "epochs": 1, "learning_rate": 1e-12, "dagger_rounds": 1, "dagger_steps": 40,
+            "loss": "nll"}
+    cfg = _small("DirectNav-v0", total_timesteps=0, seed=9, imitation=spec)
+    b = train(cfg.replace(init_from=str(src)), tmp_path / "dst", progress_bar=False)
+    c = train(cfg, tmp_path / "fresh", progress_bar=False)
+    pa, pb, pc = (m.policy.state_dict() for m in (a, b, c))
+    assert max(float((pa[k] - pb[k]).abs().max()) for k in pa) < 1e-6
+    assert max(float((pa[k] - pc[k]).abs().max()) for k in pa) > 1e-2
+    with (src / "vecnormalize.pkl").open("rb") as f:
+        na = pickle.load(f)
+    with (tmp_path / "dst" / "vecnormalize.pkl").open("rb") as f:
+        nb = pickle.load(f)
+    for key in na.obs_rms:
+        assert nb.obs_rms[key].count == pytest.approx(na.obs_rms[key].count + 60 + 40)
+    meta = json.loads((tmp_path / "dst" / "config.json").read_text())["meta"]
+    assert len(meta["imitation"]["dagger"]) == 1 and meta["init_from"]["dir"] == str(src)
+    card = (tmp_path / "dst" / "README.md").read_text()
+    assert "the warm start above began from them" in card
 
 
 def test_resume_drops_history_logged_after_the_checkpoint(tmp_path):

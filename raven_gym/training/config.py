@@ -66,7 +66,10 @@ class TrainConfig:
             run saved in this directory (``model.zip``, ``vecnormalize.pkl``; e.g. a model of
             the same env on another locomotion backend) instead of a random network; the
             optimiser and the step count start anew. Observation and action spaces must match.
-            Exclusive with ``imitation``. ``None``: a random network.
+            With ``imitation`` the warm start begins from that policy and normaliser (DAgger
+            rounds from an existing student, e.g. when its aggregated dataset is gone: its
+            rollouts, not a random network's, are labelled from round 1 on; the normaliser's
+            statistics go on from the source's). ``None``: a random network.
     """
 
     env_id: str = "RavenMeta-v0"
@@ -129,8 +132,6 @@ class TrainConfig:
                 raise ValueError(
                     f"init_from must be None or a run directory, got {self.init_from!r}"
                 )
-            if self.imitation:
-                raise ValueError("init_from and imitation are exclusive (both set the start)")
         if self.total_timesteps == 0 and not (self.imitation or self.init_from):
             raise ValueError(
                 "total_timesteps must be >= 1 (0, 'the warm start only', needs imitation or "

@@ -214,9 +214,11 @@ def _model_card(out: Path, cfg: TrainConfig, meta: dict[str, Any], steps: int, w
             ]
     init = meta.get("init_from")
     if init:
+        then = ("the warm start above began from them" if cfg.imitation
+                else f"then {steps:,} {cfg.algo.upper()} steps here")
         lines += [
             f"Initialised from `{init['dir']}` (its policy and normaliser, "
-            f"{int(init['steps']):,} steps there), then {steps:,} {cfg.algo.upper()} steps here.",
+            f"{int(init['steps']):,} steps there); {then}.",
             "",
         ]
     if final_eval is not None:
