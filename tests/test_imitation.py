@@ -45,6 +45,9 @@ ENV = {"r_min": 0.9, "r_max": 1.2, "max_episode_seconds": 1.0, "decimation": 2}
         ({"teacher": "mpc", "loss": "huber"}, "imitation.loss must be one of"),
         ({"teacher": "mpc", "fall_window": -1}, "imitation.fall_window must be an int >= 0"),
         ({"teacher": "mpc", "fall_weight": -2}, "imitation.fall_weight must be a number >= 0"),
+        ({"teacher": "mpc", "input_noise": 0.2}, "imitation.input_noise must be a dict"),
+        ({"teacher": "mpc", "input_noise": {"previous_command": -1}}, "imitation.input_noise"),
+        ({"teacher": "mpc", "input_noise": {"previous_command": True}}, "imitation.input_noise"),
         ([1], "imitation must be a dict"),
     ],
 )
@@ -173,6 +176,76 @@ def test_l1_fits_the_median_and_mse_the_mean_of_split_labels(loss):
             np.testing.assert_allclose(d.means[0, order].detach().numpy(), [a, b], atol=0.03)
     finally:
         venv.close()
+
+
+def test_input_noise_draws_the_stated_std_on_the_named_fields_only():
+    """``actor_noise`` maps field names to their actor-vector indices (an unknown name is
+    refused, listing the fields); ``add_input_noise`` leaves the other columns bit for bit and
+    gives the named ones zero-mean noise of the stated std (200k draws: within 1 %)."""
+    import torch as th
+
+    from raven_gym.training.imitation import actor_noise, add_input_noise
+
+    spec = {"input_noise": {"previous_command": 0.3, "goal_pose_body": 0.0}}
+    got = actor_noise("DirectNav-v0", {}, spec)
+    assert got == {24: 0.3, 25: 0.3, 26: 0.3, 8: 0.0, 9: 0.0, 10: 0.0, 11: 0.0}
+    assert actor_noise("DirectNav-v0", {}, {"input_noise": {}}) == {}
+    with pytest.raises(ValueError, match=r"imitation\.input_noise: unknown observation field"):
+        actor_noise("DirectNav-v0", {}, {"input_noise": {"velocity": 0.1}})
+    obs = th.rand(200_000, 4)
+    stds = th.tensor([0.0, 0.3, 0.0, 2.0])
+    out = add_input_noise(obs, stds, th.Generator().manual_seed(0))
+    assert th.equal(out[:, 0], obs[:, 0]) and th.equal(out[:, 2], obs[:, 2])
+    diff = (out - obs)[:, [1, 3]]
+    np.testing.assert_allclose(diff.std(0).numpy(), [0.3, 2.0], rtol=0.01)
+    np.testing.assert_allclose(diff.mean(0).numpy(), [0.0, 0.0], atol=0.01)
+
+
+def test_input_noise_shrinks_the_fit_like_regression_dilution():
+    """Oracle (errors-in-variables): labels a = c·x with x ~ N(0, s²) in one observation field
+    and everything else constant. Fitted on x + N(0, σ²) noise, the squared-error minimiser is
+    E[a | x + ε] = c·s²/(s² + σ²)·(x + ε), so with σ = s the fitted student's slope on clean
+    inputs halves (c/2); without noise it is c. The noise is in the field's raw units although
+    the fit sees normalised observations."""
+    from raven_gym.training.imitation import TeacherData
+
+    cfg = TrainConfig(
+        env_id="RavenMeta-v0", n_envs=1, vec_env="dummy", n_workers=1, env_kwargs=ENV,
+        policy_kwargs={"actor_arch": [32], "critic_arch": [16]},
+        algo_kwargs={"n_steps": 32, "batch_size": 32},
+    )
+    n, c, s_x, col = 4000, 0.5, 0.4, 27  # col: previous_action[0]
+    rng = np.random.default_rng(0)
+    x = rng.normal(0.0, s_x, n)
+    slopes = {}
+    for sigma in (0.0, s_x):
+        venv = build_venv(cfg, seed=0)
+        try:
+            model = build_model(cfg, venv)
+            venv.reset()
+            base = venv.get_original_obs()
+            raw = {k: np.repeat(base[k][:1], n, axis=0) for k in base}
+            raw["actor"][:, col] = x
+            raw["critic"][:, col] = x
+            actions = np.zeros((n, 3), dtype=np.float32)
+            actions[:, 0] = c * x
+            data = TeacherData(obs=raw, actions=actions, rewards=np.zeros(n),
+                               starts=np.r_[True, np.zeros(n - 1, dtype=bool)], episodes=[],
+                               resets=1)
+            spec = {"epochs": 60, "batch_size": 200, "learning_rate": 3e-3, "value_coef": 0.0,
+                    "loss": "mse"}
+            noise = {col: sigma} if sigma else None
+            warm_start(model, venv, data, spec, gamma=0.98, seed=0, input_noise=noise)
+            probe = {k: v[:400].copy() for k, v in raw.items()}
+            grid = np.linspace(-s_x, s_x, 400)
+            probe["actor"][:, col] = grid
+            probe["critic"][:, col] = grid
+            got, _ = model.predict(venv.normalize_obs(probe), deterministic=True)
+            slopes[sigma] = float(np.polyfit(grid, got[:, 0], 1)[0])
+        finally:
+            venv.close()
+    assert slopes[0.0] == pytest.approx(c, rel=0.1), slopes
+    assert slopes[s_x] == pytest.approx(c / 2, rel=0.15), slopes
 
 
 def test_dagger_rounds_label_the_students_states_with_the_teacher():

@@ -31,6 +31,14 @@ unless it was killed during it, see "Resuming" below):
    the others 1 (:func:`fall_weights`). In DAgger rounds these are the states from which the
    student went on to fall, where its fit matters most and which the aggregated dataset holds
    least of (a falling episode ends early).
+   With ``input_noise`` ``{field: σ}`` (actor observation fields by name,
+   :func:`~raven_gym.envs.observations.actor_fields`, σ in the field's own units) every
+   minibatch's *actor* observation gets fresh Gaussian noise of std σ on those fields before
+   the fit sees it (only in the fit: the student acts and the teacher labels on clean
+   inputs). A field that predicts the label too well without explaining it, like the previous
+   command along the teacher's smooth trajectories (the copycat failure of behaviour cloning),
+   then carries only what survives the noise: the robot's rough speed, not the exact command to
+   copy.
 
 Teachers are the evaluation's methods (:mod:`raven_gym.evaluation.methods`), built from
 ``{"teacher": name, "teacher_kwargs": {...}}``: ``"heuristic"`` and ``"mpc"`` (planning radii,
@@ -90,6 +98,7 @@ IMITATION_DEFAULTS: dict[str, Any] = {
     "loss": "mse",
     "fall_weight": 1.0,
     "fall_window": 20,
+    "input_noise": {},
 }
 
 #: Actor losses of the regression: ``"mse"`` ||mode π(o) − a||² (the conditional mean of the
@@ -148,6 +157,13 @@ def check_imitation(spec: Any) -> dict[str, Any]:
     v = out["fall_window"]
     if not isinstance(v, int) or isinstance(v, bool) or v < 0:
         raise ValueError(f"imitation.fall_window must be an int >= 0 (env steps), got {v!r}")
+    noise = out["input_noise"]
+    if not isinstance(noise, Mapping) or not all(
+        isinstance(k, str) and not isinstance(v, bool) and isinstance(v, (int, float)) and v >= 0
+        for k, v in noise.items()
+    ):
+        raise ValueError("imitation.input_noise must be a dict of observation field name -> "
+                         f"std >= 0 (e.g. {{'previous_command': 0.2}}), got {noise!r}")
     for key in ("learning_rate", "value_coef", "fall_weight"):
         v = out[key]
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not v >= 0:
@@ -338,14 +354,49 @@ def student(model: Any, venv: Any) -> Callable[[dict[str, np.ndarray]], np.ndarr
     return act
 
 
+def actor_noise(env_id: str, env_kwargs: Mapping[str, Any],
+                spec: Mapping[str, Any]) -> dict[int, float]:
+    """``spec["input_noise"]`` as actor-vector index -> std (raw units) for ``env_id`` at the
+    obstacle count of ``env_kwargs``; ``{}`` when there is none. ValueError naming an unknown
+    field."""
+    named = dict(spec.get("input_noise") or {})
+    if not named:
+        return {}
+    from raven_gym.envs.observations import field_indices
+
+    probe = gym.make(env_id, **dict(env_kwargs))
+    try:
+        k = int(probe.unwrapped.num_obstacles)
+    finally:
+        probe.close()
+    out: dict[int, float] = {}
+    for name, std in named.items():
+        try:
+            idx = field_indices([name], k, meta=env_id.startswith("RavenMeta"))
+        except ValueError as exc:
+            raise ValueError(f"imitation.input_noise: {exc}") from None
+        out.update({i: float(std) for i in idx})
+    return out
+
+
+def add_input_noise(obs: th.Tensor, stds: th.Tensor, gen: th.Generator) -> th.Tensor:
+    """``obs`` (B, d) plus independent Gaussian noise of std ``stds`` (d,) per column (0: the
+    column is returned unchanged), drawn from ``gen``."""
+    return obs + th.randn(obs.shape, generator=gen) * stds
+
+
 def warm_start(model: Any, venv: Any, data: TeacherData, spec: Mapping[str, Any],
                gamma: float, seed: int, *, normalize: bool = True,
-               symmetry: Any = None) -> dict[str, float]:
+               symmetry: Any = None,
+               input_noise: Mapping[int, float] | None = None) -> dict[str, float]:
     """Update ``venv``'s normaliser with ``data`` (unless ``normalize=False``: already done) and
     fit ``model.policy`` to it (the module docstring, steps 2-3). With ``symmetry`` (a
     :class:`~raven_gym.training.symmetry.TaskSymmetry`) every minibatch sample is replaced by
     its image under a fresh random symmetry (raw observation, action; the return is invariant)
-    before it is normalised. Returns the dataset size and the first and last epoch's
+    before it is normalised. ``input_noise`` (actor-vector index -> std in raw units,
+    :func:`actor_noise`) adds fresh Gaussian noise to those entries of every minibatch's
+    ``"actor"`` observation (scaled by the normaliser's std when observations are normalised,
+    so that σ stays in raw units). Returns the dataset size and the first and last epoch's
     losses."""
     policy = model.policy
     if normalize:
@@ -375,6 +426,14 @@ def warm_start(model: Any, venv: Any, data: TeacherData, spec: Mapping[str, Any]
     params = [p for name, p in policy.named_parameters() if name != "log_std"]
     optim = th.optim.Adam(params, lr=float(spec["learning_rate"]))
     gen = th.Generator().manual_seed(int(seed))
+    noise_std = None
+    if input_noise:
+        noise_std = th.zeros(obs_t["actor"].shape[1])
+        for i, std in input_noise.items():
+            noise_std[int(i)] = float(std)
+        if norm_obs and symmetry is None and "actor" in venv.obs_rms:
+            noise_std = noise_std / th.as_tensor(
+                np.sqrt(venv.obs_rms["actor"].var + venv.epsilon), dtype=th.float32)
     policy.set_training_mode(True)
     history: list[tuple[float, float]] = []
     for _ in range(int(spec["epochs"])):
@@ -387,10 +446,14 @@ def warm_start(model: Any, venv: Any, data: TeacherData, spec: Mapping[str, Any]
             if symmetry is not None:
                 g = symmetry.sample(len(idx), gen)
                 batch = {k: symmetry.apply_obs(v, g) for k, v in batch.items()}
+                if noise_std is not None:
+                    batch["actor"] = add_input_noise(batch["actor"], noise_std, gen)
                 if norm_obs:
                     batch = {k: tensor(v) for k, v in venv.normalize_obs(
                         {k: v.numpy() for k, v in batch.items()}).items()}
                 target = symmetry.apply_action(target, g)
+            elif noise_std is not None:
+                batch["actor"] = add_input_noise(batch["actor"], noise_std, gen)
             dist = policy.get_distribution(batch)
             loss_name = spec.get("loss", "mse")
             if loss_name == "nll":
@@ -448,8 +511,10 @@ def _state_key(env_id: str, env_kwargs: Mapping[str, Any], spec: Mapping[str, An
 
 def _comparable(key: dict[str, Any]) -> dict[str, Any]:
     """``key`` without the spec's ``dagger_rounds`` (states written before it was left out of
-    :func:`_state_key` still hold it)."""
-    spec = {k: v for k, v in key.get("spec", {}).items() if k != "dagger_rounds"}
+    :func:`_state_key` still hold it) and without an empty ``input_noise`` (states written
+    before that key existed lack it)."""
+    spec = {k: v for k, v in key.get("spec", {}).items()
+            if k != "dagger_rounds" and not (k == "input_noise" and not v)}
     return {**key, "spec": spec}
 
 
@@ -497,6 +562,7 @@ def run_imitation(model: Any, venv: Any, env_id: str, env_kwargs: Mapping[str, A
             symmetry = TaskSymmetry.for_env(probe)
         finally:
             probe.close()
+    noise = actor_noise(env_id, env_kwargs, spec)
     n_rounds = int(spec["dagger_rounds"])
     if path is not None and path.exists():
         saved = read_state(path)
@@ -522,7 +588,8 @@ def run_imitation(model: Any, venv: Any, env_id: str, env_kwargs: Mapping[str, A
         wall0 = 0.0
         data = collect(env_id, env_kwargs, spec, seed)
         teacher = episode_stats(data.episodes, "teacher")
-        stats = warm_start(model, venv, data, spec, gamma, seed, symmetry=symmetry)
+        stats = warm_start(model, venv, data, spec, gamma, seed, symmetry=symmetry,
+                           input_noise=noise)
         rounds = []
 
     def save() -> None:
@@ -547,7 +614,7 @@ def run_imitation(model: Any, venv: Any, env_id: str, env_kwargs: Mapping[str, A
         update_normalizer(venv, new, gamma)
         data = concat(data, new)
         stats = warm_start(model, venv, data, spec, gamma, seed + r + 1, normalize=False,
-                           symmetry=symmetry)
+                           symmetry=symmetry, input_noise=noise)
         save()
         say(f"imitation: DAgger round {r + 1}/{n_rounds}, student "
             + _summary(episode_stats(new.episodes, "student")))
@@ -564,6 +631,8 @@ __all__ = [
     "SEED_OFFSET",
     "STATE_VERSION",
     "TeacherData",
+    "actor_noise",
+    "add_input_noise",
     "check_imitation",
     "collect",
     "concat",

@@ -190,6 +190,8 @@ def _model_card(out: Path, cfg: TrainConfig, meta: dict[str, Any], steps: int, w
             + (f", the last {cfg.imitation.get('fall_window')} steps before each fall weighted "
                f"{cfg.imitation['fall_weight']:g}" if cfg.imitation.get("fall_weight", 1) != 1
                else "")
+            + (f", fitted with input noise {json.dumps(cfg.imitation['input_noise'])}"
+               if cfg.imitation.get("input_noise") else "")
             + f" ({imit['wall_time']:.0f} s; actor loss ({loss}) "
             f"{imit['actor_mse_first']:.3g} -> {imit['actor_mse_last']:.3g}), then "
             + (f"{steps:,} {cfg.algo.upper()} steps." if steps else
