@@ -55,6 +55,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="continue the imitation state FILE (another run's imitation_data.pkl) "
                         "instead of starting the warm start afresh: same config, as many or "
                         "more dagger_rounds")
+    p.add_argument("--imitation-workers", type=int, default=None, metavar="N",
+                   help="processes for the imitation warm start's rollouts (imitation.workers; "
+                        "the same dataset as 1, bit for bit; allowed with --resume)")
     p.add_argument("--eval-every", type=int, default=None, help="env steps between evaluations")
     p.add_argument("--eval-episodes", type=int, default=None, help="episodes per evaluation")
     p.add_argument("--checkpoint-every", type=int, default=None,
@@ -136,7 +139,18 @@ def build_config(args: argparse.Namespace) -> TrainConfig:
     env_kw = env_overrides(args)
     if env_kw:
         changes["env_kwargs"] = env_kw
-    return merge(cfg, changes, source="command line")
+    return with_imitation_workers(merge(cfg, changes, source="command line"),
+                                  args.imitation_workers)
+
+
+def with_imitation_workers(cfg: TrainConfig, workers: int | None) -> TrainConfig:
+    """``cfg`` with ``imitation.workers`` set (``None``: unchanged); ValueError without an
+    imitation warm start or for a bad count."""
+    if workers is None:
+        return cfg
+    if not cfg.imitation:
+        raise ValueError("--imitation-workers needs a config with an imitation warm start")
+    return cfg.replace(imitation={**cfg.imitation, "workers": workers})
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -149,17 +163,22 @@ def main(argv: list[str] | None = None) -> None:
             raise SystemExit(f"--resume {args.resume!r}: {cfg_path} does not exist")
         saved = json.loads(cfg_path.read_text())
         saved.pop("meta", None)
-        allowed = {"resume", "timesteps", "no_progress"}
+        allowed = {"resume", "timesteps", "no_progress", "imitation_workers"}
         given = sorted(
             k for k, v in vars(args).items() if k not in allowed and v not in (None, False)
         )
         if given:
             raise SystemExit(
-                f"--resume continues the saved config; only --timesteps may change, got {given}"
+                f"--resume continues the saved config; only --timesteps and "
+                f"--imitation-workers may change, got {given}"
             )
         cfg = TrainConfig.from_dict(saved, source=str(cfg_path))
         if args.timesteps is not None:
             cfg = cfg.replace(total_timesteps=args.timesteps)
+        try:
+            cfg = with_imitation_workers(cfg, args.imitation_workers)
+        except ValueError as exc:
+            raise SystemExit(f"train.py: {exc}") from None
         out = run
     else:
         try:

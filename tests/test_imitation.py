@@ -248,6 +248,39 @@ def test_input_noise_shrinks_the_fit_like_regression_dilution():
     assert slopes[s_x] == pytest.approx(c / 2, rel=0.15), slopes
 
 
+@pytest.mark.parametrize("dagger", [False, True])
+def test_parallel_collection_equals_the_serial_one_bit_for_bit(dagger):
+    """``workers`` 2 runs the episodes in two processes and must give the serial dataset
+    exactly: observations, labels, rewards, episode starts and the cut-off last episode,
+    metrics, fall weights; for the teacher's rollouts and for a DAgger round (an untrained
+    student acting, shipped to the workers)."""
+    from raven_gym.training.imitation import Student, TeacherData
+
+    env = {"max_episode_seconds": 1.5, "decimation": 5}
+    spec = check_imitation({"teacher": "mpc_command", "teacher_kwargs": {"radius": 1.1},
+                            "steps": 130, "fall_weight": 5.0, "fall_window": 4})
+    actor = None
+    if dagger:
+        cfg = TrainConfig(env_id="DirectNav-v0", n_envs=1, vec_env="dummy", n_workers=1,
+                          env_kwargs=env, policy_kwargs={"actor_arch": [8], "critic_arch": [8]},
+                          algo_kwargs={"n_steps": 32, "batch_size": 32})
+        venv = build_venv(cfg, seed=0)
+        model = build_model(cfg, venv)
+        actor = Student(model.policy, venv)
+    serial = collect("DirectNav-v0", env, spec, seed=3, actor=actor, first_episode=2)
+    par = collect("DirectNav-v0", env, {**spec, "workers": 2}, seed=3, actor=actor,
+                  first_episode=2)
+    assert isinstance(par, TeacherData) and len(serial.actions) == 130
+    assert serial.resets == par.resets and serial.resets >= 3
+    assert not serial.starts[-1] or serial.resets == int(serial.starts.sum())
+    for k in serial.obs:
+        np.testing.assert_array_equal(serial.obs[k], par.obs[k])
+    for name in ("actions", "rewards", "starts", "weights"):
+        np.testing.assert_array_equal(getattr(serial, name), getattr(par, name))
+    assert [m.as_dict() for m in serial.episodes] == [m.as_dict() for m in par.episodes]
+    assert len(serial.episodes) in (serial.resets - 1, serial.resets)
+
+
 def test_dagger_rounds_label_the_students_states_with_the_teacher():
     """A DAgger round executes the student's actions but records the teacher's: with a
     constant-radius teacher every recorded action is that constant, whatever the student did,

@@ -279,6 +279,22 @@ def test_train_py_rejects_bad_arguments(tmp_path):
     assert res.returncode != 0 and "invalid choice" in res.stderr
 
 
+def test_train_py_imitation_workers_sets_only_the_worker_count():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("train_cli", ROOT / "train.py")
+    cli = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(cli)
+    config = str(ROOT / "raven_gym/training/configs/DirectNav-v0-dagger.json")
+    base = cli.build_config(cli.parse_args(["--config", config]))
+    cfg = cli.build_config(cli.parse_args(["--config", config, "--imitation-workers", "2"]))
+    assert cfg.imitation == {**base.imitation, "workers": 2} and base.imitation["workers"] == 1
+    with pytest.raises(ValueError, match=r"imitation\.workers must be a positive int"):
+        cli.build_config(cli.parse_args(["--config", config, "--imitation-workers", "0"]))
+    with pytest.raises(ValueError, match="--imitation-workers needs a config with an imitation"):
+        cli.build_config(cli.parse_args(["--env", "DirectNav-v0", "--imitation-workers", "2"]))
+
+
 @pytest.mark.slow
 def test_short_training_beats_the_initial_policy(tmp_path):
     """The shipped easy task (no obstacles, goal 1.5-2.5 m away, 4 s episodes, reward 50 per

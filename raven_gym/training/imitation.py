@@ -62,6 +62,7 @@ for a run killed during its warm start.
 from __future__ import annotations
 
 import copy
+import itertools
 import json
 import os
 import pickle
@@ -99,6 +100,7 @@ IMITATION_DEFAULTS: dict[str, Any] = {
     "fall_weight": 1.0,
     "fall_window": 20,
     "input_noise": {},
+    "workers": 1,
 }
 
 #: Actor losses of the regression: ``"mse"`` ||mode π(o) − a||² (the conditional mean of the
@@ -143,7 +145,7 @@ def check_imitation(spec: Any) -> dict[str, Any]:
         raise ValueError(f"imitation.teacher must be one of {names}, got {out['teacher']!r}")
     if not isinstance(out["teacher_kwargs"], Mapping):
         raise ValueError(f"imitation.teacher_kwargs must be a dict, got {out['teacher_kwargs']!r}")
-    for key in ("steps", "epochs", "batch_size", "dagger_steps"):
+    for key in ("steps", "epochs", "batch_size", "dagger_steps", "workers"):
         v = out[key]
         if not isinstance(v, int) or isinstance(v, bool) or v < 1:
             raise ValueError(f"imitation.{key} must be a positive int, got {v!r}")
@@ -221,43 +223,119 @@ def fall_weights(starts: np.ndarray, fell_at: Any, window: int, weight: float) -
     return w
 
 
+def _run_episode(env: Any, teacher: Any, seed: int, actor: Any,
+                 max_steps: int) -> dict[str, Any]:
+    """One episode reset with ``seed``: the teacher labels every step and ``actor`` (or the
+    teacher, when ``None``) acts, for at most ``max_steps`` steps. Returns the per-step records
+    and, when it ended within them, its metrics and whether it ended in a fall."""
+    low, high = env.action_space.low, env.action_space.high
+    obs_rows: dict[str, list[np.ndarray]] = {}
+    actions, rewards = [], []
+    out: dict[str, Any] = {"metrics": None, "finished": False, "fell": False}
+    obs, info = env.reset(seed=seed)
+    teacher.reset(env, info)
+    while len(actions) < max_steps:
+        action = np.clip(np.asarray(teacher.act(obs, env), dtype=np.float32), low, high)
+        for key, value in obs.items():
+            obs_rows.setdefault(key, []).append(np.asarray(value, dtype=np.float32))
+        actions.append(action)
+        executed = action if actor is None else np.clip(actor(obs), low, high)
+        obs, reward, terminated, truncated, info = env.step(executed)
+        rewards.append(float(reward))
+        if terminated or truncated:
+            out.update(metrics=info.get("episode_metrics"), finished=True,
+                       fell=bool(info.get("fell")))
+            break
+    out.update(obs=obs_rows, actions=actions, rewards=rewards)
+    return out
+
+
+#: Per worker process of a parallel :func:`collect`: its env and teacher, built once.
+_WORKER: dict[str, Any] = {}
+
+
+def _worker_init(env_id: str, env_kwargs: Mapping[str, Any], spec: Mapping[str, Any],
+                 actor: Any) -> None:
+    th.set_num_threads(1)
+    _WORKER.update(env=gym.make(env_id, **dict(env_kwargs)), teacher=make_teacher(spec),
+                   actor=actor)
+
+
+def _worker_episode(seed: int, max_steps: int) -> dict[str, Any]:
+    return _run_episode(_WORKER["env"], _WORKER["teacher"], seed, _WORKER["actor"], max_steps)
+
+
+def _episodes(env_id: str, env_kwargs: Mapping[str, Any], spec: Mapping[str, Any],
+              seeds: Any, actor: Any, steps: int, workers: int) -> Any:
+    """The episodes of ``seeds`` (an endless iterator) in order, each cut to the budget left;
+    with ``workers`` > 1 run ahead in a ``spawn`` process pool (episodes are independent: a
+    reset env and teacher behave like new ones, and the student acts deterministically)."""
+    if workers <= 1:
+        teacher = make_teacher(spec)
+        env = gym.make(env_id, **dict(env_kwargs))
+        try:
+            left = steps
+            while left > 0:
+                ep = _run_episode(env, teacher, next(seeds), actor, left)
+                left -= len(ep["actions"])
+                yield ep
+        finally:
+            env.close()
+        return
+    import concurrent.futures
+    import multiprocessing
+
+    pool = concurrent.futures.ProcessPoolExecutor(
+        workers, mp_context=multiprocessing.get_context("spawn"), initializer=_worker_init,
+        initargs=(env_id, dict(env_kwargs), dict(spec), actor))
+    try:
+        pending: list[Any] = []
+        left = steps
+        while left > 0:
+            while len(pending) < 2 * workers:
+                # a worker never records more than the whole budget; the main process cuts
+                # each episode to what is left once the ones before it are in
+                pending.append(pool.submit(_worker_episode, next(seeds), steps))
+            ep = pending.pop(0).result()
+            if len(ep["actions"]) > left:
+                ep = {"obs": {k: v[:left] for k, v in ep["obs"].items()},
+                      "actions": ep["actions"][:left], "rewards": ep["rewards"][:left],
+                      "metrics": None, "finished": False, "fell": False}
+            left -= len(ep["actions"])
+            yield ep
+    finally:
+        for f in pending:
+            f.cancel()
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
 def collect(env_id: str, env_kwargs: Mapping[str, Any], spec: Mapping[str, Any],
             seed: int, actor: Callable[[dict[str, np.ndarray]], np.ndarray] | None = None,
             first_episode: int = 0, steps: int | None = None) -> TeacherData:
     """Record ``steps`` (default ``spec["steps"]``) env steps labelled by the teacher (the module
     docstring, step 1). Without ``actor`` the teacher's actions are executed; with ``actor``
     (a DAgger round) ``actor(obs)`` is executed and the teacher only labels the visited
-    states. Episode j is reset with ``seed + SEED_OFFSET + first_episode + j``."""
+    states. Episode j is reset with ``seed + SEED_OFFSET + first_episode + j``; the last
+    episode is cut off at the step budget. ``spec["workers"]`` > 1 runs the episodes in that
+    many processes (``actor`` must then be picklable, like :class:`Student`); the result is
+    the same, bit for bit (tested)."""
     steps = int(spec["steps"]) if steps is None else int(steps)
-    teacher = make_teacher(spec)
-    env = gym.make(env_id, **dict(env_kwargs))
-    low, high = env.action_space.low, env.action_space.high
+    workers = int(spec.get("workers", 1))
     obs_rows: dict[str, list[np.ndarray]] = {}
     actions, rewards, starts, episodes, fell_at = [], [], [], [], []
-    try:
-        episode = first_episode
-        while len(actions) < steps:
-            obs, info = env.reset(seed=seed + SEED_OFFSET + episode)
-            teacher.reset(env, info)
-            first = True
-            while len(actions) < steps:
-                action = np.clip(np.asarray(teacher.act(obs, env), dtype=np.float32), low, high)
-                for key, value in obs.items():
-                    obs_rows.setdefault(key, []).append(np.asarray(value, dtype=np.float32))
-                actions.append(action)
-                starts.append(first)
-                first = False
-                executed = action if actor is None else np.clip(actor(obs), low, high)
-                obs, reward, terminated, truncated, info = env.step(executed)
-                rewards.append(float(reward))
-                if terminated or truncated:
-                    episodes.append(info.get("episode_metrics"))
-                    if info.get("fell"):
-                        fell_at.append(len(actions) - 1)
-                    break
-            episode += 1
-    finally:
-        env.close()
+    seeds = itertools.count(seed + SEED_OFFSET + first_episode)
+    resets = 0
+    for ep in _episodes(env_id, env_kwargs, spec, seeds, actor, steps, workers):
+        resets += 1
+        for key, rows in ep["obs"].items():
+            obs_rows.setdefault(key, []).extend(rows)
+        starts.extend([True] + [False] * (len(ep["actions"]) - 1))
+        actions.extend(ep["actions"])
+        rewards.extend(ep["rewards"])
+        if ep["finished"]:
+            episodes.append(ep["metrics"])
+            if ep["fell"]:
+                fell_at.append(len(actions) - 1)
     starts_arr = np.asarray(starts, dtype=bool)
     return TeacherData(
         obs={k: np.stack(v) for k, v in obs_rows.items()},
@@ -265,7 +343,7 @@ def collect(env_id: str, env_kwargs: Mapping[str, Any], spec: Mapping[str, Any],
         rewards=np.asarray(rewards, dtype=np.float64),
         starts=starts_arr,
         episodes=episodes,
-        resets=episode - first_episode,
+        resets=resets,
         weights=fall_weights(
             starts_arr, fell_at,
             int(spec.get("fall_window", IMITATION_DEFAULTS["fall_window"])),
@@ -341,17 +419,27 @@ def _summary(stats: Mapping[str, float]) -> str:
             f"max penetration {get['max_penetration']:.4f} m")
 
 
-def student(model: Any, venv: Any) -> Callable[[dict[str, np.ndarray]], np.ndarray]:
-    """The deterministic action of ``model`` on one raw observation (normalised by ``venv``)."""
+class Student:
+    """The deterministic action of a policy on one raw observation, normalised like the
+    training envs' ``VecNormalize`` (``normalizer``; ``None``: raw). Picklable (the policy and
+    the normaliser's statistics travel; the normaliser's envs do not), so a parallel
+    :func:`collect` can ship it to its workers."""
 
-    def act(obs: dict[str, np.ndarray]) -> np.ndarray:
+    def __init__(self, policy: Any, normalizer: Any = None) -> None:
+        self.policy = policy
+        self.normalizer = normalizer
+
+    def __call__(self, obs: dict[str, np.ndarray]) -> np.ndarray:
         batch = {k: np.asarray(v, dtype=np.float32)[None] for k, v in obs.items()}
-        if getattr(venv, "norm_obs", False):
-            batch = venv.normalize_obs(batch)
-        action, _ = model.predict(batch, deterministic=True)
+        if self.normalizer is not None:
+            batch = self.normalizer.normalize_obs(batch)
+        action, _ = self.policy.predict(batch, deterministic=True)
         return np.asarray(action[0], dtype=np.float32)
 
-    return act
+
+def student(model: Any, venv: Any) -> Student:
+    """The deterministic action of ``model`` on one raw observation (normalised by ``venv``)."""
+    return Student(model.policy, venv if getattr(venv, "norm_obs", False) else None)
 
 
 def actor_noise(env_id: str, env_kwargs: Mapping[str, Any],
@@ -511,10 +599,10 @@ def _state_key(env_id: str, env_kwargs: Mapping[str, Any], spec: Mapping[str, An
 
 def _comparable(key: dict[str, Any]) -> dict[str, Any]:
     """``key`` without the spec's ``dagger_rounds`` (states written before it was left out of
-    :func:`_state_key` still hold it) and without an empty ``input_noise`` (states written
-    before that key existed lack it)."""
+    :func:`_state_key` still hold it) and ``workers`` (they do not change the result), and
+    without an empty ``input_noise`` (states written before that key existed lack it)."""
     spec = {k: v for k, v in key.get("spec", {}).items()
-            if k != "dagger_rounds" and not (k == "input_noise" and not v)}
+            if k not in ("dagger_rounds", "workers") and not (k == "input_noise" and not v)}
     return {**key, "spec": spec}
 
 
@@ -630,6 +718,7 @@ __all__ = [
     "IMITATION_DEFAULTS",
     "SEED_OFFSET",
     "STATE_VERSION",
+    "Student",
     "TeacherData",
     "actor_noise",
     "add_input_noise",
