@@ -22,6 +22,8 @@ The actor sees it computed from the noisy/delayed estimate; the critic sees
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
@@ -63,6 +65,21 @@ def field_indices(names: list[str] | tuple[str, ...], num_obstacles: int, meta: 
         else:
             raise ValueError(f"observation fields are names or indices, got {name!r}")
     return sorted(set(out))
+
+
+
+def env_field_indices(env_id: str, env_kwargs: Mapping[str, Any],
+                      names: list[str] | tuple[str, ...]) -> list[int]:
+    """:func:`field_indices` for ``gym.make(env_id, **env_kwargs)``: its obstacle count is read
+    from a probe env (closed again), and ``RavenMeta`` ids have the meta layout."""
+    import gymnasium as gym
+
+    probe = gym.make(env_id, **dict(env_kwargs))
+    try:
+        k = int(probe.unwrapped.num_obstacles)
+    finally:
+        probe.close()
+    return field_indices(list(names), k, meta=env_id.startswith("RavenMeta"))
 
 
 def nav_features(

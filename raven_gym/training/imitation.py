@@ -450,17 +450,12 @@ def actor_noise(env_id: str, env_kwargs: Mapping[str, Any],
     named = dict(spec.get("input_noise") or {})
     if not named:
         return {}
-    from raven_gym.envs.observations import field_indices
+    from raven_gym.envs.observations import env_field_indices
 
-    probe = gym.make(env_id, **dict(env_kwargs))
-    try:
-        k = int(probe.unwrapped.num_obstacles)
-    finally:
-        probe.close()
     out: dict[int, float] = {}
     for name, std in named.items():
         try:
-            idx = field_indices([name], k, meta=env_id.startswith("RavenMeta"))
+            idx = env_field_indices(env_id, env_kwargs, [name])
         except ValueError as exc:
             raise ValueError(f"imitation.input_noise: {exc}") from None
         out.update({i: float(std) for i in idx})

@@ -33,7 +33,6 @@ import time
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
@@ -318,16 +317,11 @@ def resolve_policy_kwargs(cfg: TrainConfig) -> dict[str, Any]:
     kwargs = dict(cfg.policy_kwargs)
     names = kwargs.get("actor_exclude")
     if names and any(isinstance(n, str) for n in names):
-        from raven_gym.envs.observations import field_indices
+        from raven_gym.envs.observations import env_field_indices
 
-        probe = gym.make(cfg.env_id, **env_objects(cfg.env_kwargs))
         try:
-            k = int(probe.unwrapped.num_obstacles)
-        finally:
-            probe.close()
-        try:
-            kwargs["actor_exclude"] = field_indices(
-                list(names), k, meta=cfg.env_id.startswith("RavenMeta"))
+            kwargs["actor_exclude"] = env_field_indices(
+                cfg.env_id, env_objects(cfg.env_kwargs), list(names))
         except ValueError as exc:
             raise ValueError(f"policy_kwargs.actor_exclude: {exc}") from None
     return kwargs
