@@ -464,6 +464,10 @@ class ScenarioConfig:
             )
 
 
+#: Largest ``ObservationConfig.pose_history`` (past poses in the observation).
+MAX_POSE_HISTORY = 50
+
+
 @dataclass(frozen=True)
 class ObservationConfig:
     """Observation layout options.
@@ -471,12 +475,27 @@ class ObservationConfig:
     Attributes:
         privileged_obs: ``True``: ``Dict(actor=Box(d), critic=Box(2d))`` (asymmetric
             actor-critic); ``False``: the actor ``Box(d)`` alone.
+        pose_history: H >= 0 (at most :data:`MAX_POSE_HISTORY`). ``H > 0`` appends the
+            field ``pose_history`` (3H entries, not in the paper's table) to the observation:
+            for j = 1..H, the pose observed j env steps ago in the body frame of the pose
+            observed now, ``(R(psi)^T (p_j - p), wrap(psi_j - psi))``. The actor's entries are
+            built from the noisy/delayed estimates, the critic's clean half from the true poses;
+            before the episode's first steps the missing poses are the reset pose. It tells the
+            actor how it has been moving (its velocity, under the same noise) without the
+            previous command it could copy. 0 (the default) is the paper's observation.
     """
 
     privileged_obs: bool = True
+    pose_history: int = 0
 
     def __post_init__(self) -> None:
         require_bool("privileged_obs", self.privileged_obs)
+        require_int("pose_history", self.pose_history, minimum=0)
+        if self.pose_history > MAX_POSE_HISTORY:
+            raise ValueError(
+                f"pose_history must be an int in [0, {MAX_POSE_HISTORY}] (env steps of past "
+                f"poses in the observation), got {self.pose_history!r}"
+            )
 
 
 @dataclass(frozen=True)
@@ -650,6 +669,7 @@ def _prefixed(exc: ValueError, names: dict[str, Any], arg_name: str | None) -> V
 __all__ = [
     "MAX_COORDINATE",
     "MAX_POLYGON_SIDES",
+    "MAX_POSE_HISTORY",
     "PLANNER_SHAPES",
     "RENDER_HEIGHT",
     "RENDER_WIDTH",

@@ -967,3 +967,58 @@ def test_actor_fields_name_the_slices_the_observation_builder_fills(meta):
     assert field_indices(["previous_command", 0], k, meta) == [0, 24, 25, 26]
     with pytest.raises(ValueError, match=r"unknown observation field 'velocity'.*previous_command"):
         field_indices(["velocity"], k, meta)
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_pose_history_holds_the_past_observed_poses_in_the_current_body_frame(env_id):
+    """Oracle: the poses the env reported (``info["estimate"]`` for the actor, ``info["pose"]``
+    for the clean half) at the previous steps, put into the body frame of the current pose by
+    hand; before the first steps the reset pose stands in."""
+    h = 3
+    env = gym.make(env_id, pose_history=h, decimation=5, delay=0.04, sigma_pos=0.05,
+                   sigma_psi=0.05, sigma_obs=0.05)
+    base = gym.make(env_id, decimation=5, delay=0.04, sigma_pos=0.05, sigma_psi=0.05,
+                    sigma_obs=0.05)
+    d0 = base.observation_space["actor"].shape[0]
+    assert env.observation_space["actor"].shape == (d0 + 3 * h,)
+    assert env.observation_space["critic"].shape == (2 * (d0 + 3 * h),)
+    obs, info = env.reset(seed=4)
+    obs0, _ = base.reset(seed=4)
+    estimates, poses = [info["estimate"]], [info["pose"]]
+    rng = np.random.default_rng(0)
+    for _ in range(7):
+        d = d0 + 3 * h
+        for half, seen in ((obs["critic"][:d], estimates), (obs["critic"][d:], poses)):
+            x, y, psi = seen[-1]
+            expect = []
+            for j in range(1, h + 1):
+                xj, yj, psij = seen[max(0, len(seen) - 1 - j)]
+                expect += [*_rot_body(psi, np.array([xj - x, yj - y])),
+                           math.remainder(psij - psi, 2 * math.pi)]
+            np.testing.assert_allclose(half[d0:], expect, atol=2e-5)
+        # The paper's entries are unchanged by the history (same seed, same episode).
+        np.testing.assert_array_equal(obs["actor"][:d0], obs0["actor"])
+        np.testing.assert_array_equal(obs["critic"][d:d + d0], obs0["critic"][d0:])
+        a = rng.uniform(-1, 1, size=env.action_space.shape).astype(np.float32)
+        obs, _, term, trunc, info = env.step(a)
+        obs0, *_ = base.step(a)
+        estimates.append(info["estimate"])
+        poses.append(info["pose"])
+        assert not (term or trunc)
+    # The robot moved: the clean history is not a vector of zeros.
+    assert np.abs(obs["critic"][-3 * h:]).max() > 0.02
+
+
+def test_pose_history_field_and_bad_values():
+    from raven_gym.envs.observations import actor_fields, env_field_indices
+
+    fields = actor_fields(3, False, pose_history=2)
+    assert fields["pose_history"] == slice(27, 33)
+    assert "pose_history" not in actor_fields(3, False)
+    assert env_field_indices("RavenMeta-v0", {"pose_history": 1}, ["pose_history"]) == [30, 31,
+                                                                                         32]
+    for bad in (-1, 1.5, True, 51):
+        with pytest.raises(ValueError, match=r"pose_history must be an int"):
+            gym.make("DirectNav-v0", pose_history=bad)
+    with pytest.raises(ValueError, match=r"pose_history"):
+        gym.make("DirectNav-v0", pose_history=2, observation_config={"pose_history": 3})

@@ -45,9 +45,9 @@ def element(my: bool, mx: bool, perm: list[int]):
     return th.tensor([my]), th.tensor([mx]), th.tensor([perm])
 
 
-def rollout(env_id: str, start, goal, obstacles, actions):
+def rollout(env_id: str, start, goal, obstacles, actions, **kwargs):
     env = gym.make(env_id, delay=0.0, sigma_pos=0.0, sigma_psi=0.0, sigma_obs=0.0,
-                   max_episode_seconds=10.0)
+                   max_episode_seconds=10.0, **kwargs)
     obs, _ = env.reset(seed=0, options={"start": start, "goal": goal, "obstacles": obstacles})
     out = [obs]
     for a in actions:
@@ -57,27 +57,36 @@ def rollout(env_id: str, start, goal, obstacles, actions):
     return out
 
 
-@pytest.mark.parametrize("env_id", ["DirectNav-v0", "RavenMeta-v0"])
+@pytest.mark.parametrize("env_id,history", [("DirectNav-v0", 0), ("RavenMeta-v0", 0),
+                                            ("DirectNav-v0", 3), ("RavenMeta-v0", 2)])
 @pytest.mark.parametrize("my,mx,perm", [(True, False, [0, 1, 2]), (False, True, [2, 0, 1]),
                                         (True, True, [1, 2, 0]), (False, False, [2, 1, 0])])
-def test_transformed_observations_are_those_of_the_mirrored_scene(env_id, my, mx, perm):
+def test_transformed_observations_are_those_of_the_mirrored_scene(env_id, history, my, mx,
+                                                                  perm):
     rng = np.random.default_rng(3)
     actions = rng.uniform(-1, 1, size=(6, 3)).astype(np.float32)
     if env_id == "DirectNav-v0":
         actions[:, 0] = np.abs(actions[:, 0])
-    env = gym.make(env_id)
+    # With a pose history, 0.1 s steps so that the past poses lie centimetres apart.
+    kwargs = {"pose_history": history, "decimation": 5} if history else {}
+    env = gym.make(env_id, **kwargs)
     sym = TaskSymmetry.for_env(env)
     env.close()
     g = element(my, mx, perm)
     mapped_actions = [sym.apply_action(th.tensor(a)[None], g)[0].numpy() for a in actions]
-    original = rollout(env_id, START, GOAL, OBSTACLES, actions)
+    original = rollout(env_id, START, GOAL, OBSTACLES, actions, **kwargs)
     image = rollout(env_id, mirrored(START, my, mx), mirrored(GOAL, my, mx),
-                    mirrored(OBSTACLES, my, mx)[perm], mapped_actions)
+                    mirrored(OBSTACLES, my, mx)[perm], mapped_actions, **kwargs)
+    if history:  # the history entries are not all (near) zero, so the check can fail
+        assert np.abs(original[-1]["actor"][-3 * history:]).max() > 0.02
     for a, b in zip(original, image):
         for key in ("actor", "critic"):
             got = sym.apply_obs(th.tensor(a[key])[None], g)[0].numpy()
-            # RavenMeta: the cf-MPC solves to a tolerance, so the two rollouts drift by ~1e-5.
-            np.testing.assert_allclose(got, b[key], atol=1e-4, err_msg=key)
+            # RavenMeta: the cf-MPC solves to a tolerance, so the two rollouts drift by ~1e-5;
+            # over the 30 ticks of the history case the physics drifts by ~2e-4 (far below
+            # the > 2e-2 history entries whose sign a wrong flip would change).
+            np.testing.assert_allclose(got, b[key], atol=1e-3 if history else 1e-4,
+                                       err_msg=key)
 
 
 def test_teachers_are_equivariant():

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections import deque
 from typing import Any
 
 import gymnasium as gym
@@ -46,7 +47,7 @@ from raven_gym.config import (
     resolve_config,
 )
 from raven_gym.envs.delay_noise import CommandDelay, make_estimator
-from raven_gym.envs.observations import nav_features, nav_obs_dim
+from raven_gym.envs.observations import nav_features, nav_obs_dim, pose_history_features
 from raven_gym.envs.rewards import StepAccumulator
 from raven_gym.envs.scenarios import (
     NAMED_SCENARIOS,
@@ -94,6 +95,9 @@ COMMON_ARGUMENTS = """\
                                ``task_config.decimation``.
     ``privileged_obs`` (True)  ``Dict(actor, critic)`` observation, else the actor Box;
                                ``observation_config.privileged_obs``.
+    ``pose_history`` (0)       H past observed poses appended to the observation (field
+                               ``pose_history``, 3H entries; 0 = the paper's layout);
+                               ``observation_config.pose_history``.
     ``locomotion_config``      :class:`~raven_gym.config.LocomotionConfig` or dict (rates,
                                lag, slew, servo gains, sway, velocity noise, obstacles).
     ``scenario_config``        :class:`~raven_gym.config.ScenarioConfig` or dict (arena,
@@ -133,6 +137,7 @@ class NavigationEnv(gym.Env):
         sigma_obs: float | None = None,
         locomotion: str | None = None,
         privileged_obs: bool | None = None,
+        pose_history: int | None = None,
         max_episode_seconds: float | None = None,
         decimation: int | None = None,
         scenario: str | None = None,
@@ -194,7 +199,10 @@ class NavigationEnv(gym.Env):
             ObservationConfig,
             observation_config,
             "observation_config",
-            {"privileged_obs": ("privileged_obs", privileged_obs)},
+            {
+                "privileged_obs": ("privileged_obs", privileged_obs),
+                "pose_history": ("pose_history", pose_history),
+            },
         )
 
         # -- cross-config checks (each names the argument the user passed) -----------------
@@ -256,6 +264,7 @@ class NavigationEnv(gym.Env):
             )
         self.scenario_name = sc.name
         self.privileged_obs = self.observation_config.privileged_obs
+        self.pose_history = int(self.observation_config.pose_history)
 
         if render_mode not in (None, "rgb_array"):
             raise ValueError(
@@ -281,7 +290,7 @@ class NavigationEnv(gym.Env):
         self.estimator = make_estimator(self.delay_noise, self.ctrl_dt, validate=False)
         self._tracker = MetricsTracker(self.task.r_pen)
 
-        d = nav_obs_dim(k, self._meta_obs)
+        d = nav_obs_dim(k, self._meta_obs, self.pose_history)
         self.obs_dim = d
         actor = gym.spaces.Box(-np.inf, np.inf, shape=(d,), dtype=np.float32)
         if self.privileged_obs:
@@ -299,6 +308,9 @@ class NavigationEnv(gym.Env):
         self._estimate_centers = np.zeros((k, 2))
         self._prev_command = np.zeros(3)
         self._command = np.zeros(3)
+        # Poses of the last pose_history observations, most recent first (estimate, true).
+        self._history_estimate: deque = deque(maxlen=self.pose_history)
+        self._history_true: deque = deque(maxlen=self.pose_history)
         self._ticks = 0
         self._acc = StepAccumulator()
         self._fell = False
@@ -388,6 +400,10 @@ class NavigationEnv(gym.Env):
         x, y = float(self._pose[0]), float(self._pose[1])
         self._dists = [math.hypot(cx - x, cy - y) for cx, cy in self._centers_list]
         self._measure()
+        if self.pose_history:
+            est, true = tuple(self._estimate_pose.tolist()), tuple(self._pose.tolist())
+            self._history_estimate.extend([est] * self.pose_history)
+            self._history_true.extend([true] * self.pose_history)
         self._tracker.reset(self._pose, sc.centers)
         self._prev_command = np.zeros(3)
         self._command = np.zeros(3)
@@ -421,6 +437,9 @@ class NavigationEnv(gym.Env):
         hypot = math.hypot
         acc.clear()
         self._prev_command = self._command
+        if self.pose_history:  # the poses the previous observation showed
+            self._history_estimate.appendleft(tuple(self._estimate_pose.tolist()))
+            self._history_true.appendleft(tuple(prev_pose.tolist()))
         terminated = False
         px, py, _ = prev_pose.tolist()
         # The last step of an episode stops at the horizon (decimation need not divide it).
@@ -471,9 +490,14 @@ class NavigationEnv(gym.Env):
         actor = nav_features(
             self._estimate_pose, goal, self._estimate_centers, self._command, prev_action
         )
+        if self.pose_history:
+            actor += pose_history_features(
+                tuple(self._estimate_pose.tolist()), self._history_estimate)
         if not self.privileged_obs:
             return np.array(actor, dtype=np.float32)
         clean = nav_features(self._pose, goal, self.scenario.centers, self._command, prev_action)
+        if self.pose_history:
+            clean += pose_history_features(tuple(self._pose.tolist()), self._history_true)
         critic = np.array(actor + clean, dtype=np.float32)
         return {"actor": critic[: self.obs_dim].copy(), "critic": critic}
 

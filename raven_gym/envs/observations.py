@@ -13,6 +13,9 @@ heading, psi_g goal heading, R(psi) the planar rotation):
     ..+2K        2K     obstacle centres B: R(psi)^T (o_j - p)
     ..+3         3      previous velocity command (vx, vy, wz), body frame
     ..+K         K      RavenMeta only: previous meta action a_{t-1} in [-1, 1]
+    ..+3H        3H     only with ``ObservationConfig.pose_history`` H > 0: for j = 1..H
+                        the pose observed j env steps ago in the body frame of the
+                        pose observed now, R(psi)^T (p_j - p), wrap(psi_j - psi)
     ===========  =====  ===================================================
 
 The actor sees it computed from the noisy/delayed estimate; the critic sees
@@ -27,21 +30,27 @@ from typing import Any
 
 import numpy as np
 
-
-def nav_obs_dim(num_obstacles: int, meta: bool) -> int:
-    """Actor observation dimension: 15 + 4K (DirectNav) or 15 + 5K (RavenMeta)."""
-    return 15 + (5 if meta else 4) * num_obstacles
+from raven_gym._angles import wrap_scalar
 
 
-def actor_fields(num_obstacles: int, meta: bool) -> dict[str, slice]:
+def nav_obs_dim(num_obstacles: int, meta: bool, pose_history: int = 0) -> int:
+    """Actor observation dimension: 15 + 4K (DirectNav) or 15 + 5K (RavenMeta), plus 3H with
+    ``pose_history`` H."""
+    return 15 + (5 if meta else 4) * num_obstacles + 3 * int(pose_history)
+
+
+def actor_fields(num_obstacles: int, meta: bool, pose_history: int = 0) -> dict[str, slice]:
     """The named slices of the actor vector (the table above), in order: ``robot_pose_world``,
     ``goal_pose_world``, ``goal_pose_body``, ``obstacles_world``, ``obstacles_body``,
-    ``previous_command`` and, for ``RavenMeta-v0`` (``meta``), ``previous_action``."""
+    ``previous_command``, for ``RavenMeta-v0`` (``meta``) ``previous_action`` and, with
+    ``pose_history`` H > 0, ``pose_history``."""
     k = int(num_obstacles)
     sizes = [("robot_pose_world", 4), ("goal_pose_world", 4), ("goal_pose_body", 4),
              ("obstacles_world", 2 * k), ("obstacles_body", 2 * k), ("previous_command", 3)]
     if meta:
         sizes.append(("previous_action", k))
+    if pose_history:
+        sizes.append(("pose_history", 3 * int(pose_history)))
     out, start = {}, 0
     for name, size in sizes:
         out[name] = slice(start, start + size)
@@ -49,10 +58,11 @@ def actor_fields(num_obstacles: int, meta: bool) -> dict[str, slice]:
     return out
 
 
-def field_indices(names: list[str] | tuple[str, ...], num_obstacles: int, meta: bool) -> list[int]:
+def field_indices(names: list[str] | tuple[str, ...], num_obstacles: int, meta: bool,
+                  pose_history: int = 0) -> list[int]:
     """The actor-vector indices of the named fields (:func:`actor_fields`); plain ints pass
     through. Raises ``ValueError`` naming an unknown field and listing the known ones."""
-    fields = actor_fields(num_obstacles, meta)
+    fields = actor_fields(num_obstacles, meta, pose_history)
     out: list[int] = []
     for name in names:
         if isinstance(name, str):
@@ -67,19 +77,34 @@ def field_indices(names: list[str] | tuple[str, ...], num_obstacles: int, meta: 
     return sorted(set(out))
 
 
-
 def env_field_indices(env_id: str, env_kwargs: Mapping[str, Any],
                       names: list[str] | tuple[str, ...]) -> list[int]:
-    """:func:`field_indices` for ``gym.make(env_id, **env_kwargs)``: its obstacle count is read
-    from a probe env (closed again), and ``RavenMeta`` ids have the meta layout."""
+    """:func:`field_indices` for ``gym.make(env_id, **env_kwargs)``: its obstacle count and
+    pose history are read from a probe env (closed again), and ``RavenMeta`` ids have the
+    meta layout."""
     import gymnasium as gym
 
     probe = gym.make(env_id, **dict(env_kwargs))
     try:
-        k = int(probe.unwrapped.num_obstacles)
+        u = probe.unwrapped
+        k = int(u.num_obstacles)
+        h = int(u.observation_config.pose_history)
     finally:
         probe.close()
-    return field_indices(list(names), k, meta=env_id.startswith("RavenMeta"))
+    return field_indices(list(names), k, meta=env_id.startswith("RavenMeta"), pose_history=h)
+
+
+def pose_history_features(pose: tuple[float, float, float],
+                          history: Any) -> list[float]:
+    """The ``pose_history`` field: for every past pose (x_j, y_j, psi_j) in ``history`` (most
+    recent first), ``R(psi)^T (p_j - p)`` and ``wrap(psi_j - psi)`` for the current ``pose``."""
+    x, y, psi = pose
+    c, s = math.cos(psi), math.sin(psi)
+    out: list[float] = []
+    for xj, yj, psij in history:
+        dx, dy = xj - x, yj - y
+        out += (c * dx + s * dy, -s * dx + c * dy, wrap_scalar(psij - psi))
+    return out
 
 
 def nav_features(

@@ -582,7 +582,8 @@ class LearnedPolicy:
     def reset(self, env: Any, info: Mapping[str, Any]) -> None:
         u = env.unwrapped
         self._shape = tuple(env.action_space.shape)
-        expected = nav_obs_dim(u.num_obstacles, self.env_id == "RavenMeta-v0")
+        expected = nav_obs_dim(u.num_obstacles, self.env_id == "RavenMeta-v0",
+                               int(u.observation_config.pose_history))
         space = getattr(self.policy, "observation_space", None)
         shape = getattr(space, "shape", None)
         if shape is not None and tuple(shape) != (expected,):

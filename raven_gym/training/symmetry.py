@@ -28,6 +28,8 @@ changes sign; both mirrors together are the rotation by π about the centre, whi
     sin, cos (ψ_g - ψ)      (-sin, cos)                       (-sin, cos)
     obstacle W              (o_x, 2c_y - o_y)                 (2c_x - o_x, o_y)
     command (v_x, v_y, ω)   (v_x, -v_y, -ω)                   (v_x, -v_y, -ω)
+    pose history (d_x,      (d_x, -d_y, -dψ)                  (d_x, -d_y, -dψ)
+    d_y, dψ), B
     ======================  ================================  ================================
 
 Actions: ``DirectNav-v0``'s command action maps like the command (a_x, -a_y, -a_ω) (exact when
@@ -58,16 +60,19 @@ class TaskSymmetry:
         arena_center: (c_x, c_y) [m], the centre of the mirrors.
         u_min, u_max: DirectNav's command limits; the v_y and ω limits must be symmetric
             (u_min = -u_max) for the mirrored action to be the mirrored command.
+        pose_history: H, the past poses at the end of the vector (``ObservationConfig``);
+            their body-frame lateral offsets and heading differences flip under a mirror.
 
     Raises:
         ValueError: asymmetric v_y or ω limits for DirectNav.
     """
 
     def __init__(self, num_obstacles: int, meta: bool, arena_center: tuple[float, float],
-                 u_min: Any = None, u_max: Any = None) -> None:
+                 u_min: Any = None, u_max: Any = None, pose_history: int = 0) -> None:
         self.k = int(num_obstacles)
         self.meta = bool(meta)
-        self.dim = nav_obs_dim(self.k, self.meta)
+        h = int(pose_history)
+        self.dim = nav_obs_dim(self.k, self.meta, h)
         self.cx, self.cy = (float(v) for v in arena_center)
         if not self.meta:
             lo, hi = np.asarray(u_min, dtype=float), np.asarray(u_max, dtype=float)
@@ -85,6 +90,8 @@ class TaskSymmetry:
         # the relative yaw's sine, the command's v_y and ω.
         flip = [9, 10, self._cmd + 1, self._cmd + 2]
         flip += [self._bo + 2 * j + 1 for j in range(k)]
+        history = self.dim - 3 * h
+        flip += [history + 3 * j + c for j in range(h) for c in (1, 2)]
         self._flip = th.tensor(flip)
         # Mirror y: world y's and the headings' sines; mirror x: world x's and the cosines.
         self._world_y = th.tensor([1, 5] + [self._wo + 2 * j + 1 for j in range(k)])
@@ -98,7 +105,8 @@ class TaskSymmetry:
         u = env.unwrapped
         meta = hasattr(u, "r_min")
         return cls(int(u.num_obstacles), meta, tuple(u.scenario_config.arena_center),
-                   None if meta else u.u_min, None if meta else u.u_max)
+                   None if meta else u.u_min, None if meta else u.u_max,
+                   pose_history=int(u.pose_history))
 
     def sample(self, n: int, gen: th.Generator) -> tuple[th.Tensor, th.Tensor, th.Tensor]:
         """n random group elements: (mirror_y (n,) bool, mirror_x (n,) bool, perm (n, K))."""
