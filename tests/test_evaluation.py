@@ -543,3 +543,41 @@ def test_mpc_command_plans_for_the_held_command():
     metrics = info["episode_metrics"]
     assert metrics.success and metrics.time_to_completion < 6.0
     env.close()
+
+
+def test_free_first_move_mpc_command_is_invariant_to_a_rigid_motion_of_the_scene():
+    """The DirectNav students' teacher (``anchored=False``, lookahead 4, as in the shipped
+    recipes) labels a state by the scene in the robot's body frame alone: rotating and
+    translating robot, goal and obstacles together leaves its label unchanged (oracle: the
+    planar Euclidean group acts on the scene; the planner's discs and the MPC's body-frame
+    command are equivariant). This is why an actor may drop the world-frame fields."""
+    from raven_gym.evaluation.methods import MpcCommand
+
+    teacher = MpcCommand(1.1, lookahead=4, anchored=False)
+    env = gym.make("DirectNav-v0", decimation=5)
+    rng = np.random.default_rng(0)
+    k = env.unwrapped.num_obstacles
+    moved = 0
+    for j in range(12):
+        obs, info = env.reset(seed=300000 + j)
+        teacher.reset(env, info)
+        for _ in range(int(rng.integers(0, 25))):
+            obs, _, term, trunc, info = env.step(teacher.act(obs, env))
+            if term or trunc:
+                break
+        if term or trunc:
+            continue
+        th_, tx, ty = rng.uniform(-math.pi, math.pi), *rng.uniform(-3.0, 3.0, 2)
+        c, s = math.cos(th_), math.sin(th_)
+        x = obs["actor"].astype(np.float64).copy()
+        for i in [0, 4, *range(12, 12 + 2 * k, 2)]:  # points: robot, goal, obstacles
+            x[i], x[i + 1] = c * x[i] - s * x[i + 1] + tx, s * x[i] + c * x[i + 1] + ty
+        for i in (2, 6):  # headings as (sin, cos)
+            a = math.atan2(x[i], x[i + 1]) + th_
+            x[i], x[i + 1] = math.sin(a), math.cos(a)
+        label = teacher.act(obs, env)
+        teacher.reset(env, info)
+        np.testing.assert_allclose(teacher.act({"actor": x}, env), label, atol=1e-4)
+        moved += int(np.abs(label).max() > 0.1)
+    env.close()
+    assert moved >= 8  # the labels compared are real commands, not the robot at rest
