@@ -1007,6 +1007,12 @@ def test_pose_history_holds_the_past_observed_poses_in_the_current_body_frame(en
         assert not (term or trunc)
     # The robot moved: the clean history is not a vector of zeros.
     assert np.abs(obs["critic"][-3 * h:]).max() > 0.02
+    # Without the privileged critic the observation is the actor vector, history included.
+    plain = gym.make(env_id, pose_history=h, decimation=5, delay=0.04, sigma_pos=0.05,
+                     sigma_psi=0.05, sigma_obs=0.05, privileged_obs=False)
+    assert plain.observation_space.shape == (d0 + 3 * h,)
+    first, _ = plain.reset(seed=4)
+    np.testing.assert_array_equal(first, env.reset(seed=4)[0]["actor"])
 
 
 def test_pose_history_field_and_bad_values():
