@@ -292,6 +292,23 @@ def test_learned_policy_acts_like_the_method_it_wraps() -> None:
     ev.close()
 
 
+def test_learned_policy_of_another_observation_size_is_refused_by_name() -> None:
+    import types
+
+    policy = GoToGoalPolicy()
+    policy.observation_space = types.SimpleNamespace(shape=(27,))  # a K = 3 DirectNav policy
+    m = LearnedPolicy(None, "DirectNav-v0", policy=policy)
+    env = gym.make("DirectNav-v0")
+    m.reset(env, {})  # 27 = 15 + 4 * 3: accepted
+    for kwargs, size in (({"num_obstacles": 4}, 31), ({"pose_history": 2}, 33)):
+        other = gym.make("DirectNav-v0", **kwargs)
+        with pytest.raises(ValueError, match=rf"expects observations of shape \(27,\).*"
+                                             rf"pose_history=\d+ gives \({size},\)"):
+            m.reset(other, {})
+        other.close()
+    env.close()
+
+
 def test_learned_direct_nav_policy_reaches_the_goal() -> None:
     m = LearnedPolicy(None, "DirectNav-v0", policy=GoToGoalPolicy())
     col = Column(m, 0.0, {"num_obstacles": 0, "delay": 0.0, "sigma_pos": 0.0, "sigma_psi": 0.0})

@@ -400,7 +400,7 @@ class NavigationEnv(gym.Env):
         x, y = float(self._pose[0]), float(self._pose[1])
         self._dists = [math.hypot(cx - x, cy - y) for cx, cy in self._centers_list]
         self._measure()
-        if self.pose_history:
+        if self.pose_history:  # H copies of the reset pose push out the last episode's H
             est, true = tuple(self._estimate_pose.tolist()), tuple(self._pose.tolist())
             self._history_estimate.extend([est] * self.pose_history)
             self._history_true.extend([true] * self.pose_history)

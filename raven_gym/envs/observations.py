@@ -58,11 +58,10 @@ def actor_fields(num_obstacles: int, meta: bool, pose_history: int = 0) -> dict[
     return out
 
 
-def field_indices(names: list[str] | tuple[str, ...], num_obstacles: int, meta: bool,
-                  pose_history: int = 0) -> list[int]:
-    """The actor-vector indices of the named fields (:func:`actor_fields`); plain ints pass
-    through. Raises ``ValueError`` naming an unknown field and listing the known ones."""
-    fields = actor_fields(num_obstacles, meta, pose_history)
+def indices_of(names: list[str] | tuple[str, ...], fields: Mapping[str, slice]) -> list[int]:
+    """The indices of the named ``fields`` (a layout from :func:`actor_fields`), sorted and
+    unique; plain ints pass through. Raises ``ValueError`` naming an unknown field and listing
+    the known ones."""
     out: list[int] = []
     for name in names:
         if isinstance(name, str):
@@ -77,11 +76,16 @@ def field_indices(names: list[str] | tuple[str, ...], num_obstacles: int, meta: 
     return sorted(set(out))
 
 
-def env_field_indices(env_id: str, env_kwargs: Mapping[str, Any],
-                      names: list[str] | tuple[str, ...]) -> list[int]:
-    """:func:`field_indices` for ``gym.make(env_id, **env_kwargs)``: its obstacle count and
-    pose history are read from a probe env (closed again), and ``RavenMeta`` ids have the
-    meta layout."""
+def field_indices(names: list[str] | tuple[str, ...], num_obstacles: int, meta: bool,
+                  pose_history: int = 0) -> list[int]:
+    """:func:`indices_of` the named fields in the layout of :func:`actor_fields`."""
+    return indices_of(names, actor_fields(num_obstacles, meta, pose_history))
+
+
+def env_actor_fields(env_id: str, env_kwargs: Mapping[str, Any]) -> dict[str, slice]:
+    """:func:`actor_fields` of ``gym.make(env_id, **env_kwargs)``: its obstacle count and pose
+    history are read from a probe env (closed again), and ``RavenMeta`` ids have the meta
+    layout."""
     import gymnasium as gym
 
     probe = gym.make(env_id, **dict(env_kwargs))
@@ -91,7 +95,14 @@ def env_field_indices(env_id: str, env_kwargs: Mapping[str, Any],
         h = int(u.observation_config.pose_history)
     finally:
         probe.close()
-    return field_indices(list(names), k, meta=env_id.startswith("RavenMeta"), pose_history=h)
+    return actor_fields(k, meta=env_id.startswith("RavenMeta"), pose_history=h)
+
+
+def env_field_indices(env_id: str, env_kwargs: Mapping[str, Any],
+                      names: list[str] | tuple[str, ...]) -> list[int]:
+    """:func:`indices_of` the named fields of ``gym.make(env_id, **env_kwargs)``
+    (:func:`env_actor_fields`)."""
+    return indices_of(list(names), env_actor_fields(env_id, env_kwargs))
 
 
 def pose_history_features(pose: tuple[float, float, float],

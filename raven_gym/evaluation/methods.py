@@ -44,7 +44,6 @@ from raven_gym._validation import (
     require_positive,
 )
 from raven_gym.config import MpcConfig
-from raven_gym.envs.observations import nav_obs_dim
 from raven_gym.envs.raven_meta import action_from_radius
 
 #: Environment ids a learned policy can act in.
@@ -582,14 +581,14 @@ class LearnedPolicy:
     def reset(self, env: Any, info: Mapping[str, Any]) -> None:
         u = env.unwrapped
         self._shape = tuple(env.action_space.shape)
-        expected = nav_obs_dim(u.num_obstacles, self.env_id == "RavenMeta-v0",
-                               int(u.observation_config.pose_history))
+        expected = int(u.obs_dim)  # the env's actor size (obstacles, meta, pose history)
         space = getattr(self.policy, "observation_space", None)
         shape = getattr(space, "shape", None)
         if shape is not None and tuple(shape) != (expected,):
             raise ValueError(
                 f"{self.name} policy expects observations of shape {tuple(shape)}, but "
-                f"{self.env_id} with num_obstacles={u.num_obstacles} gives ({expected},)"
+                f"{self.env_id} with num_obstacles={u.num_obstacles} and pose_history="
+                f"{u.pose_history} gives ({expected},)"
             )
 
     def act(self, obs: Any, env: Any) -> np.ndarray:

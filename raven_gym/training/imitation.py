@@ -450,12 +450,13 @@ def actor_noise(env_id: str, env_kwargs: Mapping[str, Any],
     named = dict(spec.get("input_noise") or {})
     if not named:
         return {}
-    from raven_gym.envs.observations import env_field_indices
+    from raven_gym.envs.observations import env_actor_fields, indices_of
 
+    fields = env_actor_fields(env_id, env_kwargs)  # one probe env for every name
     out: dict[int, float] = {}
     for name, std in named.items():
         try:
-            idx = env_field_indices(env_id, env_kwargs, [name])
+            idx = indices_of([name], fields)
         except ValueError as exc:
             raise ValueError(f"imitation.input_noise: {exc}") from None
         out.update({i: float(std) for i in idx})
