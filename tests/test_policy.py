@@ -300,3 +300,99 @@ def test_actor_exclude_hides_those_entries_from_the_actor_only():
     policy = ActorPolicy.from_model(model)
     np.testing.assert_array_equal(policy.predict(hidden["actor"]), ref)
     assert model.policy._get_constructor_parameters()["actor_exclude"] == (24, 25, 26)
+
+
+def _set_model(**policy_kwargs):
+    from raven_gym.envs.observations import actor_fields, obstacle_items
+
+    kwargs = {"actor_items": obstacle_items(actor_fields(3, meta=True)),
+              "actor_arch": (32, 32, 16), **policy_kwargs}
+    model, env = _model(policy_kwargs.pop("action_dist", "squashed"), env_id="RavenMeta-v0",
+                        **{k: v for k, v in kwargs.items() if k != "action_dist"})
+    with th.no_grad():  # SB3's 0.01 output gain makes every action ~0: spread them
+        model.policy.action_net.linear.weight.normal_()
+    return model, env
+
+
+def test_obstacle_items_are_the_entries_that_move_with_an_obstacle():
+    """Oracle: the observation builder on the same scene with the obstacles listed in another
+    order (and their previous meta actions with them) equals the original vector with the item
+    groups moved and nothing else changed."""
+    from raven_gym.envs.observations import actor_fields, nav_features, obstacle_items
+
+    rng = np.random.default_rng(3)
+    pose, goal = rng.normal(size=3), rng.normal(size=3)
+    centers, cmd, prev = rng.normal(size=(3, 2)), rng.normal(size=3), rng.normal(size=3)
+    perm = [2, 0, 1]
+    x = np.array(nav_features(pose, goal, centers, cmd, prev))
+    xp = np.array(nav_features(pose, goal, centers[perm], cmd, prev[perm]))
+    groups = obstacle_items(actor_fields(3, meta=True))
+    moved = x.copy()
+    for i, j in enumerate(perm):
+        moved[groups[i]] = x[groups[j]]
+    np.testing.assert_array_equal(xp, moved)
+    flat = sorted(i for g in groups for i in g)
+    assert len(flat) == 15 and flat == sorted(set(flat))
+    # DirectNav has no previous meta action: 4 entries per obstacle
+    assert [len(g) for g in obstacle_items(actor_fields(3, meta=False))] == [4, 4, 4]
+
+
+@pytest.mark.parametrize("action_dist", ["squashed", "clipped"])
+def test_item_set_actor_permutes_its_radii_with_the_obstacles(action_dist):
+    """Invariant: listing the obstacles in another order permutes the deterministic radii the
+    same way (the plain MLP actor, the control, does not have this property)."""
+    from raven_gym.envs.observations import actor_fields, obstacle_items
+
+    model, env = _set_model(action_dist=action_dist)
+    obs = _obs_batch(env)
+    groups = obstacle_items(actor_fields(3, meta=True))
+    for perm in ([1, 0, 2], [2, 0, 1]):
+        permuted = {k: v.copy() for k, v in obs.items()}
+        for i, j in enumerate(perm):
+            permuted["actor"][:, groups[i]] = obs["actor"][:, groups[j]]
+        ref, _ = model.predict(obs, deterministic=True)
+        got, _ = model.predict(permuted, deterministic=True)
+        assert np.abs(ref).max() > 0.05  # not a constant policy
+        np.testing.assert_allclose(got, ref[:, perm], atol=1e-6)
+    plain, _ = _model(action_dist, env_id="RavenMeta-v0", actor_arch=(32, 32, 16))
+    ref, _ = plain.predict(obs, deterministic=True)
+    got, _ = plain.predict(permuted, deterministic=True)
+    assert np.abs(got - ref[:, perm]).max() > 1e-4
+
+
+def test_item_set_actor_trains_saves_loads_and_deploys(tmp_path):
+    model, env = _set_model()
+    before = [p.detach().clone() for p in model.policy.mlp_extractor.policy_net.parameters()]
+    model.learn(64)
+    after = list(model.policy.mlp_extractor.policy_net.parameters())
+    assert all((a - b).abs().max() > 0 for a, b in zip(after, before))
+    obs = _obs_batch(env)
+    ref, _ = model.predict(obs, deterministic=True)
+    model.save(tmp_path / "m.zip")
+    loaded = PPO.load(tmp_path / "m.zip", device="cpu")
+    np.testing.assert_array_equal(loaded.predict(obs, deterministic=True)[0], ref)
+    assert loaded.policy.actor_items == model.policy.actor_items
+    policy = ActorPolicy.from_model(loaded)
+    scripted = th.jit.script(policy.module)
+    with th.no_grad():
+        np.testing.assert_array_equal(scripted(th.as_tensor(obs["actor"])).numpy(), ref)
+    np.testing.assert_array_equal(policy.predict(obs["actor"]), ref)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"actor_items": [[12, 13], [14, 15]]}, "one group per action entry"),
+        ({"actor_items": [[12, 13], [14, 15], [16]]}, "equal size"),
+        ({"actor_items": [[12, 13], [13, 15], [16, 17]]}, "distinct"),
+        ({"actor_items": [[12, 13], [14, 15], [16, 30]]}, "distinct indices in"),
+        ({"actor_items": [[12, 13], [14, 15], ["a", 17]]}, "list of index lists"),
+        ({"actor_items": [[12, 13], [14, 15], [16, 17]], "actor_exclude": [13]}, "share"),
+        ({"actor_items": [[12, 13], [14, 15], [16, 17]], "actor_arch": (32,)}, "two"),
+        ({"actor_items": [[12, 13], [14, 15], [16, 17]], "action_dist": "mixture"}, "mixture"),
+    ],
+)
+def test_bad_actor_items_raise(kwargs, match):
+    kwargs = dict(kwargs)
+    with pytest.raises(ValueError, match=match):
+        _model(kwargs.pop("action_dist", "squashed"), env_id="RavenMeta-v0", **kwargs)

@@ -522,6 +522,23 @@ def test_every_shipped_config_builds_its_policy():
         if name.startswith(("DirectNav-v0-dagger", "DirectNav-v0-finetune")):
             # the mixture recipes and the fine-tunes of their students
             assert params["action_dist"] == "mixture" and hides, name
+        if cfg.policy_kwargs.get("actor_items"):
+            # "obstacles" on RavenMeta at K = 3: world 12-17, body 18-23, previous action 27-29
+            assert params["actor_items"] == ((12, 13, 18, 19, 27), (14, 15, 20, 21, 28),
+                                             (16, 17, 22, 23, 29)), name
+
+
+def test_actor_items_names_resolve_for_the_env_and_bad_ones_are_named():
+    from raven_gym.training.config import TrainConfig
+    from raven_gym.training.runner import resolve_policy_kwargs
+
+    kw = resolve_policy_kwargs(TrainConfig(env_id="RavenMeta-v0", env_kwargs={
+        "num_obstacles": 2}, policy_kwargs={"actor_items": "obstacles"}))
+    # K = 2: world 12-15, body 16-19, previous command 20-22, previous action 23-24
+    assert kw["actor_items"] == [[12, 13, 16, 17, 23], [14, 15, 18, 19, 24]]
+    with pytest.raises(ValueError, match=r"policy_kwargs\.actor_items.*'goals'"):
+        resolve_policy_kwargs(TrainConfig(env_id="RavenMeta-v0",
+                                          policy_kwargs={"actor_items": "goals"}))
 
 
 def test_shipped_init_from_configs_fit_the_shipped_models():

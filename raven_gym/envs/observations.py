@@ -105,6 +105,20 @@ def env_field_indices(env_id: str, env_kwargs: Mapping[str, Any],
     return indices_of(list(names), env_actor_fields(env_id, env_kwargs))
 
 
+def obstacle_items(fields: Mapping[str, slice]) -> list[list[int]]:
+    """Per-obstacle index groups of an actor layout (:func:`actor_fields`): for obstacle i its
+    world centre, body-frame centre and (RavenMeta) previous meta action a_{t-1,i}, i.e. the
+    entries that follow obstacle i when the obstacles are permuted (the policy's
+    ``actor_items``)."""
+    k = (fields["obstacles_world"].stop - fields["obstacles_world"].start) // 2
+    w, b = fields["obstacles_world"].start, fields["obstacles_body"].start
+    groups = [[w + 2 * i, w + 2 * i + 1, b + 2 * i, b + 2 * i + 1] for i in range(k)]
+    if "previous_action" in fields:
+        for i in range(k):
+            groups[i].append(fields["previous_action"].start + i)
+    return groups
+
+
 def pose_history_features(pose: tuple[float, float, float],
                           history: Any) -> list[float]:
     """The ``pose_history`` field: for every past pose (x_j, y_j, psi_j) in ``history`` (most

@@ -43,6 +43,7 @@ Action distributions (``action_dist``):
 from __future__ import annotations
 
 import math
+from functools import partial
 from typing import Any
 
 import gymnasium as gym
@@ -202,6 +203,60 @@ def mlp(in_dim: int, arch: tuple[int, ...], activation_fn: type[nn.Module]) -> n
     return nn.Sequential(*layers)
 
 
+class ItemSetNet(nn.Module):
+    """Permutation-equivariant actor trunk for per-item actions (RavenMeta's radii).
+
+    x (B, d) is split into the global entries ``global_idx`` (G) and K item groups
+    ``item_idx`` (K, F) (obstacle i: its world and body-frame centre and its previous meta
+    action). Every item is encoded with the same MLP phi on [global, item_i]; the encodings'
+    mean and max over the items tell every item about the others; the same MLP rho maps
+    [e_i, mean_j e_j, max_j e_j] to item i's latent z_i:
+
+        e_i = phi([g, x_i]),  z_i = rho([e_i, mean_j e_j, max_j e_j]),  out = [z_1 .. z_K]
+
+    so permuting the items permutes the latents (and, with the shared :class:`PerItemHead`,
+    the actions) the same way, and what the net learns about one obstacle slot holds for
+    every slot. Output (B, K · rho_arch[-1]).
+    """
+
+    def __init__(self, global_idx: list[int], item_idx: list[list[int]],
+                 phi_arch: tuple[int, ...], rho_arch: tuple[int, ...],
+                 activation_fn: type[nn.Module]) -> None:
+        super().__init__()
+        self.items = len(item_idx)
+        self.item_features = len(item_idx[0])
+        self.register_buffer("global_idx", th.as_tensor(global_idx, dtype=th.long),
+                             persistent=False)
+        flat = [i for group in item_idx for i in group]
+        self.register_buffer("item_idx", th.as_tensor(flat, dtype=th.long), persistent=False)
+        self.phi = mlp(len(global_idx) + self.item_features, phi_arch, activation_fn)
+        self.rho = mlp(3 * phi_arch[-1], rho_arch, activation_fn)
+        self.width = rho_arch[-1]
+
+    def forward(self, x: th.Tensor) -> th.Tensor:
+        b = x.shape[0]
+        g = x.index_select(-1, self.global_idx).unsqueeze(1).expand(b, self.items, -1)
+        xi = x.index_select(-1, self.item_idx).reshape(b, self.items, self.item_features)
+        e = self.phi(th.cat([g, xi], dim=-1))
+        pooled = th.cat([e.mean(dim=1), e.amax(dim=1)], dim=-1)
+        z = self.rho(th.cat([e, pooled.unsqueeze(1).expand(b, self.items, -1)], dim=-1))
+        return z.reshape(b, self.items * self.width)
+
+
+class PerItemHead(nn.Module):
+    """The action head of :class:`ItemSetNet`: one linear map shared by the items,
+    (B, K · w) -> (B, K)."""
+
+    def __init__(self, width: int, items: int) -> None:
+        super().__init__()
+        self.width = int(width)
+        self.items = int(items)
+        self.linear = nn.Linear(self.width, 1)
+
+    def forward(self, z: th.Tensor) -> th.Tensor:
+        return self.linear(z.reshape(z.shape[0], self.items, self.width)).squeeze(-1)
+
+
 class AsymmetricMlpExtractor(nn.Module):
     """Two separate MLPs: ``policy_net`` on ``features[policy_obs_key]`` (B, d_actor) without
     the entries ``actor_exclude`` and ``value_net`` on ``features[value_obs_key]`` (B,
@@ -217,6 +272,7 @@ class AsymmetricMlpExtractor(nn.Module):
         policy_obs_key: str,
         value_obs_key: str,
         actor_exclude: tuple[int, ...] = (),
+        actor_items: tuple[tuple[int, ...], ...] = (),
     ) -> None:
         super().__init__()
         self.policy_obs_key = policy_obs_key
@@ -225,9 +281,19 @@ class AsymmetricMlpExtractor(nn.Module):
         # Not persistent: the index set is rebuilt from the constructor arguments on load.
         self.register_buffer("actor_keep", th.as_tensor(keep, dtype=th.long), persistent=False)
         self._select = len(keep) != actor_dim
-        self.policy_net = mlp(len(keep), actor_arch, activation_fn)
+        if actor_items:
+            # positions in the kept vector; everything kept and in no item group is global
+            pos = {i: n for n, i in enumerate(keep)}
+            in_items = {i for group in actor_items for i in group}
+            self.policy_net: nn.Module = ItemSetNet(
+                [pos[i] for i in keep if i not in in_items],
+                [[pos[i] for i in group] for group in actor_items],
+                actor_arch[:-1], actor_arch[-1:], activation_fn)
+            self.latent_dim_pi = len(actor_items) * actor_arch[-1]
+        else:
+            self.policy_net = mlp(len(keep), actor_arch, activation_fn)
+            self.latent_dim_pi = actor_arch[-1] if actor_arch else len(keep)
         self.value_net = mlp(critic_dim, critic_arch, activation_fn)
-        self.latent_dim_pi = actor_arch[-1] if actor_arch else len(keep)
         self.latent_dim_vf = critic_arch[-1] if critic_arch else critic_dim
 
     def forward(self, features: dict[str, th.Tensor]) -> tuple[th.Tensor, th.Tensor]:
@@ -253,6 +319,39 @@ def _arch(name: str, value: Any) -> tuple[int, ...]:
     return arch
 
 
+def _items(value: Any, dim: int, exclude: tuple[int, ...], arch: tuple[int, ...],
+           action_dist: str, action_dim: int) -> tuple[tuple[int, ...], ...]:
+    """``actor_items`` validated (see :class:`AsymmetricActorCriticPolicy`)."""
+    if value is None or (not isinstance(value, str) and len(value) == 0):
+        return ()
+    try:
+        groups = tuple(tuple(int(i) for i in group) for group in value)
+        ok = all(int(i) == i and not isinstance(i, bool) for g in value for i in g)
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise ValueError(f"actor_items must be a list of index lists, got {value!r}")
+    if len(groups) != action_dim:
+        raise ValueError(f"actor_items must have one group per action entry ({action_dim}), "
+                         f"got {len(groups)}")
+    if len({len(g) for g in groups}) != 1 or not groups[0]:
+        raise ValueError(f"actor_items groups must be non-empty and of equal size, got "
+                         f"sizes {[len(g) for g in groups]}")
+    flat = [i for g in groups for i in g]
+    if any(i < 0 or i >= dim for i in flat) or len(set(flat)) != len(flat):
+        raise ValueError(f"actor_items must be distinct indices in [0, {dim}), got "
+                         f"{[list(g) for g in groups]}")
+    if set(flat) & set(exclude):
+        raise ValueError(f"actor_items and actor_exclude share indices "
+                         f"{sorted(set(flat) & set(exclude))}")
+    if action_dist == "mixture":
+        raise ValueError("actor_items needs action_dist 'squashed' or 'clipped', got 'mixture'")
+    if len(arch) < 2:
+        raise ValueError(f"actor_items needs at least two actor_arch widths (phi, rho), got "
+                         f"{list(arch)}")
+    return groups
+
+
 class AsymmetricActorCriticPolicy(ActorCriticPolicy):
     """SB3 actor-critic whose actor sees only ``obs[policy_obs_key]`` and whose critic sees only
     ``obs[value_obs_key]``.
@@ -269,6 +368,15 @@ class AsymmetricActorCriticPolicy(ActorCriticPolicy):
         actor_exclude: indices of the actor observation the actor network does not read
             (default none; ``train.py`` configs may name observation fields instead, see
             :func:`raven_gym.envs.observations.actor_fields`). The critic reads its key whole.
+        actor_items: K groups of actor-observation indices, one per action entry (default
+            none: the plain MLP actor). The actor is then the permutation-equivariant
+            :class:`ItemSetNet` (phi = ``actor_arch[:-1]``, rho = ``actor_arch[-1]``) with the
+            shared :class:`PerItemHead`: action i depends on group i, the other groups only
+            through their pooled encodings, and the entries in no group are global. Needs a
+            Gaussian ``action_dist``, K = the action size, at least two ``actor_arch`` widths,
+            equal-sized disjoint groups outside ``actor_exclude``. ``train.py`` configs may say
+            ``"obstacles"`` (RavenMeta: obstacle i's world and body-frame centre and previous
+            meta action, :func:`raven_gym.envs.observations.obstacle_items`).
     """
 
     def __init__(
@@ -285,6 +393,7 @@ class AsymmetricActorCriticPolicy(ActorCriticPolicy):
         value_obs_key: str = "critic",
         mixture_components: int = 4,
         actor_exclude: tuple[int, ...] | list[int] = (),
+        actor_items: Any = (),
         **kwargs: Any,
     ) -> None:
         self.actor_arch = _arch("actor_arch", actor_arch)
@@ -328,6 +437,8 @@ class AsymmetricActorCriticPolicy(ActorCriticPolicy):
             raise ValueError(
                 f"actor_exclude must be indices in [0, {dim}) leaving at least one, got "
                 f"{list(actor_exclude)!r}")
+        self.actor_items = _items(actor_items, dim, exclude, self.actor_arch, action_dist,
+                                  int(np.prod(action_space.shape)))
         self.mixture_components = mixture_components
         self.actor_exclude = exclude
         self.activation = activation
@@ -356,6 +467,7 @@ class AsymmetricActorCriticPolicy(ActorCriticPolicy):
             self.policy_obs_key,
             self.value_obs_key,
             self.actor_exclude,
+            self.actor_items,
         ).to(self.device)
 
     def _build(self, lr_schedule: Any) -> None:
@@ -365,6 +477,14 @@ class AsymmetricActorCriticPolicy(ActorCriticPolicy):
             self.action_dist = GaussianMixtureDistribution(
                 int(np.prod(self.action_space.shape)), self.mixture_components)
         super()._build(lr_schedule)
+        if self.actor_items:
+            # the shared per-item head replaces SB3's Linear(K w, K), with SB3's output init
+            self.action_net = PerItemHead(self.actor_arch[-1], len(self.actor_items)).to(
+                self.device)
+            if self.ortho_init:
+                self.action_net.apply(partial(self.init_weights, gain=0.01))
+            self.optimizer = self.optimizer_class(  # type: ignore[call-arg]
+                self.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs)
         if self.action_dist_name == "mixture":
             # The orthogonal init's output gain 0.01 starts every component at the same mean,
             # and identical components receive identical gradients: start them apart (in
@@ -384,6 +504,7 @@ class AsymmetricActorCriticPolicy(ActorCriticPolicy):
             value_obs_key=self.value_obs_key,
             mixture_components=self.mixture_components,
             actor_exclude=self.actor_exclude,
+            actor_items=self.actor_items,
         )
         return data
 
@@ -394,6 +515,8 @@ __all__ = [
     "AsymmetricMlpExtractor",
     "DictPassthrough",
     "GaussianMixtureDistribution",
+    "ItemSetNet",
+    "PerItemHead",
     "TanhGaussianDistribution",
     "log1m_tanh_sq",
 ]

@@ -313,7 +313,9 @@ def build_venv(
 def resolve_policy_kwargs(cfg: TrainConfig) -> dict[str, Any]:
     """``cfg.policy_kwargs`` with ``actor_exclude``'s observation field names
     (:func:`~raven_gym.envs.observations.actor_fields`, e.g. ``"previous_command"``) turned
-    into the actor-vector indices of ``cfg.env_id`` at its obstacle count."""
+    into the actor-vector indices of ``cfg.env_id`` at its obstacle count, and
+    ``actor_items`` ``"obstacles"`` into the per-obstacle index groups
+    (:func:`~raven_gym.envs.observations.obstacle_items`)."""
     kwargs = dict(cfg.policy_kwargs)
     names = kwargs.get("actor_exclude")
     if names and any(isinstance(n, str) for n in names):
@@ -324,6 +326,16 @@ def resolve_policy_kwargs(cfg: TrainConfig) -> dict[str, Any]:
                 cfg.env_id, env_objects(cfg.env_kwargs), list(names))
         except ValueError as exc:
             raise ValueError(f"policy_kwargs.actor_exclude: {exc}") from None
+    items = kwargs.get("actor_items")
+    if isinstance(items, str):
+        if items != "obstacles":
+            raise ValueError(
+                f"policy_kwargs.actor_items must be 'obstacles' or a list of index lists, "
+                f"got {items!r}")
+        from raven_gym.envs.observations import env_actor_fields, obstacle_items
+
+        kwargs["actor_items"] = obstacle_items(
+            env_actor_fields(cfg.env_id, env_objects(cfg.env_kwargs)))
     return kwargs
 
 
