@@ -316,26 +316,26 @@ def resolve_policy_kwargs(cfg: TrainConfig) -> dict[str, Any]:
     into the actor-vector indices of ``cfg.env_id`` at its obstacle count, and
     ``actor_items`` ``"obstacles"`` into the per-obstacle index groups
     (:func:`~raven_gym.envs.observations.obstacle_items`)."""
+    from raven_gym.envs.observations import env_actor_fields, indices_of, obstacle_items
+
     kwargs = dict(cfg.policy_kwargs)
     names = kwargs.get("actor_exclude")
-    if names and any(isinstance(n, str) for n in names):
-        from raven_gym.envs.observations import env_field_indices
-
+    items = kwargs.get("actor_items")
+    if isinstance(items, str) and items != "obstacles":
+        raise ValueError(
+            f"policy_kwargs.actor_items must be 'obstacles' or a list of index lists, "
+            f"got {items!r}")
+    named = bool(names) and any(isinstance(n, str) for n in names)
+    if not (named or isinstance(items, str)):
+        return kwargs
+    fields = env_actor_fields(cfg.env_id, env_objects(cfg.env_kwargs))  # one probe env
+    if named:
         try:
-            kwargs["actor_exclude"] = env_field_indices(
-                cfg.env_id, env_objects(cfg.env_kwargs), list(names))
+            kwargs["actor_exclude"] = indices_of(list(names), fields)
         except ValueError as exc:
             raise ValueError(f"policy_kwargs.actor_exclude: {exc}") from None
-    items = kwargs.get("actor_items")
     if isinstance(items, str):
-        if items != "obstacles":
-            raise ValueError(
-                f"policy_kwargs.actor_items must be 'obstacles' or a list of index lists, "
-                f"got {items!r}")
-        from raven_gym.envs.observations import env_actor_fields, obstacle_items
-
-        kwargs["actor_items"] = obstacle_items(
-            env_actor_fields(cfg.env_id, env_objects(cfg.env_kwargs)))
+        kwargs["actor_items"] = obstacle_items(fields)
     return kwargs
 
 
