@@ -379,6 +379,80 @@ def test_item_set_actor_trains_saves_loads_and_deploys(tmp_path):
     np.testing.assert_array_equal(policy.predict(obs["actor"]), ref)
 
 
+def _pooled_model(action_dist: str = "mixture", **policy_kwargs):
+    from raven_gym.envs.observations import actor_fields, obstacle_items
+
+    kwargs = {"actor_items": obstacle_items(actor_fields(3, meta=False)),
+              "actor_items_mode": "invariant", "actor_arch": (32, 32, 16),
+              "actor_exclude": (24, 25, 26), **policy_kwargs}
+    model, env = _model(action_dist, env_id="DirectNav-v0", **kwargs)
+    with th.no_grad():  # spread the actions (SB3's 0.01 output gain makes them ~0)
+        for p in model.policy.action_net.parameters():
+            p.normal_(0.0, 0.2)
+    return model, env
+
+
+@pytest.mark.parametrize("action_dist", ["mixture", "squashed", "clipped"])
+def test_invariant_set_actor_ignores_the_obstacle_order(action_dist):
+    """Invariant: listing DirectNav's obstacles in another order (the builder's vector with the
+    groups moved, test above) leaves the deterministic command unchanged, while moving one
+    obstacle changes it; the plain MLP actor, the control, changes with the order."""
+    from raven_gym.envs.observations import actor_fields, obstacle_items
+
+    model, env = _pooled_model(action_dist)
+    batches = [_obs_batch(env, n=4, seed=s) for s in range(4)]  # four scenes
+    obs = {k: np.concatenate([b[k] for b in batches]) for k in batches[0]}
+    groups = obstacle_items(actor_fields(3, meta=False))
+    ref, _ = model.predict(obs, deterministic=True)
+    assert np.abs(ref - ref[:1]).max() > 0.05  # not a constant policy
+    for perm in ([1, 0, 2], [2, 0, 1]):
+        permuted = {k: v.copy() for k, v in obs.items()}
+        for i, j in enumerate(perm):
+            permuted["actor"][:, groups[i]] = obs["actor"][:, groups[j]]
+        got, _ = model.predict(permuted, deterministic=True)
+        np.testing.assert_allclose(got, ref, atol=1e-5)
+    moved = {k: v.copy() for k, v in obs.items()}
+    moved["actor"][:, groups[2]] += 0.5
+    got, _ = model.predict(moved, deterministic=True)
+    assert np.abs(got - ref).max() > 1e-3
+    plain, _ = _model(action_dist, env_id="DirectNav-v0", actor_arch=(32, 32, 16))
+    with th.no_grad():
+        for p in plain.policy.action_net.parameters():
+            p.normal_(0.0, 0.2)
+    ref, _ = plain.predict(obs, deterministic=True)
+    got, _ = plain.predict(permuted, deterministic=True)
+    assert np.abs(got - ref).max() > 1e-3
+
+
+def test_invariant_set_actor_trains_saves_loads_and_deploys(tmp_path):
+    """The pooled trunk with the mixture head (DirectNav's shipped head): a PPO update moves
+    every trunk parameter; PPO.load, the deployable actor and its TorchScript give the same
+    commands."""
+    model, env = _pooled_model()
+    net = model.policy.mlp_extractor.policy_net
+    assert net.invariant and model.policy.mlp_extractor.latent_dim_pi == 16
+    before = [p.detach().clone() for p in net.parameters()]
+    model.learn(64)
+    assert all((a - b).abs().max() > 0 for a, b in zip(net.parameters(), before))
+    obs = _obs_batch(env)
+    ref, _ = model.predict(obs, deterministic=True)
+    model.save(tmp_path / "m.zip")
+    loaded = PPO.load(tmp_path / "m.zip", device="cpu")
+    assert loaded.policy.actor_items_mode == "invariant"
+    np.testing.assert_array_equal(loaded.predict(obs, deterministic=True)[0], ref)
+    policy = ActorPolicy.from_model(loaded)
+    scripted = th.jit.script(policy.module)
+    np.testing.assert_allclose(policy.predict(obs["actor"]), ref, atol=1e-6)
+    with th.no_grad():
+        np.testing.assert_allclose(scripted(th.as_tensor(obs["actor"])).numpy(), ref, atol=1e-6)
+
+
+def test_invariant_set_actor_takes_any_number_of_groups():
+    """Unlike the per-item actor, the pooled one needs no group per action entry."""
+    model, _ = _pooled_model(actor_items=[[12, 13, 18, 19], [14, 15, 20, 21]])
+    assert model.policy.actor_items == ((12, 13, 18, 19), (14, 15, 20, 21))
+
+
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
@@ -390,6 +464,8 @@ def test_item_set_actor_trains_saves_loads_and_deploys(tmp_path):
         ({"actor_items": [[12, 13], [14, 15], [16, 17]], "actor_exclude": [13]}, "share"),
         ({"actor_items": [[12, 13], [14, 15], [16, 17]], "actor_arch": (32,)}, "two"),
         ({"actor_items": [[12, 13], [14, 15], [16, 17]], "action_dist": "mixture"}, "mixture"),
+        ({"actor_items": [[12, 13], [14, 15], [16, 17]], "actor_items_mode": "pooled"},
+         "actor_items_mode must be one of"),
     ],
 )
 def test_bad_actor_items_raise(kwargs, match):

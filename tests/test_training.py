@@ -522,10 +522,16 @@ def test_every_shipped_config_builds_its_policy():
         if name.startswith(("DirectNav-v0-dagger", "DirectNav-v0-finetune")):
             # the mixture recipes and the fine-tunes of their students
             assert params["action_dist"] == "mixture" and hides, name
-        if cfg.policy_kwargs.get("actor_items"):
+        if cfg.policy_kwargs.get("actor_items") and cfg.env_id == "RavenMeta-v0":
             # "obstacles" on RavenMeta at K = 3: world 12-17, body 18-23, previous action 27-29
             assert params["actor_items"] == ((12, 13, 18, 19, 27), (14, 15, 20, 21, 28),
                                              (16, 17, 22, 23, 29)), name
+            assert params["actor_items_mode"] == "equivariant", name
+        elif cfg.policy_kwargs.get("actor_items"):
+            # "obstacles" on DirectNav at K = 3: world 12-17, body 18-23 (no meta action)
+            assert params["actor_items"] == ((12, 13, 18, 19), (14, 15, 20, 21),
+                                             (16, 17, 22, 23)), name
+            assert params["actor_items_mode"] == "invariant", name
 
 
 def test_actor_items_names_resolve_for_the_env_and_bad_ones_are_named():

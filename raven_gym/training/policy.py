@@ -55,6 +55,7 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from torch import nn
 
 ACTION_DISTS = ("squashed", "clipped", "mixture")
+ACTOR_ITEMS_MODES = ("equivariant", "invariant")
 ACTIVATIONS: dict[str, type[nn.Module]] = {
     "silu": nn.SiLU,
     "tanh": nn.Tanh,
@@ -217,12 +218,17 @@ class ItemSetNet(nn.Module):
     so permuting the items permutes the latents (and, with the shared :class:`PerItemHead`,
     the actions) the same way, and what the net learns about one obstacle slot holds for
     every slot. Output (B, K · rho_arch[-1]).
+
+    With ``invariant`` (one action for the whole set, DirectNav's velocity command) rho maps
+    [g, mean_j e_j, max_j e_j] to one latent (B, rho_arch[-1]) instead, which the listing
+    order of the items cannot change.
     """
 
     def __init__(self, global_idx: list[int], item_idx: list[list[int]],
                  phi_arch: tuple[int, ...], rho_arch: tuple[int, ...],
-                 activation_fn: type[nn.Module]) -> None:
+                 activation_fn: type[nn.Module], invariant: bool = False) -> None:
         super().__init__()
+        self.invariant = bool(invariant)
         self.items = len(item_idx)
         self.item_features = len(item_idx[0])
         self.register_buffer("global_idx", th.as_tensor(global_idx, dtype=th.long),
@@ -230,7 +236,8 @@ class ItemSetNet(nn.Module):
         flat = [i for group in item_idx for i in group]
         self.register_buffer("item_idx", th.as_tensor(flat, dtype=th.long), persistent=False)
         self.phi = mlp(len(global_idx) + self.item_features, phi_arch, activation_fn)
-        self.rho = mlp(3 * phi_arch[-1], rho_arch, activation_fn)
+        rho_in = len(global_idx) + 2 * phi_arch[-1] if self.invariant else 3 * phi_arch[-1]
+        self.rho = mlp(rho_in, rho_arch, activation_fn)
         self.width = rho_arch[-1]
 
     def forward(self, x: th.Tensor) -> th.Tensor:
@@ -239,6 +246,8 @@ class ItemSetNet(nn.Module):
         xi = x.index_select(-1, self.item_idx).reshape(b, self.items, self.item_features)
         e = self.phi(th.cat([g, xi], dim=-1))
         pooled = th.cat([e.mean(dim=1), e.amax(dim=1)], dim=-1)
+        if self.invariant:
+            return self.rho(th.cat([g[:, 0], pooled], dim=-1))
         z = self.rho(th.cat([e, pooled.unsqueeze(1).expand(b, self.items, -1)], dim=-1))
         return z.reshape(b, self.items * self.width)
 
@@ -273,6 +282,7 @@ class AsymmetricMlpExtractor(nn.Module):
         value_obs_key: str,
         actor_exclude: tuple[int, ...] = (),
         actor_items: tuple[tuple[int, ...], ...] = (),
+        actor_items_mode: str = "equivariant",
     ) -> None:
         super().__init__()
         self.policy_obs_key = policy_obs_key
@@ -288,8 +298,10 @@ class AsymmetricMlpExtractor(nn.Module):
             self.policy_net: nn.Module = ItemSetNet(
                 [pos[i] for i in keep if i not in in_items],
                 [[pos[i] for i in group] for group in actor_items],
-                actor_arch[:-1], actor_arch[-1:], activation_fn)
-            self.latent_dim_pi = len(actor_items) * actor_arch[-1]
+                actor_arch[:-1], actor_arch[-1:], activation_fn,
+                invariant=actor_items_mode == "invariant")
+            self.latent_dim_pi = (actor_arch[-1] if actor_items_mode == "invariant"
+                                  else len(actor_items) * actor_arch[-1])
         else:
             self.policy_net = mlp(len(keep), actor_arch, activation_fn)
             self.latent_dim_pi = actor_arch[-1] if actor_arch else len(keep)
@@ -320,7 +332,7 @@ def _arch(name: str, value: Any) -> tuple[int, ...]:
 
 
 def _items(value: Any, dim: int, exclude: tuple[int, ...], arch: tuple[int, ...],
-           action_dist: str, action_dim: int) -> tuple[tuple[int, ...], ...]:
+           action_dist: str, action_dim: int, mode: str) -> tuple[tuple[int, ...], ...]:
     """``actor_items`` validated (see :class:`AsymmetricActorCriticPolicy`)."""
     if value is None or (not isinstance(value, str) and len(value) == 0):
         return ()
@@ -331,7 +343,7 @@ def _items(value: Any, dim: int, exclude: tuple[int, ...], arch: tuple[int, ...]
         ok = False
     if not ok:
         raise ValueError(f"actor_items must be a list of index lists, got {value!r}")
-    if len(groups) != action_dim:
+    if mode == "equivariant" and len(groups) != action_dim:
         raise ValueError(f"actor_items must have one group per action entry ({action_dim}), "
                          f"got {len(groups)}")
     if len({len(g) for g in groups}) != 1 or not groups[0]:
@@ -344,8 +356,9 @@ def _items(value: Any, dim: int, exclude: tuple[int, ...], arch: tuple[int, ...]
     if set(flat) & set(exclude):
         raise ValueError(f"actor_items and actor_exclude share indices "
                          f"{sorted(set(flat) & set(exclude))}")
-    if action_dist == "mixture":
-        raise ValueError("actor_items needs action_dist 'squashed' or 'clipped', got 'mixture'")
+    if mode == "equivariant" and action_dist == "mixture":
+        raise ValueError("actor_items_mode 'equivariant' needs action_dist 'squashed' or "
+                         "'clipped', got 'mixture'")
     if len(arch) < 2:
         raise ValueError(f"actor_items needs at least two actor_arch widths (phi, rho), got "
                          f"{list(arch)}")
@@ -377,6 +390,10 @@ class AsymmetricActorCriticPolicy(ActorCriticPolicy):
             equal-sized disjoint groups outside ``actor_exclude``. ``train.py`` configs may say
             ``"obstacles"`` (RavenMeta: obstacle i's world and body-frame centre and previous
             meta action, :func:`raven_gym.envs.observations.obstacle_items`).
+        actor_items_mode: ``"equivariant"`` (default: one action entry per group, as above)
+            or ``"invariant"``: the groups' order does not matter and the action is the
+            set's (DirectNav's velocity command): rho maps [global, mean, max] of the item
+            encodings to one latent, read by SB3's usual head (any ``action_dist``, any K).
     """
 
     def __init__(
@@ -394,6 +411,7 @@ class AsymmetricActorCriticPolicy(ActorCriticPolicy):
         mixture_components: int = 4,
         actor_exclude: tuple[int, ...] | list[int] = (),
         actor_items: Any = (),
+        actor_items_mode: str = "equivariant",
         **kwargs: Any,
     ) -> None:
         self.actor_arch = _arch("actor_arch", actor_arch)
@@ -437,8 +455,12 @@ class AsymmetricActorCriticPolicy(ActorCriticPolicy):
             raise ValueError(
                 f"actor_exclude must be indices in [0, {dim}) leaving at least one, got "
                 f"{list(actor_exclude)!r}")
+        if actor_items_mode not in ACTOR_ITEMS_MODES:
+            raise ValueError(f"actor_items_mode must be one of {ACTOR_ITEMS_MODES}, got "
+                             f"{actor_items_mode!r}")
+        self.actor_items_mode = actor_items_mode
         self.actor_items = _items(actor_items, dim, exclude, self.actor_arch, action_dist,
-                                  int(np.prod(action_space.shape)))
+                                  int(np.prod(action_space.shape)), actor_items_mode)
         self.mixture_components = mixture_components
         self.actor_exclude = exclude
         self.activation = activation
@@ -468,6 +490,7 @@ class AsymmetricActorCriticPolicy(ActorCriticPolicy):
             self.value_obs_key,
             self.actor_exclude,
             self.actor_items,
+            self.actor_items_mode,
         ).to(self.device)
 
     def _build(self, lr_schedule: Any) -> None:
@@ -477,7 +500,7 @@ class AsymmetricActorCriticPolicy(ActorCriticPolicy):
             self.action_dist = GaussianMixtureDistribution(
                 int(np.prod(self.action_space.shape)), self.mixture_components)
         super()._build(lr_schedule)
-        if self.actor_items:
+        if self.actor_items and self.actor_items_mode == "equivariant":
             # the shared per-item head replaces SB3's Linear(K w, K), with SB3's output init
             self.action_net = PerItemHead(self.actor_arch[-1], len(self.actor_items)).to(
                 self.device)
@@ -505,12 +528,14 @@ class AsymmetricActorCriticPolicy(ActorCriticPolicy):
             mixture_components=self.mixture_components,
             actor_exclude=self.actor_exclude,
             actor_items=self.actor_items,
+            actor_items_mode=self.actor_items_mode,
         )
         return data
 
 
 __all__ = [
     "ACTION_DISTS",
+    "ACTOR_ITEMS_MODES",
     "AsymmetricActorCriticPolicy",
     "AsymmetricMlpExtractor",
     "DictPassthrough",
