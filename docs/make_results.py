@@ -3,6 +3,7 @@
     python docs/make_results.py                          # base backend, 200 episodes per column
     python docs/make_results.py --locomotion base legged # every backend, one after the other
     python docs/make_results.py --quick                  # a few episodes, seconds (smoke test)
+    python docs/make_results.py --reuse                  # rerun only what changed (a model)
 
 Without flags each backend gets the settings of its shipped table (:data:`SHIPPED`); a flag
 replaces one of them (``--no-shipped``: ``Table1Config``'s defaults instead).
@@ -18,6 +19,7 @@ with the training-default noise, runs the fixed-radius curve, checks the goals a
 from __future__ import annotations
 
 import argparse
+import pickle
 import shlex
 import signal
 import sys
@@ -98,6 +100,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cache-dir", default=str(ROOT / "runs"),
                    help="where the raw results are pickled before the artifacts are written "
                         "(runs/; table1_<backend>.pkl)")
+    p.add_argument("--reuse", action="store_true",
+                   help="take every column this run shares with the cached result of the last "
+                        "run (--cache-dir, table1_<backend>.pkl): same method, model "
+                        "fingerprint, settings and seeds; only the rest runs")
     p.add_argument("--workers", type=int, default=2, help="worker processes (2)")
     p.add_argument("--chunk", type=int, default=None, help="episodes per task (10)")
     p.add_argument("--quick", action="store_true", help="a few episodes: a smoke test")
@@ -171,7 +177,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     for cfg in cfgs:
         print(f"== {cfg.locomotion} backend -> {cfg.out}", flush=True)
         cache = cache_dir / f"table1_{cfg.locomotion}.pkl"
-        t1.run_table1(cfg, log=lambda s: print(s, flush=True), cache=cache)
+        reuse = None
+        if args.reuse and cache.is_file():
+            reuse = pickle.loads(cache.read_bytes())
+            print(f"reusing the columns of {cache} that this run shares", flush=True)
+        elif args.reuse:
+            print(f"--reuse: no cached result {cache}; everything runs", flush=True)
+        t1.run_table1(cfg, log=lambda s: print(s, flush=True), cache=cache, reuse=reuse)
     return 0
 
 

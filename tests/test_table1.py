@@ -291,3 +291,51 @@ def test_quick_mode_writes_every_artifact(tmp_path, capsys):
         assert part in md
     goals = json.loads((d / "goals.json").read_text())
     assert {g["status"] for g in goals["goals"]} == {"not evaluated"}
+
+
+@pytest.mark.slow
+def test_reuse_reruns_only_the_columns_that_changed(tmp_path, monkeypatch):
+    """``run_table1(reuse=...)`` against fresh runs: a byte copy of the RL model elsewhere
+    reruns nothing; the same model with another config.json (a new fingerprint) reruns
+    exactly the RL columns, which come out equal to the fresh ones; more episodes rerun every
+    evaluation column but no tuning candidate. What ran is counted at ``run_jobs``."""
+    import shutil
+
+    from raven_gym.evaluation import table1 as t1
+
+    ran: list[int] = []
+    real = t1.run_jobs
+
+    def counting(jobs, **kwargs):
+        ran.append(sum(len(j.seeds) for j in jobs))
+        return real(jobs, **kwargs)
+
+    monkeypatch.setattr(t1, "run_jobs", counting)
+    a, b = tmp_path / "a", tmp_path / "b"
+    shutil.copytree(ROOT / "models" / "direct_nav_base", a, ignore=shutil.ignore_patterns(
+        "checkpoint", "*.rrd"))
+    shutil.copytree(a, b)
+
+    def run(model, reuse=None, episodes=2):
+        cfg = Table1Config(episodes=episodes, tuning_episodes=2, sweep_radii=(1.0, 1.2),
+                           curve_radii=(1.0, 1.2), heuristic_gains=(1.0,), delays=(0.06,),
+                           curve_delays=(0.06,), workers=1, chunk=1, models={"rl": model},
+                           out=tmp_path / "out")
+        ran.clear()
+        result = t1.run_table1(cfg, log=lambda s: None, reuse=reuse)
+        return result, sum(ran)
+
+    fresh, n = run(a)
+    # tuning 3 candidates x 2; evaluation: MPC 1.0, best fixed, heuristic, RL x 2 settings x
+    # 2 episodes, plus the curve's radius that is not a table column (if any)
+    assert n >= 3 * 2 + 4 * 2 * 2
+    copy, n_copy = run(b, reuse=fresh)
+    assert n_copy == 0 and copy.table == fresh.table and copy.curves == fresh.curves
+    assert any("episodes taken from an earlier run" in x for x in copy.notes)
+    (b / "config.json").write_text((b / "config.json").read_text() + " ")
+    changed, n_changed = run(b, reuse=fresh)
+    assert n_changed == 2 * 2  # the RL column of each setting, 2 episodes
+    assert changed.table == fresh.table  # same weights: the rerun gives the same episodes
+    more, n_more = run(a, reuse=fresh, episodes=3)
+    assert n_more == n - 3 * 2 + (n - 3 * 2) // 2  # every evaluation job, 3 seeds not 2
+    assert more.tuning_radii == fresh.tuning_radii

@@ -38,6 +38,7 @@ Episodes are independent (each is reset with its own seed), so they run in a pro
 
 from __future__ import annotations
 
+import hashlib
 import itertools
 import json
 import math
@@ -536,7 +537,51 @@ def learned_specs(models: Mapping[str, Path | None], notes: list[str]) -> list[M
         except LearnedMethodUnavailable as exc:
             notes.append(f"{label} skipped: {exc}")
             continue
-        out.append(MethodSpec(kind, label, (("model_dir", str(d)),)))
+        out.append(MethodSpec(kind, label, (("model_dir", str(d)),
+                                            ("fingerprint", model_fingerprint(d)))))
+    return out
+
+
+#: The files of a model directory that decide its actions (:func:`model_fingerprint`).
+MODEL_FILES = ("model.zip", "vecnormalize.pkl", "config.json")
+
+
+def model_fingerprint(model_dir: Path | str) -> str:
+    """SHA-256 (16 hex digits) of the :data:`MODEL_FILES` that ``model_dir`` holds: equal for
+    a byte-for-byte copy of the model, different once it is retrained."""
+    h = hashlib.sha256()
+    for name in MODEL_FILES:
+        f = Path(model_dir) / name
+        if f.is_file():
+            h.update(name.encode() + b"\0" + f.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def episodes_by_job(result: Table1Result) -> dict[Job, list[EpisodeResult]]:
+    """Every column of ``result`` (tuning, table, curve) keyed by the job that ran it
+    (:func:`_job_id`: label-free, learned models by their fingerprint), rebuilt from its
+    config, so that :func:`run_table1` ``reuse`` can take the columns a new run shares."""
+    cfg = result.config
+    settings = cfg.settings()
+    tune_kwargs = {**settings["noise"], "delay": cfg.tuning_delay}
+    tuning_seeds = episode_seeds(cfg.tuning_seed, cfg.tuning_episodes)
+    eval_seeds = episode_seeds(cfg.eval_seed, cfg.episodes)
+    shape: dict[str, float] = {"turn_lever": cfg.heuristic_turn_lever}
+    if cfg.heuristic_reach is not None:
+        shape.update(reach=cfg.heuristic_reach, reach_ramp=cfg.heuristic_reach_ramp)
+    out: dict[Job, list[EpisodeResult]] = {}
+    for r, res in result.tuning_radii.items():
+        out[_job_id(Job.make(mpc_spec(r), tune_kwargs, tuning_seeds))] = res
+    for k, res in result.tuning_gains.items():
+        out[_job_id(Job.make(heuristic_spec(k, **shape), tune_kwargs, tuning_seeds))] = res
+    specs = {m.label: m for m in result.methods}
+    for (sname, d), columns in result.table.items():
+        for label, res in columns.items():
+            job = Job.make(specs[label], {**settings[sname], "delay": d}, eval_seeds)
+            out[_job_id(job)] = res
+    for (sname, d), columns in result.curves.items():
+        for r, res in columns.items():
+            out[_job_id(Job.make(mpc_spec(r), {**settings[sname], "delay": d}, eval_seeds))] = res
     return out
 
 
@@ -549,14 +594,23 @@ def run_table1(
     *,
     log: Callable[[str], None] = print,
     cache: Path | None = None,
+    reuse: Table1Result | None = None,
 ) -> Table1Result:
     """Run the whole protocol of the module docstring and write every artifact to
     ``config.out``; returns what was computed (``files`` lists what was written). With
     ``cache``, the result is pickled there before the artifacts are written (so that
-    :func:`raven_gym.evaluation.report.write_all` can redo them without rerunning)."""
+    :func:`raven_gym.evaluation.report.write_all` can redo them without rerunning).
+
+    ``reuse`` (an earlier result, e.g. the cache of the last run) supplies every column this
+    run shares with it: the same method (learned models by :func:`model_fingerprint`, so a
+    retrained model reruns and a copied one does not), env settings and seeds
+    (:func:`episodes_by_job`); the rest runs, and a note says how many episodes were taken.
+    Episodes are taken as they are: reuse a result of the same code and library versions."""
     t0 = time.perf_counter()
     cfg = config
     notes: list[str] = []
+    known = {} if reuse is None else episodes_by_job(reuse)
+    reused: list[int] = []
     settings = cfg.settings()
     noisy = settings["noise"]
     tuning_seeds = episode_seeds(cfg.tuning_seed, cfg.tuning_episodes)
@@ -593,8 +647,8 @@ def run_table1(
         jobs = [Job.make(s, tune_kwargs, tuning_seeds) for s in radius_specs.values()]
         jobs += [Job.make(s, tune_kwargs, tuning_seeds) for s in gain_specs.values()]
         log(f"tuning: {len(jobs)} candidates x {len(tuning_seeds)} episodes")
-        res = run_jobs(jobs, workers=cfg.workers, chunk=cfg.chunk, pool=pool,
-                       progress=progress("tuning"))  # fmt: skip
+        res = _run_or_reuse(jobs, known, reused, workers=cfg.workers, chunk=cfg.chunk,
+                            pool=pool, progress=progress("tuning"))
         n_r = len(radius_specs)
         tuning_radii = dict(zip(radius_specs, res[:n_r]))
         tuning_gains = dict(zip(gain_specs, res[n_r:]))
@@ -622,20 +676,27 @@ def run_table1(
         for n in notes:
             log(f"note: {n}")
         wanted: dict[Job, list[tuple[str, tuple[str, float], Any]]] = {}
+        runs: dict[Job, Job] = {}
         for sname, skw in settings.items():
             for d in cfg.delays:
                 for spec in methods:
                     job = Job.make(spec, {**skw, "delay": d}, eval_seeds)
+                    runs.setdefault(_job_id(job), job)
                     wanted.setdefault(_job_id(job), []).append(("table", (sname, d), spec.label))
         curve_radii = sorted({*cfg.curve_radii, radius.value})
         for d in cfg.curve_delays:
             for r in curve_radii:
                 job = Job.make(mpc_spec(r), {**noisy, "delay": d}, eval_seeds)
+                runs.setdefault(_job_id(job), job)
                 wanted.setdefault(_job_id(job), []).append(("curve", ("noise", d), r))
-        job_list = list(wanted)
+        job_list = list(wanted)  # label-free ids; runs[id] is a job to run for each
         log(f"evaluation: {len(job_list)} columns x {len(eval_seeds)} episodes")
-        res = run_jobs(job_list, workers=cfg.workers, chunk=cfg.chunk, pool=pool,
-                       progress=progress("evaluation"))  # fmt: skip
+        res = _run_or_reuse([runs[j] for j in job_list], known, reused, workers=cfg.workers,
+                            chunk=cfg.chunk, pool=pool, progress=progress("evaluation"))
+        if reuse is not None:
+            notes.append(f"{sum(reused)} episodes taken from an earlier run (reuse); the "
+                         f"other columns ran afresh")
+            log(f"note: {notes[-1]}")
     except BaseException:  # interrupted or failed: stop the workers now, not after their queue
         if pool is not None:
             pool.terminate()
@@ -673,8 +734,29 @@ def run_table1(
 
 
 def _job_id(job: Job) -> Job:
-    """Jobs equal up to the method's label run the same episodes: key them without it."""
-    return Job(MethodSpec(job.spec.kind, "", job.spec.params), job.env_kwargs, job.seeds)
+    """Jobs equal up to the method's label run the same episodes: key them without it. A
+    learned method is keyed by its model's fingerprint, not by where the model lies (a spec
+    from before fingerprints were recorded gets its directory's, if it still exists)."""
+    params = job.spec.params
+    if job.spec.kind in ("rl", "raven"):
+        p = dict(params)
+        fp = p.get("fingerprint")
+        if fp is None and Path(p["model_dir"]).is_dir():
+            fp = model_fingerprint(p["model_dir"])
+        params = (("fingerprint", fp),) if fp is not None else (("model_dir", p["model_dir"]),)
+    return Job(MethodSpec(job.spec.kind, "", params), job.env_kwargs, job.seeds)
+
+
+def _run_or_reuse(jobs: Sequence[Job], known: Mapping[Job, list[EpisodeResult]],
+                  reused: list[int], **kwargs: Any) -> list[list[EpisodeResult]]:
+    """:func:`run_jobs` for the jobs not in ``known`` (by :func:`_job_id`); the others are
+    taken from it. Appends the number of episodes taken to ``reused``."""
+    ids = [_job_id(j) for j in jobs]
+    todo = [j for j, i in zip(jobs, ids) if i not in known]
+    ran = iter(run_jobs(todo, **kwargs) if todo else [])
+    out = [known[i] if i in known else next(ran) for i in ids]
+    reused.append(sum(len(known[i]) for i in ids if i in known))
+    return out
 
 
 def copy_learning_curves(models: Mapping[str, Path | None], out: Path) -> dict[str, Path]:
@@ -735,8 +817,10 @@ __all__ = [
     "Table1Result",
     "check_goals",
     "curve_path_at",
+    "episodes_by_job",
     "heuristic_spec",
     "jsonable",
+    "model_fingerprint",
     "mpc_spec",
     "run_jobs",
     "run_table1",
