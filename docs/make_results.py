@@ -19,6 +19,7 @@ with the training-default noise, runs the fixed-radius curve, checks the goals a
 from __future__ import annotations
 
 import argparse
+import json
 import pickle
 import shlex
 import signal
@@ -101,8 +102,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="where the raw results are pickled before the artifacts are written "
                         "(runs/; table1_<backend>.pkl)")
     p.add_argument("--reuse", action="store_true",
-                   help="take every column this run shares with the cached result of the last "
-                        "run (--cache-dir, table1_<backend>.pkl): same method, model "
+                   help="take every column this run shares with the raw JSON already in --out "
+                        "(e.g. the committed results) and the cached result of the last run "
+                        "(--cache-dir, table1_<backend>.pkl): same method, model "
                         "fingerprint, settings and seeds; only the rest runs")
     p.add_argument("--workers", type=int, default=2, help="worker processes (2)")
     p.add_argument("--chunk", type=int, default=None, help="episodes per task (10)")
@@ -170,6 +172,29 @@ def _terminate(signum: int, frame: object) -> None:
     raise SystemExit(128 + signum)  # unwinds, so the worker processes are terminated
 
 
+def _known_columns(cfg: t1.Table1Config, cache: Path) -> dict:
+    """``--reuse``: the columns of the raw JSON already in ``cfg.out`` (e.g. the committed
+    ``docs/results/<backend>``, so a fresh clone reruns only what changed), overridden by those
+    of the cached last run ``cache`` when it exists."""
+    from raven_gym._versions import package_versions
+
+    known = t1.episodes_from_results(cfg.out)
+    if known:
+        print(f"--reuse: {len(known)} columns in {cfg.out}", flush=True)
+        header = json.loads((cfg.out / "goals.json").read_text()) if (
+            cfg.out / "goals.json").is_file() else {}
+        if header.get("versions", package_versions()) != package_versions():
+            print(f"--reuse: {cfg.out} was written with other library versions "
+                  f"({header.get('versions')}); its episodes are taken as they are", flush=True)
+    if cache.is_file():
+        cached = t1.episodes_by_job(pickle.loads(cache.read_bytes()))
+        print(f"--reuse: {len(cached)} columns in {cache}", flush=True)
+        known.update(cached)
+    if not known:
+        print(f"--reuse: no earlier result in {cfg.out} or {cache}; everything runs", flush=True)
+    return known
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, _terminate)
     cfgs, args = _configs(argv)
@@ -177,12 +202,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     for cfg in cfgs:
         print(f"== {cfg.locomotion} backend -> {cfg.out}", flush=True)
         cache = cache_dir / f"table1_{cfg.locomotion}.pkl"
-        reuse = None
-        if args.reuse and cache.is_file():
-            reuse = pickle.loads(cache.read_bytes())
-            print(f"reusing the columns of {cache} that this run shares", flush=True)
-        elif args.reuse:
-            print(f"--reuse: no cached result {cache}; everything runs", flush=True)
+        reuse = _known_columns(cfg, cache) if args.reuse else None
         t1.run_table1(cfg, log=lambda s: print(s, flush=True), cache=cache, reuse=reuse)
     return 0
 

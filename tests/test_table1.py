@@ -293,9 +293,24 @@ def test_quick_mode_writes_every_artifact(tmp_path, capsys):
     assert {g["status"] for g in goals["goals"]} == {"not evaluated"}
 
 
+def test_episodes_from_results_reads_nothing_from_a_missing_folder_and_names_a_bad_file(
+        tmp_path):
+    from raven_gym.evaluation import table1 as t1
+
+    assert t1.episodes_from_results(tmp_path / "nothing") == {}
+    (tmp_path / "table_noise.json").write_text("{")
+    with pytest.raises(ValueError, match=r"table_noise\.json: not JSON"):
+        t1.episodes_from_results(tmp_path)
+    (tmp_path / "table_noise.json").write_text(json.dumps({"methods": []}))
+    with pytest.raises(ValueError, match=r"not a Table I result.*KeyError"):
+        t1.episodes_from_results(tmp_path)
+
+
 @pytest.mark.slow
 def test_reuse_reruns_only_the_columns_that_changed(tmp_path, monkeypatch):
-    """``run_table1(reuse=...)`` against fresh runs: a byte copy of the RL model elsewhere
+    """``run_table1(reuse=...)`` against fresh runs: its raw JSON read back
+    (``episodes_from_results``) equals the result's columns and reruns nothing (unless the
+    learned method records no fingerprint); a byte copy of the RL model elsewhere
     reruns nothing; the same model with another config.json (a new fingerprint) reruns
     exactly the RL columns, which come out equal to the fresh ones; more episodes rerun every
     evaluation column but no tuning candidate. What ran is counted at ``run_jobs``."""
@@ -329,6 +344,22 @@ def test_reuse_reruns_only_the_columns_that_changed(tmp_path, monkeypatch):
     # tuning 3 candidates x 2; evaluation: MPC 1.0, best fixed, heuristic, RL x 2 settings x
     # 2 episodes, plus the curve's radius that is not a table column (if any)
     assert n >= 3 * 2 + 4 * 2 * 2
+    # The raw JSON it wrote holds every column, bit for bit (a fresh clone's --reuse) ...
+    from_json = t1.episodes_from_results(tmp_path / "out")
+    assert from_json == t1.episodes_by_job(fresh)
+    again, n_again = run(b, reuse=from_json)
+    assert n_again == 0 and again.table == fresh.table and again.curves == fresh.curves
+    # ... but a learned column whose method records no fingerprint (a result from before
+    # fingerprints) names only a directory whose model may have changed: it reruns.
+    for f in (tmp_path / "out").glob("table_*.json"):
+        data = json.loads(f.read_text())
+        for m in data["methods"]:
+            m.pop("fingerprint", None)
+        f.write_text(json.dumps(data))
+    old_json = t1.episodes_from_results(tmp_path / "out")
+    assert {j.spec.kind for j in old_json} == {"mpc", "heuristic"}
+    _, n_old = run(a, reuse=old_json)
+    assert n_old == 2 * 2  # the RL column of each setting
     copy, n_copy = run(b, reuse=fresh)
     assert n_copy == 0 and copy.table == fresh.table and copy.curves == fresh.curves
     assert any("episodes taken from an earlier run" in x for x in copy.notes)

@@ -585,6 +585,91 @@ def episodes_by_job(result: Table1Result) -> dict[Job, list[EpisodeResult]]:
     return out
 
 
+def episodes_from_results(out: Path | str) -> dict[Job, list[EpisodeResult]]:
+    """Every column of the raw per-episode JSON that :func:`run_table1` wrote to ``out``
+    (``tuning.json``, ``table_*.json``, ``curve.json``; e.g. the committed ``docs/results/base``)
+    keyed like :func:`episodes_by_job`, so that ``run_table1(reuse=...)`` can start from them in
+    a fresh clone, without the cache of the last run. A learned column is taken only if its
+    method records the model's fingerprint (a result written before fingerprints were recorded
+    names a directory whose model may have been replaced since: it reruns). Missing files give
+    no columns; a malformed one raises ValueError naming it."""
+    from raven_gym.metrics import EpisodeMetrics
+
+    out = Path(out)
+    known: dict[Job, list[EpisodeResult]] = {}
+
+    def read(name: str) -> dict[str, Any] | None:
+        f = out / name
+        if not f.is_file():
+            return None
+        try:
+            return json.loads(f.read_text())
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"{f}: not JSON ({exc})") from None
+
+    def seeds(rng: str) -> tuple[int, ...]:
+        lo, _, hi = str(rng).partition("..")
+        return tuple(range(int(lo), int(hi) + 1))
+
+    def number(x: Any) -> float:
+        return math.nan if x is None else float(x)  # dump_json's null / "inf" / "-inf"
+
+    def episodes(column: Mapping[str, Any]) -> list[EpisodeResult]:
+        res = []
+        for e in column["episodes"]:
+            e = dict(e)
+            seed = int(e.pop("seed"))
+            for k in ("path_length", "max_penetration", "min_clearance", "duration"):
+                e[k] = number(e[k])
+            if e["time_to_completion"] is not None:
+                e["time_to_completion"] = float(e["time_to_completion"])
+            res.append(EpisodeResult(seed, EpisodeMetrics(**e)))
+        return res
+
+    def put(spec: MethodSpec, env_kwargs: Mapping[str, Any], rng: str, column: Mapping) -> None:
+        known[_job_id(Job.make(spec, env_kwargs, seeds(rng)))] = episodes(column)
+
+    try:
+        tuning = read("tuning.json")
+        if tuning is not None:
+            h = tuning["heuristic"]
+            shape = {"turn_lever": h["turn_lever"]}
+            if h.get("reach") is not None:
+                shape.update(reach=h["reach"], reach_ramp=h["reach_ramp"])
+            for r, col in tuning["radii"].items():
+                put(mpc_spec(float(r)), tuning["setting"], tuning["tuning_seeds"], col)
+            for k, col in tuning["gains"].items():
+                put(heuristic_spec(float(k), **shape), tuning["setting"],
+                    tuning["tuning_seeds"], col)
+        for f in sorted(out.glob("table_*.json")):
+            data = read(f.name)
+            assert data is not None
+            specs = {}
+            for m in data["methods"]:
+                m = dict(m)
+                kind, label = m.pop("kind"), m.pop("label")
+                if kind in ("rl", "raven") and "fingerprint" not in m:
+                    continue
+                specs[label] = MethodSpec(kind, label, tuple(m.items()))
+            setting = data["settings"][data["setting"]]
+            for col in data["columns"]:
+                if col["label"] in specs:
+                    put(specs[col["label"]], {**setting, "delay": col["delay"]},
+                        data["eval_seeds"], col)
+        curve = read("curve.json")
+        if curve is not None:
+            for c in curve["curves"]:
+                for r, col in c["radii"].items():
+                    put(mpc_spec(float(r)), {**curve["settings"][c["setting"]],
+                                             "delay": c["delay"]}, curve["eval_seeds"], col)
+    except (KeyError, TypeError, ValueError) as exc:
+        if isinstance(exc, ValueError) and str(exc).startswith(str(out)):
+            raise
+        raise ValueError(f"{out}: not a Table I result written by run_table1 "
+                         f"({type(exc).__name__}: {exc})") from None
+    return known
+
+
 def _summaries(groups: Mapping[Any, Mapping[Any, list[EpisodeResult]]]):
     return {k: {m: Summary.of(r) for m, r in v.items()} for k, v in groups.items()}
 
@@ -594,22 +679,26 @@ def run_table1(
     *,
     log: Callable[[str], None] = print,
     cache: Path | None = None,
-    reuse: Table1Result | None = None,
+    reuse: Table1Result | Mapping[Job, list[EpisodeResult]] | None = None,
 ) -> Table1Result:
     """Run the whole protocol of the module docstring and write every artifact to
     ``config.out``; returns what was computed (``files`` lists what was written). With
     ``cache``, the result is pickled there before the artifacts are written (so that
     :func:`raven_gym.evaluation.report.write_all` can redo them without rerunning).
 
-    ``reuse`` (an earlier result, e.g. the cache of the last run) supplies every column this
-    run shares with it: the same method (learned models by :func:`model_fingerprint`, so a
-    retrained model reruns and a copied one does not), env settings and seeds
-    (:func:`episodes_by_job`); the rest runs, and a note says how many episodes were taken.
+    ``reuse`` (an earlier result, e.g. the cache of the last run, or the columns of
+    :func:`episodes_from_results`) supplies every column this run shares with it: the same
+    method (learned models by :func:`model_fingerprint`, so a retrained model reruns and a
+    copied one does not), env settings and seeds (:func:`episodes_by_job`); the rest runs, and
+    a note says how many episodes were taken.
     Episodes are taken as they are: reuse a result of the same code and library versions."""
     t0 = time.perf_counter()
     cfg = config
     notes: list[str] = []
-    known = {} if reuse is None else episodes_by_job(reuse)
+    if reuse is None:
+        known: Mapping[Job, list[EpisodeResult]] = {}
+    else:
+        known = episodes_by_job(reuse) if isinstance(reuse, Table1Result) else reuse
     reused: list[int] = []
     settings = cfg.settings()
     noisy = settings["noise"]
@@ -735,14 +824,13 @@ def run_table1(
 
 def _job_id(job: Job) -> Job:
     """Jobs equal up to the method's label run the same episodes: key them without it. A
-    learned method is keyed by its model's fingerprint, not by where the model lies (a spec
-    from before fingerprints were recorded gets its directory's, if it still exists)."""
+    learned method is keyed by its model's fingerprint, not by where the model lies; a spec
+    from before fingerprints were recorded keeps its directory, which no new spec matches (its
+    model may have been replaced since), so its columns are never reused."""
     params = job.spec.params
     if job.spec.kind in ("rl", "raven"):
         p = dict(params)
         fp = p.get("fingerprint")
-        if fp is None and Path(p["model_dir"]).is_dir():
-            fp = model_fingerprint(p["model_dir"])
         params = (("fingerprint", fp),) if fp is not None else (("model_dir", p["model_dir"]),)
     return Job(MethodSpec(job.spec.kind, "", params), job.env_kwargs, job.seeds)
 
