@@ -121,6 +121,9 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--heuristic-gain", type=non_negative, default=1.0, help="heuristic gain k")
     g.add_argument("--heuristic-lag", type=non_negative, default=0.15, help="heuristic lag [s]")
     g.add_argument("--heuristic-cap", type=positive, default=1.5, help="heuristic r_cap [m]")
+    g.add_argument("--heuristic-delay", type=non_negative, default=None,
+                   help="heuristic: the command delay [s] to assume (default: the env's "
+                        "actual delay; RAVEN's imitation teachers assume a fixed one)")
     g.add_argument("--heuristic-turn-lever", type=non_negative, default=0.0,
                    help="heuristic yaw-rate lever c [m] (0: speed only)")
     g.add_argument("--heuristic-reach", type=non_negative, default=0.0,
@@ -293,6 +296,7 @@ def make_methods(p: argparse.ArgumentParser, a: argparse.Namespace) -> list[tupl
                         gain=a.heuristic_gain,
                         lag=a.heuristic_lag,
                         r_cap=a.heuristic_cap,
+                        delay=a.heuristic_delay,
                         turn_lever=a.heuristic_turn_lever,
                         reach=a.heuristic_reach or None,
                         reach_ramp=a.heuristic_reach_ramp,
