@@ -98,21 +98,20 @@ def test_mpc_command_columns(capsys) -> None:
 
 def test_heuristic_assumes_the_given_delay_or_the_envs() -> None:
     """``--heuristic-delay`` fixes the delay the heuristic assumes (as RAVEN's imitation
-    teachers do); without it the env's actual delay is used. Oracle: the formula
+    teachers do); without it the env's actual delay (0.06 s here) is used. Oracle: the formula
     r = r_base + k · |v| · (delay + lag) for an obstacle straight ahead."""
-
-    class _Env:
-        unwrapped = type("U", (), {"num_obstacles": 1, "r_min": 0.5, "r_max": 2.0,
-                                   "ctrl_dt": 0.02})()
-
-    info = {"command_delay_ticks": 3}  # 0.06 s
-    for argv, delay in ((["--heuristic-delay", "0.1"], 0.1), ([], 0.06)):
-        a, p = eval_cli.parse_args(["--method", "heuristic", "--heuristic-gain", "0.5",
-                                    "--heuristic-base", "0.9", *argv])
-        (_, h), = eval_cli.make_methods(p, a)
-        h.reset(_Env(), info)
-        r = h.radii(np.array([0.8, 0.0]), np.array([[2.0, 0.0]]))
-        assert r[0] == pytest.approx(0.9 + 0.5 * 0.8 * (delay + 0.15), abs=1e-12)
+    env = gym.make("RavenMeta-v0", delay=0.06, r_min=0.5, r_max=2.0)
+    try:
+        _, info = env.reset(seed=0)
+        for argv, delay in ((["--heuristic-delay", "0.1"], 0.1), ([], 0.06)):
+            a, p = eval_cli.parse_args(["--method", "heuristic", "--heuristic-gain", "0.5",
+                                        "--heuristic-base", "0.9", *argv])
+            (_, h), = eval_cli.make_methods(p, a)
+            h.reset(env, info)
+            r = h.radii(np.array([0.8, 0.0]), np.array([[2.0, 0.0]]))
+            assert r[0] == pytest.approx(0.9 + 0.5 * 0.8 * (delay + 0.15), abs=1e-9)
+    finally:
+        env.close()
 
 
 def test_output_paths_are_checked_before_the_run(capsys, tmp_path: Path) -> None:
