@@ -44,6 +44,11 @@ class TrainConfig:
         policy_kwargs: keyword arguments of the policy.
         algo_kwargs: keyword arguments of the algorithm.
         normalize_obs: running mean/std normalisation of every observation key.
+        normalize_obs_slots: the K obstacle slots share their normaliser statistics entry by
+            entry (:mod:`raven_gym.training.normalizer`): permuting the raw obstacle order then
+            permutes the normalised one, so a set actor (``actor_items``) is invariant
+            (equivariant) on the raw observation, not only on the normalised one. Off: SB3's
+            per-entry statistics.
         normalize_reward: divide rewards by the running std of the discounted return.
         reward_scale: fixed factor applied to the env reward before normalisation.
         clip_obs: clip of the normalised observations.
@@ -85,6 +90,7 @@ class TrainConfig:
     policy_kwargs: dict[str, Any] = field(default_factory=dict)
     algo_kwargs: dict[str, Any] = field(default_factory=dict)
     normalize_obs: bool = True
+    normalize_obs_slots: bool = False
     normalize_reward: bool = True
     reward_scale: float = 1.0
     clip_obs: float = 10.0
@@ -113,7 +119,7 @@ class TrainConfig:
         for name in ("env_kwargs", "policy_kwargs", "algo_kwargs"):
             if not isinstance(getattr(self, name), dict):
                 raise ValueError(f"{name} must be a dict, got {getattr(self, name)!r}")
-        for name in ("normalize_obs", "normalize_reward"):
+        for name in ("normalize_obs", "normalize_reward", "normalize_obs_slots"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name} must be true or false, got {getattr(self, name)!r}")
         for name in ("reward_scale", "clip_obs", "clip_reward"):
@@ -121,6 +127,9 @@ class TrainConfig:
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:
                 raise ValueError(f"{name} must be a positive number, got {v!r}")
 
+        if self.normalize_obs_slots and not self.normalize_obs:
+            raise ValueError("normalize_obs_slots needs normalize_obs true (there are no "
+                             "statistics to share without it)")
         _check_curriculum(self.curriculum)
         from raven_gym.training.imitation import check_imitation
 

@@ -50,6 +50,7 @@ from raven_gym.training.callbacks import (
 from raven_gym.training.config import TrainConfig
 from raven_gym.training.deploy import MODEL_FILE, NORMALIZER_FILE
 from raven_gym.training.logging import CurveWriter, plot_curves, read_curves
+from raven_gym.training.normalizer import share_slot_statistics
 from raven_gym.training.policy import AsymmetricActorCriticPolicy
 from raven_gym.training.vec_env import make_vec_env
 
@@ -299,15 +300,26 @@ def build_venv(
     if normalizer is not None:
         venv = VecNormalize.load(str(normalizer), raw)
         venv.training = True
-        return venv
-    return VecNormalize(
-        raw,
-        norm_obs=cfg.normalize_obs,
-        norm_reward=cfg.normalize_reward,
-        clip_obs=cfg.clip_obs,
-        clip_reward=cfg.clip_reward,
-        gamma=float(cfg.algo_kwargs.get("gamma", 0.99)),
-    )
+    else:
+        venv = VecNormalize(
+            raw,
+            norm_obs=cfg.normalize_obs,
+            norm_reward=cfg.normalize_reward,
+            clip_obs=cfg.clip_obs,
+            clip_reward=cfg.clip_reward,
+            gamma=float(cfg.algo_kwargs.get("gamma", 0.99)),
+        )
+    if cfg.normalize_obs_slots:
+        share_slot_statistics(venv, obstacle_slots(cfg))
+    return venv
+
+
+def obstacle_slots(cfg: TrainConfig) -> list[list[int]]:
+    """The per-obstacle actor index groups of ``cfg.env_id`` at its obstacle count
+    (:func:`~raven_gym.envs.observations.obstacle_items`)."""
+    from raven_gym.envs.observations import env_actor_fields, obstacle_items
+
+    return obstacle_items(env_actor_fields(cfg.env_id, env_objects(cfg.env_kwargs)))
 
 
 def resolve_policy_kwargs(cfg: TrainConfig) -> dict[str, Any]:
