@@ -132,6 +132,12 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--heuristic-reach-ramp", type=non_negative, default=0.0,
                    help="heuristic: width [m] of a linear fade of the growth around the reach "
                         "(0: a step)")
+    g.add_argument("--heuristic-keep-gaps", type=non_negative, default=0.0,
+                   help="heuristic: keep the gap topology of this fixed radius r_0 [m]: a gap "
+                        "between two obstacles that r_0 leaves open stays open, one it closes "
+                        "stays closed (0: off)")
+    g.add_argument("--heuristic-gap-margin", type=non_negative, default=0.02,
+                   help="heuristic: clearance [m] kept on either side of a gap's threshold")
     g.add_argument("--mpc-lookahead", type=_integer(0), default=0,
                    help="mpc: send the plan's input this many MPC steps ahead "
                         "(MpcConfig.command_lookahead; 0: the first move, the paper's MPC)")
@@ -300,6 +306,8 @@ def make_methods(p: argparse.ArgumentParser, a: argparse.Namespace) -> list[tupl
                         turn_lever=a.heuristic_turn_lever,
                         reach=a.heuristic_reach or None,
                         reach_ramp=a.heuristic_reach_ramp,
+                        keep_gaps=a.heuristic_keep_gaps or None,
+                        gap_margin=a.heuristic_gap_margin,
                     ),
                 )
             )

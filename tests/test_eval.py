@@ -114,6 +114,29 @@ def test_heuristic_assumes_the_given_delay_or_the_envs() -> None:
         env.close()
 
 
+def test_heuristic_keep_gaps_flags_reach_the_method() -> None:
+    """``--heuristic-keep-gaps 1.0`` keeps a 2.01 m gap ahead of a fast robot open by the
+    margin (``--heuristic-gap-margin``); without the flag the same heuristic closes it."""
+    env = gym.make("RavenMeta-v0", r_min=0.5, r_max=2.0)
+    gap = np.array([[2.0, -1.005], [2.0, 1.005]])
+    try:
+        _, info = env.reset(seed=0)
+        for argv, bound in ((["--heuristic-keep-gaps", "1.0"], 2.01 - 0.02),
+                            (["--heuristic-keep-gaps", "1.0", "--heuristic-gap-margin", "0.05"],
+                             2.01 - 0.05)):
+            a, p = eval_cli.parse_args(["--method", "heuristic", "--heuristic-gain", "1.0",
+                                        *argv])
+            (_, h), = eval_cli.make_methods(p, a)
+            h.reset(env, info)
+            assert h.radii(np.array([1.0, 0.0]), gap).sum() == pytest.approx(bound)
+        a, p = eval_cli.parse_args(["--method", "heuristic", "--heuristic-gain", "1.0"])
+        (_, h), = eval_cli.make_methods(p, a)
+        h.reset(env, info)
+        assert h.radii(np.array([1.0, 0.0]), gap).sum() > 2.01
+    finally:
+        env.close()
+
+
 def test_output_paths_are_checked_before_the_run(capsys, tmp_path: Path) -> None:
     a_file = tmp_path / "file"
     a_file.write_text("x")

@@ -249,6 +249,88 @@ def test_heuristic_reach_inflates_only_obstacles_ahead_and_near() -> None:
         InflationHeuristic(reach=2.0, reach_ramp=-1.0)
 
 
+def _gap_violation(r, dist, is_open, margin, lo, hi) -> float:
+    """Largest violation of the keep-gaps constraints over the pairs that radii in [lo, hi]
+    can satisfy (brute force over the pairs)."""
+    worst = 0.0
+    k = len(r)
+    for i in range(k):
+        for j in range(i + 1, k):
+            if is_open[i, j]:
+                bound = dist[i, j] - margin
+                if bound >= 2 * lo:
+                    worst = max(worst, r[i] + r[j] - bound)
+            else:
+                bound = dist[i, j] + margin
+                if bound <= 2 * hi:
+                    worst = max(worst, bound - (r[i] + r[j]))
+    return worst
+
+
+def test_keep_gap_topology_satisfies_every_pair_within_bounds() -> None:
+    """Random scenes of 2-5 obstacles (dense, 4 m x 4 m) and random radii: afterwards every
+    satisfiable pair keeps its gap open / closed by the margin, every radius is in bounds, and
+    radii that violate nothing are returned unchanged."""
+    from raven_gym.evaluation.methods import keep_gap_topology, pair_distances
+
+    rng = np.random.default_rng(0)
+    moved = 0
+    for _ in range(3000):
+        k = int(rng.integers(2, 6))
+        c = rng.uniform(0.0, 4.0, (k, 2))
+        dist = np.hypot(*(c[:, None, :] - c[None, :, :]).transpose(2, 0, 1))
+        np.testing.assert_allclose(pair_distances(c), dist, atol=1e-12)
+        is_open = dist > 2.0
+        r0 = rng.uniform(0.9, 1.2, k)
+        r = keep_gap_topology(r0, dist, is_open, 0.02, 0.9, 1.2)
+        assert np.all(r >= 0.9 - 1e-12) and np.all(r <= 1.2 + 1e-12)
+        assert _gap_violation(r, dist, is_open, 0.02, 0.9, 1.2) < 1e-9
+        if _gap_violation(r0, dist, is_open, 0.02, 0.9, 1.2) <= 0.0:
+            np.testing.assert_array_equal(r, r0)
+        else:
+            moved += 1
+    assert moved > 500  # the constraints were active in many scenes
+    # hand-computed: D = 2.03 m open at r_0 = 1: 1.1 + 1.08 -> 2.01 = D - m, half each
+    two = np.array([[0.0, 0.0], [2.03, 0.0]])
+    d2 = pair_distances(two)
+    np.testing.assert_allclose(keep_gap_topology(np.array([1.1, 1.08]), d2, d2 > 2.0,
+                                                 0.02, 0.9, 1.2), [1.015, 0.995])
+    # D = 1.96 m closed at r_0 = 1: r_base 0.965 would open it -> raised to (D + m) / 2
+    d2 = pair_distances(np.array([[0.0, 0.0], [1.96, 0.0]]))
+    np.testing.assert_allclose(keep_gap_topology(np.array([0.965, 0.965]), d2, d2 > 2.0,
+                                                 0.02, 0.9, 1.2), [0.99, 0.99])
+
+
+def test_heuristic_keep_gaps_latches_the_topology_per_episode() -> None:
+    """Two obstacles 2.01 m apart (open at r_0 = 1 m) ahead of a fast robot: the plain
+    heuristic closes the gap, ``keep_gaps`` keeps it open by the margin; the open/closed
+    decision is the first step's, so a later noisy estimate of 1.99 m does not close it, and
+    a reset decides anew."""
+    h = InflationHeuristic(gain=0.5, lag=0.15, delay=0.1, keep_gaps=1.0, gap_margin=0.02)
+    env = gym.make(h.env_id, **h.env_kwargs())
+    obs, info = env.reset(seed=0)
+    h.reset(env, info)
+    env.close()
+    cmd = np.array([1.0, 0.0, 0.0])
+    gap = np.array([[2.0, -1.005], [2.0, 1.005], [-3.0, 0.0]])
+    plain = InflationHeuristic(gain=0.5, lag=0.15, delay=0.1)
+    plain.reset(env, info)
+    assert plain.radii(cmd, gap)[:2].sum() > 2.01  # 2 x 1.125: closes it
+    r = h.radii(cmd, gap)
+    assert r[0] + r[1] == pytest.approx(2.01 - 0.02) and r[2] == pytest.approx(1.0)
+    nearer = gap.copy()
+    nearer[1, 1] = 0.985  # now 1.99 m apart: closed at r_0, but the episode decided open
+    r = h.radii(cmd, nearer)
+    assert r[0] + r[1] == pytest.approx(1.99 - 0.02)
+    h.reset(env, info)
+    r = h.radii(cmd, nearer)  # a new episode that starts with 1.99 m: closed, kept closed
+    assert r[0] + r[1] >= 1.99 + 0.02 - 1e-12
+    with pytest.raises(ValueError, match="keep_gaps"):
+        InflationHeuristic(keep_gaps=0.0)
+    with pytest.raises(ValueError, match="gap_margin"):
+        InflationHeuristic(gap_margin=-0.1)
+
+
 class ConstantRadiusPolicy:
     """A real policy object: the meta action of one radius for every obstacle."""
 

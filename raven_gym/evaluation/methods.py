@@ -224,6 +224,20 @@ class InflationHeuristic:
         reach_ramp: width w [m] of a linear fade of the growth around ``reach``: full within
             reach − w/2, none beyond reach + w/2 (0, the default: a step at ``reach``; a
             smooth teacher is easier to imitate).
+        keep_gaps: r_0 [m]: keep the gap topology of a fixed radius r_0 (e.g. the MPC
+            baseline's 1.0 m). A pair of obstacles with centres D_ij > 2 r_0 apart has a gap
+            a planner at r_0 can pass; inflation must not close it (r_i + r_j ≤ D_ij − m), and
+            a pair that r_0 closes must stay closed (r_i + r_j ≥ D_ij + m, which also stops
+            an r_base below r_0 from opening it). Without this, a radius that grows with the
+            speed closes a gap as the robot approaches it and reopens it as it slows, and the
+            plan detours or flips between the two sides: on the Table I seeds a handful of
+            such episodes carried over half of RAVEN's extra path. Which pairs are open is
+            decided once per episode, at the first step's (estimated) centres, so estimation
+            noise cannot flip it. A violated pair moves both radii by half the excess (the
+            other one takes what a bound leaves), pair after pair, until nothing moves
+            (:func:`keep_gap_topology`).
+            ``None`` (default): off.
+        gap_margin: m [m], the clearance kept on either side of the threshold (0.02).
     """
 
     r_base: float = 1.0
@@ -234,6 +248,8 @@ class InflationHeuristic:
     turn_lever: float = 0.0
     reach: float | None = None
     reach_ramp: float = 0.0
+    keep_gaps: float | None = None
+    gap_margin: float = 0.02
     name: str = "Heuristic"
     key: str = "heuristic"
     env_id: str = "RavenMeta-v0"
@@ -251,6 +267,10 @@ class InflationHeuristic:
         if self.reach is not None:
             self.reach = require_positive("reach", self.reach)
         self.reach_ramp = require_non_negative("reach_ramp", self.reach_ramp)
+        if self.keep_gaps is not None:
+            self.keep_gaps = require_positive("keep_gaps", self.keep_gaps)
+        self.gap_margin = require_non_negative("gap_margin", self.gap_margin)
+        self._open: np.ndarray | None = None  # (K, K) gap open at r_0, latched per episode
         self._delay_s = 0.0
         self._k = 0
         self._r_min, self._r_max = _R_MIN, _R_MAX
@@ -269,12 +289,15 @@ class InflationHeuristic:
             "turn_lever": self.turn_lever,
             "reach": self.reach,
             "reach_ramp": self.reach_ramp,
+            "keep_gaps": self.keep_gaps,
+            "gap_margin": self.gap_margin,
         }
 
     def reset(self, env: Any, info: Mapping[str, Any]) -> None:
         u = env.unwrapped
         self._k = int(u.num_obstacles)
         self._r_min, self._r_max = float(u.r_min), float(u.r_max)
+        self._open = None
         if self.delay is None:
             self._delay_s = int(info["command_delay_ticks"]) * float(u.ctrl_dt)
         else:
@@ -304,6 +327,11 @@ class InflationHeuristic:
             else:
                 fade = (dist <= self.reach).astype(np.float64)
         r[ahead] = np.minimum(self.r_base + grow * fade[ahead], self.r_cap)
+        if self.keep_gaps is not None:
+            if self._open is None or self._open.shape[0] != o.shape[0]:
+                self._open = pair_distances(o) > 2.0 * self.keep_gaps
+            r = keep_gap_topology(r, pair_distances(o), self._open, self.gap_margin,
+                                  self._r_min, self._r_max)
         return r
 
     def act(self, obs: Any, env: Any) -> np.ndarray:
@@ -315,6 +343,50 @@ class InflationHeuristic:
         r = self.radii(cmd, body)
         a = 2.0 * (r - self._r_min) / (self._r_max - self._r_min) - 1.0
         return np.clip(a, -1.0, 1.0).astype(np.float32)
+
+
+def pair_distances(centres: np.ndarray) -> np.ndarray:
+    """(K, K) distances between the rows of ``centres`` (K, 2)."""
+    c = np.asarray(centres, dtype=np.float64).reshape(-1, 2)
+    return np.hypot(c[:, None, 0] - c[None, :, 0], c[:, None, 1] - c[None, :, 1])
+
+
+def keep_gap_topology(radii: np.ndarray, dist: np.ndarray, is_open: np.ndarray,
+                      margin: float, lo: float, hi: float, sweeps: int = 50) -> np.ndarray:
+    """``radii`` (K,) moved so that every open pair keeps r_i + r_j ≤ D_ij − margin and every
+    closed pair r_i + r_j ≥ D_ij + margin, within [lo, hi] (see
+    :class:`InflationHeuristic`'s ``keep_gaps``). Each violated pair moves both radii by half
+    the excess, the other one taking what a bound leaves, pair after pair, until a sweep over
+    the pairs moves nothing (at most ``sweeps``; where no radii in bounds satisfy every pair,
+    what the last sweep left)."""
+    r = np.asarray(radii, dtype=np.float64).copy()
+    k = r.shape[0]
+    for _ in range(sweeps):
+        before = r.copy()
+        for i in range(k):
+            for j in range(i + 1, k):
+                total = r[i] + r[j]
+                if is_open[i, j]:
+                    excess = total - (dist[i, j] - margin)
+                    if excess <= 0.0:
+                        continue
+                    di = min(0.5 * excess, r[i] - lo)
+                    dj = min(excess - di, r[j] - lo)
+                    di = min(excess - dj, r[i] - lo)
+                    r[i] -= di
+                    r[j] -= dj
+                else:
+                    deficit = (dist[i, j] + margin) - total
+                    if deficit <= 0.0:
+                        continue
+                    di = min(0.5 * deficit, hi - r[i])
+                    dj = min(deficit - di, hi - r[j])
+                    di = min(deficit - dj, hi - r[i])
+                    r[i] += di
+                    r[j] += dj
+        if np.array_equal(r, before):
+            break
+    return r
 
 
 def _lead_config(lookahead: int) -> MpcConfig:
