@@ -92,6 +92,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "(base 2, legged: every obstacle ahead; 0: every obstacle ahead)")
     p.add_argument("--heuristic-reach-ramp", type=float, default=None,
                    help="width [m] of the linear fade around the reach (base 1; 0: a step)")
+    p.add_argument("--heuristic-keep-gaps", type=float, default=None,
+                   help="the heuristic keeps the gap topology of this fixed radius [m] (base "
+                        "1.0, as RAVEN's teacher; legged: off; 0: off)")
     p.add_argument("--no-shipped", action="store_true",
                    help="start from Table1Config's defaults instead of the shipped tables' "
                         "settings (SHIPPED)")
@@ -133,6 +136,8 @@ def _configs(argv: Sequence[str] | None) -> tuple[list[t1.Table1Config], argpars
             given["heuristic_reach_ramp"] = 0.0
     if a.heuristic_reach_ramp is not None:
         given["heuristic_reach_ramp"] = a.heuristic_reach_ramp
+    if a.heuristic_keep_gaps is not None:
+        given["heuristic_keep_gaps"] = a.heuristic_keep_gaps if a.heuristic_keep_gaps > 0 else None
     if "sweep_radii" in given and "curve_radii" not in given:
         given["curve_radii"] = given["sweep_radii"]
     command = shlex.join(["python", "docs/make_results.py", *(sys.argv[1:] if argv is None

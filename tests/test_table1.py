@@ -244,6 +244,26 @@ def test_the_bare_command_has_the_settings_of_the_shipped_table(backend):
     assert flagged.curve_radii == old.curve_radii
     (plain,) = mod.configs(["--locomotion", backend, "--no-shipped"])
     assert plain.tuning_episodes == Table1Config().tuning_episodes
+    (gaps,) = mod.configs(["--locomotion", backend, "--heuristic-keep-gaps", "1"])
+    assert gaps.heuristic_keep_gaps == 1.0 and gaps.heuristic_shape()["keep_gaps"] == 1.0
+    (off,) = mod.configs(["--locomotion", backend, "--heuristic-keep-gaps", "0"])
+    assert off.heuristic_keep_gaps is None and "keep_gaps" not in off.heuristic_shape()
+
+
+def test_heuristic_shape_reads_back_from_its_tuning_record():
+    """The heuristic's arguments recorded in ``tuning.json`` name the same jobs as the config
+    that wrote them, also for a record written before ``keep_gaps`` existed."""
+    from raven_gym.evaluation.table1 import heuristic_shape
+
+    for cfg in (Table1Config(), Table1Config(heuristic_reach=2.0, heuristic_reach_ramp=1.0),
+                Table1Config(heuristic_keep_gaps=1.0)):
+        record = {"turn_lever": cfg.heuristic_turn_lever, "reach": cfg.heuristic_reach,
+                  "reach_ramp": cfg.heuristic_reach_ramp, "keep_gaps": cfg.heuristic_keep_gaps}
+        assert heuristic_shape(record) == cfg.heuristic_shape()
+    old = {"turn_lever": 1.0, "reach": 2.0, "reach_ramp": 1.0}  # no keep_gaps key
+    assert heuristic_shape(old) == {"turn_lever": 1.0, "reach": 2.0, "reach_ramp": 1.0}
+    with pytest.raises(ValueError, match="heuristic_keep_gaps"):
+        Table1Config(heuristic_keep_gaps=-1.0)
 
 
 @pytest.mark.slow
@@ -282,7 +302,8 @@ def test_quick_mode_writes_every_artifact(tmp_path, capsys):
     tuning = json.loads((d / "tuning.json").read_text())
     assert [e["seed"] for e in tuning["radii"]["1"]["episodes"]] == [200000, 200001]
     assert tuning["best_radius"]["value"] in (1.0, 1.2)
-    assert tuning["heuristic"] == {"turn_lever": 1.0, "reach": 2.0, "reach_ramp": 1.0}
+    assert tuning["heuristic"] == {"turn_lever": 1.0, "reach": 2.0, "reach_ramp": 1.0,
+                                   "keep_gaps": None}
     md = (d / "table1.md").read_text()
     for part in ("## Goals", "## Tuning", "## Table I, no noise", "## Table I, noise",
                  "Paired differences", "(paper_scenario.png)", "(tradeoff_0.06s.png)",

@@ -93,7 +93,8 @@ def write_json(result: Table1Result) -> list[Path]:
         **_header(result),
         "setting": {**cfg.settings()["noise"], "delay": cfg.tuning_delay},
         "heuristic": {"turn_lever": cfg.heuristic_turn_lever, "reach": cfg.heuristic_reach,
-                      "reach_ramp": cfg.heuristic_reach_ramp},
+                      "reach_ramp": cfg.heuristic_reach_ramp,
+                      "keep_gaps": cfg.heuristic_keep_gaps},
         "selection_rule": {
             "pen_ratio": cfg.pen_ratio,
             "min_success": 0.99,
@@ -315,6 +316,9 @@ def write_markdown(result: Table1Result, figures: Mapping[str, Path]) -> Path:
         + ("" if cfg.heuristic_reach is None else f" within {cfg.heuristic_reach:g} m")
         + (f" (faded linearly over ±{cfg.heuristic_reach_ramp / 2:g} m)"
            if cfg.heuristic_reach_ramp > 0 else "")
+        + ("" if cfg.heuristic_keep_gaps is None else
+           f", keeping the gaps between obstacles that {cfg.heuristic_keep_gaps:g} m leaves "
+           f"open open and the others closed (margin 0.02 m)")
         + ": "
         f"gain **k = {result.gain.value:g}** — {result.gain.reason}.",
         "",

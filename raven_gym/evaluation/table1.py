@@ -422,6 +422,18 @@ def check_goals(
 # The pipeline
 
 
+def heuristic_shape(h: Mapping[str, Any]) -> dict[str, float]:
+    """:meth:`Table1Config.heuristic_shape` from its record in ``tuning.json`` (``reach`` and
+    ``keep_gaps`` given only when set, so that a record written before ``keep_gaps`` existed
+    names the same jobs)."""
+    shape = {"turn_lever": h["turn_lever"]}
+    if h.get("reach") is not None:
+        shape.update(reach=h["reach"], reach_ramp=h["reach_ramp"])
+    if h.get("keep_gaps") is not None:
+        shape.update(keep_gaps=h["keep_gaps"])
+    return shape
+
+
 @dataclass
 class Table1Config:
     """Everything one backend's Table I depends on (see the module docstring).
@@ -446,6 +458,7 @@ class Table1Config:
     heuristic_turn_lever: float = HEURISTIC_TURN_LEVER
     heuristic_reach: float | None = HEURISTIC_REACH
     heuristic_reach_ramp: float = 0.0
+    heuristic_keep_gaps: float | None = None
     pen_ratio: float = 0.25
     models: dict[str, Path | None] = field(default_factory=dict)
     paper_scenario: str = "paper"
@@ -490,8 +503,18 @@ class Table1Config:
         )
         if self.heuristic_reach_ramp > 0 and self.heuristic_reach is None:
             raise ValueError("heuristic_reach_ramp needs heuristic_reach")
+        if self.heuristic_keep_gaps is not None:
+            self.heuristic_keep_gaps = require_positive("heuristic_keep_gaps",
+                                                        self.heuristic_keep_gaps)
         self.workers = require_int("workers", self.workers, minimum=1)
         self.chunk = require_int("chunk", self.chunk, minimum=1)
+
+    def heuristic_shape(self) -> dict[str, float]:
+        """The heuristic's arguments other than the gain (fixed while the gain is tuned)."""
+        return heuristic_shape({"turn_lever": self.heuristic_turn_lever,
+                                "reach": self.heuristic_reach,
+                                "reach_ramp": self.heuristic_reach_ramp,
+                                "keep_gaps": self.heuristic_keep_gaps})
 
     def settings(self) -> dict[str, dict[str, Any]]:
         """Setting name -> env kwargs (delay excluded) of the two table halves."""
@@ -566,9 +589,7 @@ def episodes_by_job(result: Table1Result) -> dict[Job, list[EpisodeResult]]:
     tune_kwargs = {**settings["noise"], "delay": cfg.tuning_delay}
     tuning_seeds = episode_seeds(cfg.tuning_seed, cfg.tuning_episodes)
     eval_seeds = episode_seeds(cfg.eval_seed, cfg.episodes)
-    shape: dict[str, float] = {"turn_lever": cfg.heuristic_turn_lever}
-    if cfg.heuristic_reach is not None:
-        shape.update(reach=cfg.heuristic_reach, reach_ramp=cfg.heuristic_reach_ramp)
+    shape = cfg.heuristic_shape()
     out: dict[Job, list[EpisodeResult]] = {}
     for r, res in result.tuning_radii.items():
         out[_job_id(Job.make(mpc_spec(r), tune_kwargs, tuning_seeds))] = res
@@ -632,10 +653,7 @@ def episodes_from_results(out: Path | str) -> dict[Job, list[EpisodeResult]]:
     try:
         tuning = read("tuning.json")
         if tuning is not None:
-            h = tuning["heuristic"]
-            shape = {"turn_lever": h["turn_lever"]}
-            if h.get("reach") is not None:
-                shape.update(reach=h["reach"], reach_ramp=h["reach_ramp"])
+            shape = heuristic_shape(tuning["heuristic"])
             for r, col in tuning["radii"].items():
                 put(mpc_spec(float(r)), tuning["setting"], tuning["tuning_seeds"], col)
             for k, col in tuning["gains"].items():
@@ -729,9 +747,7 @@ def run_table1(
         # 1. Tuning.
         tune_kwargs = {**noisy, "delay": cfg.tuning_delay}
         radius_specs = {r: mpc_spec(r) for r in cfg.sweep_radii}
-        shape = {"turn_lever": cfg.heuristic_turn_lever}  # fixed while the gain is tuned
-        if cfg.heuristic_reach is not None:
-            shape.update(reach=cfg.heuristic_reach, reach_ramp=cfg.heuristic_reach_ramp)
+        shape = cfg.heuristic_shape()  # fixed while the gain is tuned
         gain_specs = {k: heuristic_spec(k, **shape) for k in cfg.heuristic_gains}
         jobs = [Job.make(s, tune_kwargs, tuning_seeds) for s in radius_specs.values()]
         jobs += [Job.make(s, tune_kwargs, tuning_seeds) for s in gain_specs.values()]
