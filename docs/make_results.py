@@ -35,8 +35,8 @@ from raven_gym.evaluation import table1 as t1  # noqa: E402
 
 #: The settings of the shipped tables, per backend (what a flag given on the command line
 #: replaces): so ``python docs/make_results.py --locomotion base legged`` regenerates both.
-#: ``base``: 100 tuning episodes per candidate, the heuristic given the reach of RAVEN's
-#: teacher; ``legged``: 50 per candidate and a coarser sweep, for CPU (its RAVEN teacher has no
+#: ``base``: 100 tuning episodes per candidate, the heuristic given the reach and the kept gaps
+#: of RAVEN's teacher; ``legged``: 50 per candidate and a coarser sweep, for CPU (its RAVEN teacher has no
 #: reach, so neither has its heuristic).
 SHIPPED: dict[str, dict[str, object]] = {
     "base": {
@@ -45,6 +45,7 @@ SHIPPED: dict[str, dict[str, object]] = {
         "curve_radii": (0.95, 1.0, 1.05, 1.1, 1.15, 1.2, 1.3),
         "heuristic_reach": 2.0,
         "heuristic_reach_ramp": 1.0,
+        "heuristic_keep_gaps": 1.0,
     },
     "legged": {
         "episodes": 200,

@@ -274,7 +274,7 @@ def test_quick_mode_writes_every_artifact(tmp_path, capsys):
     cache = tmp_path / "cache"
     assert _script().main(["--quick", "--out", str(out), "--models", str(models),
                            "--cache-dir", str(cache), "--heuristic-reach", "2",
-                           "--heuristic-reach-ramp", "1"]) == 0
+                           "--heuristic-reach-ramp", "1", "--heuristic-keep-gaps", "1"]) == 0
     assert (cache / "table1_base.pkl").is_file()  # not in the checkout's runs/
     text = capsys.readouterr().out
     assert "RAVEN skipped" in text and "RL skipped" in text and "goals:" in text
@@ -303,7 +303,7 @@ def test_quick_mode_writes_every_artifact(tmp_path, capsys):
     assert [e["seed"] for e in tuning["radii"]["1"]["episodes"]] == [200000, 200001]
     assert tuning["best_radius"]["value"] in (1.0, 1.2)
     assert tuning["heuristic"] == {"turn_lever": 1.0, "reach": 2.0, "reach_ramp": 1.0,
-                                   "keep_gaps": None}
+                                   "keep_gaps": 1.0}
     md = (d / "table1.md").read_text()
     for part in ("## Goals", "## Tuning", "## Table I, no noise", "## Table I, noise",
                  "Paired differences", "(paper_scenario.png)", "(tradeoff_0.06s.png)",
