@@ -317,8 +317,8 @@ def write_markdown(result: Table1Result, figures: Mapping[str, Path]) -> Path:
         + (f" (faded linearly over ±{cfg.heuristic_reach_ramp / 2:g} m)"
            if cfg.heuristic_reach_ramp > 0 else "")
         + ("" if cfg.heuristic_keep_gaps is None else
-           f", keeping the gaps between obstacles that {cfg.heuristic_keep_gaps:g} m leaves "
-           f"open open and the others closed (margin 0.02 m)")
+           f", keeping open the gaps between obstacles that {cfg.heuristic_keep_gaps:g} m "
+           f"leaves open and closed the others (margin 0.02 m)")
         + ": "
         f"gain **k = {result.gain.value:g}** — {result.gain.reason}.",
         "",
