@@ -35,9 +35,9 @@ from raven_gym.evaluation import table1 as t1  # noqa: E402
 
 #: The settings of the shipped tables, per backend (what a flag given on the command line
 #: replaces): so ``python docs/make_results.py --locomotion base legged`` regenerates both.
-#: ``base``: 100 tuning episodes per candidate, the heuristic given the reach and the kept gaps
-#: of RAVEN's teacher; ``legged``: 50 per candidate and a coarser sweep, for CPU (its RAVEN teacher has no
-#: reach, so neither has its heuristic).
+#: ``base``: 100 tuning episodes per candidate, the heuristic given the reach of RAVEN's
+#: teacher and the kept gaps of its next one; ``legged``: 50 per candidate and a coarser sweep,
+#: for CPU (its RAVEN teacher has no reach, so neither has its heuristic).
 SHIPPED: dict[str, dict[str, object]] = {
     "base": {
         "episodes": 200,
