@@ -307,14 +307,13 @@ def test_heuristic_keep_gaps_latches_the_topology_per_episode() -> None:
     decision is the first step's, so a later noisy estimate of 1.99 m does not close it, and
     a reset decides anew."""
     h = InflationHeuristic(gain=0.5, lag=0.15, delay=0.1, keep_gaps=1.0, gap_margin=0.02)
+    plain = InflationHeuristic(gain=0.5, lag=0.15, delay=0.1)
     env = gym.make(h.env_id, **h.env_kwargs())
     obs, info = env.reset(seed=0)
     h.reset(env, info)
-    env.close()
+    plain.reset(env, info)
     cmd = np.array([1.0, 0.0, 0.0])
     gap = np.array([[2.0, -1.005], [2.0, 1.005], [-3.0, 0.0]])
-    plain = InflationHeuristic(gain=0.5, lag=0.15, delay=0.1)
-    plain.reset(env, info)
     assert plain.radii(cmd, gap)[:2].sum() > 2.01  # 2 x 1.125: closes it
     r = h.radii(cmd, gap)
     assert r[0] + r[1] == pytest.approx(2.01 - 0.02) and r[2] == pytest.approx(1.0)
@@ -323,6 +322,7 @@ def test_heuristic_keep_gaps_latches_the_topology_per_episode() -> None:
     r = h.radii(cmd, nearer)
     assert r[0] + r[1] == pytest.approx(1.99 - 0.02)
     h.reset(env, info)
+    env.close()
     r = h.radii(cmd, nearer)  # a new episode that starts with 1.99 m: closed, kept closed
     assert r[0] + r[1] >= 1.99 + 0.02 - 1e-12
     with pytest.raises(ValueError, match="keep_gaps"):
