@@ -115,10 +115,10 @@ def _venv_with_statistics(cfg: TrainConfig, steps: int = 30):
 def _set_actor(cfg: TrainConfig, venv, mode: str) -> ActorPolicy:
     from raven_gym.training.runner import resolve_policy_kwargs
 
-    kwargs = {**resolve_policy_kwargs(cfg.replace(policy_kwargs={
+    kwargs = resolve_policy_kwargs(cfg.replace(policy_kwargs={
         "actor_items": "obstacles", "actor_items_mode": mode, "actor_arch": [32, 32, 16],
-        "critic_arch": [32, 32], "action_dist": "squashed" if mode == "equivariant" else
-        "mixture"}))}
+        "critic_arch": [32, 32],
+        "action_dist": "squashed" if mode == "equivariant" else "mixture"}))
     th.manual_seed(0)
     model = PPO(AsymmetricActorCriticPolicy, venv, n_steps=64, batch_size=64,
                 policy_kwargs=kwargs, device="cpu", seed=0)

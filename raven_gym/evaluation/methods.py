@@ -69,6 +69,8 @@ def default_model_dir(method: str, locomotion: str | None = None) -> str:
 
 #: Default radius range of ``RavenMeta-v0`` [m]; a method needing radii outside it widens it.
 _R_MIN, _R_MAX = 0.8, 1.5
+#: Default clearance [m] kept on either side of a gap's threshold (``InflationHeuristic``).
+GAP_MARGIN = 0.02
 
 #: Environment arguments of a model's ``config.json`` that fix the observation/action layout
 #: the policy was trained with; evaluation settings (delay, noise, scenario) are not copied.
@@ -249,7 +251,7 @@ class InflationHeuristic:
     reach: float | None = None
     reach_ramp: float = 0.0
     keep_gaps: float | None = None
-    gap_margin: float = 0.02
+    gap_margin: float = GAP_MARGIN
     name: str = "Heuristic"
     key: str = "heuristic"
     env_id: str = "RavenMeta-v0"
@@ -328,10 +330,11 @@ class InflationHeuristic:
                 fade = (dist <= self.reach).astype(np.float64)
         r[ahead] = np.minimum(self.r_base + grow * fade[ahead], self.r_cap)
         if self.keep_gaps is not None:
+            dist = pair_distances(o)
             if self._open is None or self._open.shape[0] != o.shape[0]:
-                self._open = pair_distances(o) > 2.0 * self.keep_gaps
-            r = keep_gap_topology(r, pair_distances(o), self._open, self.gap_margin,
-                                  self._r_min, self._r_max)
+                self._open = dist > 2.0 * self.keep_gaps
+            r = keep_gap_topology(r, dist, self._open, self.gap_margin, self._r_min,
+                                  self._r_max)
         return r
 
     def act(self, obs: Any, env: Any) -> np.ndarray:
@@ -365,25 +368,19 @@ def keep_gap_topology(radii: np.ndarray, dist: np.ndarray, is_open: np.ndarray,
         before = r.copy()
         for i in range(k):
             for j in range(i + 1, k):
-                total = r[i] + r[j]
-                if is_open[i, j]:
-                    excess = total - (dist[i, j] - margin)
-                    if excess <= 0.0:
-                        continue
-                    di = min(0.5 * excess, r[i] - lo)
-                    dj = min(excess - di, r[j] - lo)
-                    di = min(excess - dj, r[i] - lo)
-                    r[i] -= di
-                    r[j] -= dj
-                else:
-                    deficit = (dist[i, j] + margin) - total
-                    if deficit <= 0.0:
-                        continue
-                    di = min(0.5 * deficit, hi - r[i])
-                    dj = min(deficit - di, hi - r[j])
-                    di = min(deficit - dj, hi - r[i])
-                    r[i] += di
-                    r[j] += dj
+                if is_open[i, j]:  # too wide: shrink both towards lo
+                    amount, sign = r[i] + r[j] - (dist[i, j] - margin), -1.0
+                    room_i, room_j = r[i] - lo, r[j] - lo
+                else:  # too narrow: grow both towards hi
+                    amount, sign = (dist[i, j] + margin) - (r[i] + r[j]), 1.0
+                    room_i, room_j = hi - r[i], hi - r[j]
+                if amount <= 0.0:
+                    continue
+                di = min(0.5 * amount, room_i)
+                dj = min(amount - di, room_j)
+                di = min(amount - dj, room_i)
+                r[i] += sign * di
+                r[j] += sign * dj
         if np.array_equal(r, before):
             break
     return r

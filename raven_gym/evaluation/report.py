@@ -25,6 +25,7 @@ from typing import Any
 
 import raven_gym
 from raven_gym._versions import package_versions
+from raven_gym.evaluation.methods import GAP_MARGIN
 from raven_gym.evaluation.runner import Column, EpisodeResult, TraceObserver, run_column
 from raven_gym.evaluation.stats import column_intervals, paired_differences
 from raven_gym.evaluation.table1 import (
@@ -318,7 +319,7 @@ def write_markdown(result: Table1Result, figures: Mapping[str, Path]) -> Path:
            if cfg.heuristic_reach_ramp > 0 else "")
         + ("" if cfg.heuristic_keep_gaps is None else
            f", keeping open the gaps between obstacles that {cfg.heuristic_keep_gaps:g} m "
-           f"leaves open and closed the others (margin 0.02 m)")
+           f"leaves open and closed the others (margin {GAP_MARGIN:g} m)")
         + ": "
         f"gain **k = {result.gain.value:g}** — {result.gain.reason}.",
         "",
