@@ -35,9 +35,9 @@ from raven_gym.evaluation import table1 as t1  # noqa: E402
 
 #: The settings of the shipped tables, per backend (what a flag given on the command line
 #: replaces): so ``python docs/make_results.py --locomotion base legged`` regenerates both.
-#: ``base``: 100 tuning episodes per candidate, the heuristic given the reach of RAVEN's
-#: teacher and the kept gaps of its next one; ``legged``: 50 per candidate and a coarser sweep,
-#: for CPU (its RAVEN teacher has no reach, so neither has its heuristic).
+#: Both backends give the heuristic the reach and the kept gaps of RAVEN's teacher (the same
+#: teacher on both); ``base``: 100 tuning episodes per candidate; ``legged``: 50 per candidate
+#: and a coarser sweep, for CPU.
 SHIPPED: dict[str, dict[str, object]] = {
     "base": {
         "episodes": 200,
@@ -53,6 +53,9 @@ SHIPPED: dict[str, dict[str, object]] = {
         "sweep_radii": (1.0, 1.05, 1.1, 1.15, 1.2),
         "curve_radii": (1.0, 1.05, 1.1, 1.2),
         "heuristic_gains": (0.1, 0.25, 0.5, 1.0),
+        "heuristic_reach": 2.0,
+        "heuristic_reach_ramp": 1.0,
+        "heuristic_keep_gaps": 1.0,
     },
 }
 
@@ -90,12 +93,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the heuristic's yaw-rate lever c [m] (1.0; 0 = speed only)")
     p.add_argument("--heuristic-reach", type=float, default=None,
                    help="the heuristic inflates obstacles ahead within this distance [m] "
-                        "(base 2, legged: every obstacle ahead; 0: every obstacle ahead)")
+                        "(2, as RAVEN's teacher; 0: every obstacle ahead)")
     p.add_argument("--heuristic-reach-ramp", type=float, default=None,
-                   help="width [m] of the linear fade around the reach (base 1; 0: a step)")
+                   help="width [m] of the linear fade around the reach (1; 0: a step)")
     p.add_argument("--heuristic-keep-gaps", type=float, default=None,
-                   help="the heuristic keeps the gap topology of this fixed radius [m] (base "
-                        "1.0, as RAVEN's teacher; legged: off; 0: off)")
+                   help="the heuristic keeps the gap topology of this fixed radius [m] "
+                        "(1.0, as RAVEN's teacher; 0: off)")
     p.add_argument("--no-shipped", action="store_true",
                    help="start from Table1Config's defaults instead of the shipped tables' "
                         "settings (SHIPPED)")
