@@ -505,10 +505,23 @@ class RavenActionConfig:
     Attributes:
         r_min: smallest planning radius [m] (> 0).
         r_max: largest planning radius [m] (>= r_min).
+        keep_gaps: r_0 [m] of the gap-keeping projection, or ``None`` (default: off, the
+            paper's action map). On, the radii of every action are moved
+            (:func:`raven_gym.planning.gaps.keep_gap_topology`: each violated pair by half its
+            excess, within [r_min, r_max]) so that a pair of obstacles with centres
+            D_ij > 2 r_0 apart keeps a gap (r_i + r_j <= D_ij - gap_margin) and any other pair
+            stays closed
+            (r_i + r_j >= D_ij + gap_margin): the policy changes how far the path keeps from
+            each obstacle, not which gaps it may take. Which pairs are open is decided once per
+            episode, on the estimated centres of the first step (so noise cannot flip it);
+            the distances are the current estimates.
+        gap_margin: clearance [m] kept on either side of the threshold (>= 0).
     """
 
     r_min: float = 0.8
     r_max: float = 1.5
+    keep_gaps: float | None = None
+    gap_margin: float = 0.02
 
     def __post_init__(self) -> None:
         lo = require_positive("r_min", self.r_min)
@@ -517,6 +530,10 @@ class RavenActionConfig:
             raise ValueError(
                 f"r_min/r_max must satisfy 0 < r_min <= r_max, got ({self.r_min}, {self.r_max})"
             )
+        if self.keep_gaps is not None:
+            object.__setattr__(self, "keep_gaps", require_positive("keep_gaps", self.keep_gaps))
+        object.__setattr__(self, "gap_margin",
+                           require_non_negative("gap_margin", self.gap_margin))
 
 
 @dataclass(frozen=True)

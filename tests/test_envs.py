@@ -586,6 +586,8 @@ def test_numeric_strings_are_rejected(env_id: str, kwargs: dict, name: str) -> N
         ("RavenMeta-v0", {"planner_sides": 2}, "planner_sides"),
         ("RavenMeta-v0", {"planner_shape": "square"}, "planner_shape"),
         ("RavenMeta-v0", {"r_min": 1.5, "r_max": 0.8}, "r_min"),
+        ("RavenMeta-v0", {"keep_gaps": 0.0}, "keep_gaps"),
+        ("RavenMeta-v0", {"action_config": {"gap_margin": -0.1}}, "action_config.gap_margin"),
         ("DirectNav-v0", {"locomotion_config": {"tau": (0.0, 0.1, 0.1)}}, "locomotion_config.tau"),
         ("DirectNav-v0", {"locomotion_config": {"taus": 1}}, "locomotion_config"),
         ("DirectNav-v0", {"locomotion": "wheels"}, "locomotion"),
@@ -599,6 +601,52 @@ def test_errors_name_the_argument_passed(env_id: str, kwargs: dict, prefix: str)
     with pytest.raises(ValueError) as err:
         gym.make(env_id, **kwargs)
     assert str(err.value).startswith(prefix), str(err.value)
+
+
+def _pair_sums_and_bounds(radii, centres):
+    """Per pair (i < j): r_i + r_j and the centre distance (computed here, not by the env)."""
+    out = []
+    for i in range(len(centres)):
+        for j in range(i + 1, len(centres)):
+            d = math.hypot(centres[i][0] - centres[j][0], centres[i][1] - centres[j][1])
+            out.append((radii[i] + radii[j], d))
+    return out
+
+
+def test_keep_gaps_projection_keeps_every_gap_open_or_closed() -> None:
+    """``keep_gaps`` = 1 m on a noise-free scene with a pair 2.03 m apart (open at 1 m), one
+    1.97 m apart (closed) and one far: whatever the action (random, all r_max, all r_min), a
+    pair open at 1 m has r_i + r_j <= D - m and a closed one >= D + m (within [r_min, r_max]),
+    the far pair is left alone, an action that violates nothing keeps the paper's radii exactly,
+    and ``keep_gaps=None`` (default) is the plain action map."""
+    # D01 = 2.03 m (open), D12 = 1.97 m (closed: 1.97 * (0.6, 0.8) from obstacle 1), D02 3.8 m
+    obstacles = [[3.0, -1.015], [3.0, 1.015], [3.0 + 1.97 * 0.6, 1.015 + 1.97 * 0.8]]
+    opts = {"start": [0.0, 0.0, 0.0], "goal": [8.0, 0.0, 0.0], "obstacles": obstacles}
+    kw = {"r_min": 0.9, "r_max": 1.2, "sigma_pos": 0.0, "sigma_psi": 0.0, "sigma_obs": 0.0}
+    env = gym.make("RavenMeta-v0", keep_gaps=1.0, **kw)
+    plain = gym.make("RavenMeta-v0", **kw)
+    env.reset(seed=0, options=opts)
+    plain.reset(seed=0, options=opts)
+    rng = np.random.default_rng(1)
+    actions = [np.ones(3), -np.ones(3)] + [rng.uniform(-1, 1, 3) for _ in range(20)]
+    for a in actions:
+        a = a.astype(np.float32)
+        *_, info = env.step(a)
+        *_, info_plain = plain.step(a)
+        np.testing.assert_allclose(info_plain["radii"], 0.9 + 0.15 * (a + 1.0), rtol=1e-6)
+        r = info["radii"]
+        assert np.all(r >= 0.9 - 1e-12) and np.all(r <= 1.2 + 1e-12)
+        (s01, d01), (s02, d02), (s12, d12) = _pair_sums_and_bounds(r, obstacles)
+        assert s01 <= d01 - 0.02 + 1e-9  # open pair stays open
+        assert s12 >= d12 + 0.02 - 1e-9  # closed pair stays closed
+        if (info_plain["radii"][0] + info_plain["radii"][1] <= d01 - 0.02
+                and info_plain["radii"][1] + info_plain["radii"][2] >= d12 + 0.02):
+            np.testing.assert_array_equal(r, info_plain["radii"])
+        else:
+            assert not np.array_equal(r, info_plain["radii"])
+    assert env.unwrapped.keep_gaps == 1.0 and plain.unwrapped.keep_gaps is None
+    env.close()
+    plain.close()
 
 
 # ------------------------------------------------------------------------------------------

@@ -20,6 +20,7 @@ from raven_gym.envs.rewards import raven_reward
 from raven_gym.planning.cfmpc import CfMpc
 from raven_gym.planning.controller import DavgCfMpcController
 from raven_gym.planning.davg import VisibilityGraphPlanner
+from raven_gym.planning.gaps import keep_gap_topology, open_pairs, pair_distances
 
 
 def radii_from_action(action: np.ndarray, r_min: float, r_max: float) -> np.ndarray:
@@ -44,7 +45,9 @@ class RavenMetaEnv(NavigationEnv):
     ``Box(-1, 1, (K,), float32)``; ``a_i`` maps to ``r_i = (a_i + 1)(r_max - r_min)/2 + r_min``
     [m] (defaults 0.8–1.5 m). Values outside [-1, 1] are clipped; a wrong shape or a non-finite
     value raises ``ValueError``. A constant action giving 1.0 m everywhere is the paper's MPC
-    baseline.
+    baseline. With ``keep_gaps`` = r_0 the radii are then projected so that the gaps between
+    obstacles keep the topology of radius r_0 (:class:`~raven_gym.config.RavenActionConfig`);
+    ``info["radii"]`` holds the radii used.
 
     ## Observation Space
     ``Dict(actor=Box(15 + 5K), critic=Box(2(15 + 5K)))`` float32 (30 / 60 at K = 3); layout in
@@ -81,6 +84,8 @@ class RavenMetaEnv(NavigationEnv):
     =========================  ==========================================================
     ``r_min`` (0.8)            radius at a_i = -1 [m]; ``action_config.r_min``.
     ``r_max`` (1.5)            radius at a_i = +1 [m], >= r_min; ``action_config.r_max``.
+    ``keep_gaps`` (None)       r_0 [m] of the gap-keeping projection (off by default);
+                               ``action_config.keep_gaps`` (and ``gap_margin``).
     ``planner_shape``          ``"circle"`` (exact tangent graph) or ``"polygon"``;
     ("circle")                 ``planner_config.shape``.
     ``planner_sides`` (6)      polygon sides, 3..32; ``planner_config.sides``.
@@ -107,6 +112,7 @@ class RavenMetaEnv(NavigationEnv):
         *,
         r_min: float | None = None,
         r_max: float | None = None,
+        keep_gaps: float | None = None,
         planner_shape: str | None = None,
         planner_sides: int | None = None,
         turn_weight: float | None = None,
@@ -124,7 +130,8 @@ class RavenMetaEnv(NavigationEnv):
             RavenActionConfig,
             action_config,
             "action_config",
-            {"r_min": ("r_min", r_min), "r_max": ("r_max", r_max)},
+            {"r_min": ("r_min", r_min), "r_max": ("r_max", r_max),
+             "keep_gaps": ("keep_gaps", keep_gaps)},
         )
         self.planner_config = resolve_config(
             PlannerConfig,
@@ -147,6 +154,7 @@ class RavenMetaEnv(NavigationEnv):
         super().__init__(**kwargs)
         self.r_min = self.action_config.r_min
         self.r_max = self.action_config.r_max
+        self.keep_gaps = self.action_config.keep_gaps
         k = self.num_obstacles
         try:
             mpc = CfMpc(self.mpc_config, num_obstacles=k, ctrl_dt=self.ctrl_dt)
@@ -180,6 +188,7 @@ class RavenMetaEnv(NavigationEnv):
         self._plan_status = "none"
         self._mpc_status = "none"
         self._slack = np.zeros(k)
+        self._gap_open: np.ndarray | None = None  # latched at the episode's first action
         self.last_control = {}
 
     def _decode_action(self, action: np.ndarray) -> None:
@@ -189,6 +198,13 @@ class RavenMetaEnv(NavigationEnv):
         # small, numpy's per-call overhead would dominate).
         lo, span = self.r_min, self.r_max - self.r_min
         self._radii = np.array([0.5 * (a + 1.0) * span + lo for a in action.tolist()])
+        if self.keep_gaps is not None:
+            # The centres the observation that produced this action showed.
+            dist = pair_distances(self._estimate_centers)
+            if self._gap_open is None:
+                self._gap_open = open_pairs(dist, self.keep_gaps)
+            self._radii = keep_gap_topology(self._radii, dist, self._gap_open,
+                                            self.action_config.gap_margin, lo, self.r_max)
 
     def _tick_command(self) -> np.ndarray:
         # The env builds and checks these arrays itself (float64, finite, radii >= r_min > 0).

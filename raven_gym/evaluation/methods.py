@@ -45,6 +45,7 @@ from raven_gym._validation import (
 )
 from raven_gym.config import MpcConfig
 from raven_gym.envs.raven_meta import action_from_radius
+from raven_gym.planning.gaps import GAP_MARGIN, keep_gap_topology, open_pairs, pair_distances
 
 #: Environment ids a learned policy can act in.
 LEARNED_ENV_IDS = ("RavenMeta-v0", "DirectNav-v0")
@@ -54,6 +55,7 @@ DEFAULT_MODEL_DIRS: dict[str, str] = {
     "rl": "models/direct_nav_base",
     "raven": "models/raven_meta_base",
 }
+
 
 def default_model_dir(method: str, locomotion: str | None = None) -> str:
     """The shipped model directory of learned ``method`` (``"rl"`` or ``"raven"``) for a
@@ -69,8 +71,6 @@ def default_model_dir(method: str, locomotion: str | None = None) -> str:
 
 #: Default radius range of ``RavenMeta-v0`` [m]; a method needing radii outside it widens it.
 _R_MIN, _R_MAX = 0.8, 1.5
-#: Default clearance [m] kept on either side of a gap's threshold (``InflationHeuristic``).
-GAP_MARGIN = 0.02
 
 #: Environment arguments of a model's ``config.json`` that fix the observation/action layout
 #: the policy was trained with; evaluation settings (delay, noise, scenario) are not copied.
@@ -79,6 +79,8 @@ STRUCTURAL_ENV_KWARGS = (
     "decimation",
     "r_min",
     "r_max",
+    "keep_gaps",
+    "action_config",
     "u_min",
     "u_max",
     "planner_shape",
@@ -332,7 +334,7 @@ class InflationHeuristic:
         if self.keep_gaps is not None:
             dist = pair_distances(o)
             if self._open is None or self._open.shape[0] != o.shape[0]:
-                self._open = dist > 2.0 * self.keep_gaps
+                self._open = open_pairs(dist, self.keep_gaps)
             r = keep_gap_topology(r, dist, self._open, self.gap_margin, self._r_min,
                                   self._r_max)
         return r
@@ -346,44 +348,6 @@ class InflationHeuristic:
         r = self.radii(cmd, body)
         a = 2.0 * (r - self._r_min) / (self._r_max - self._r_min) - 1.0
         return np.clip(a, -1.0, 1.0).astype(np.float32)
-
-
-def pair_distances(centres: np.ndarray) -> np.ndarray:
-    """(K, K) distances between the rows of ``centres`` (K, 2)."""
-    c = np.asarray(centres, dtype=np.float64).reshape(-1, 2)
-    return np.hypot(c[:, None, 0] - c[None, :, 0], c[:, None, 1] - c[None, :, 1])
-
-
-def keep_gap_topology(radii: np.ndarray, dist: np.ndarray, is_open: np.ndarray,
-                      margin: float, lo: float, hi: float, sweeps: int = 50) -> np.ndarray:
-    """``radii`` (K,) moved so that every open pair keeps r_i + r_j ≤ D_ij − margin and every
-    closed pair r_i + r_j ≥ D_ij + margin, within [lo, hi] (see
-    :class:`InflationHeuristic`'s ``keep_gaps``). Each violated pair moves both radii by half
-    the excess, the other one taking what a bound leaves, pair after pair, until a sweep over
-    the pairs moves nothing (at most ``sweeps``; where no radii in bounds satisfy every pair,
-    what the last sweep left)."""
-    r = np.asarray(radii, dtype=np.float64).copy()
-    k = r.shape[0]
-    for _ in range(sweeps):
-        before = r.copy()
-        for i in range(k):
-            for j in range(i + 1, k):
-                if is_open[i, j]:  # too wide: shrink both towards lo
-                    amount, sign = r[i] + r[j] - (dist[i, j] - margin), -1.0
-                    room_i, room_j = r[i] - lo, r[j] - lo
-                else:  # too narrow: grow both towards hi
-                    amount, sign = (dist[i, j] + margin) - (r[i] + r[j]), 1.0
-                    room_i, room_j = hi - r[i], hi - r[j]
-                if amount <= 0.0:
-                    continue
-                di = min(0.5 * amount, room_i)
-                dj = min(amount - di, room_j)
-                di = min(amount - dj, room_i)
-                r[i] += sign * di
-                r[j] += sign * dj
-        if np.array_equal(r, before):
-            break
-    return r
 
 
 def _lead_config(lookahead: int) -> MpcConfig:
