@@ -510,12 +510,12 @@ class RavenActionConfig:
             (:func:`raven_gym.planning.gaps.keep_gap_topology`: each violated pair by half its
             excess, within [r_min, r_max]) so that a pair of obstacles with centres
             D_ij > 2 r_0 apart keeps a gap (r_i + r_j <= D_ij - gap_margin) and any other pair
-            stays closed
-            (r_i + r_j >= D_ij + gap_margin): the policy changes how far the path keeps from
-            each obstacle, not which gaps it may take. Which pairs are open is decided once per
-            episode, on the estimated centres of the first step (so noise cannot flip it);
-            the distances are the current estimates.
-        gap_margin: clearance [m] kept on either side of the threshold (>= 0).
+            stays closed (r_i + r_j >= D_ij + gap_margin): the policy changes how far the path
+            keeps from each obstacle, not which gaps it may take. Which pairs are open is
+            decided once per episode, on the estimated centres of the first step (so noise
+            cannot flip it); the distances are the current estimates.
+        gap_margin: clearance [m] kept on either side of the threshold (>= 0; the default is
+            :data:`raven_gym.planning.gaps.GAP_MARGIN`, the heuristic's).
     """
 
     r_min: float = 0.8

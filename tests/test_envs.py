@@ -12,6 +12,8 @@ import pytest
 from gymnasium.utils.env_checker import check_env as gym_check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
+from raven_gym.planning.gaps import GAP_MARGIN
+
 ENV_IDS = ("RavenMeta-v0", "DirectNav-v0")
 CLEAN = {"delay": 0.0, "sigma_pos": 0.0, "sigma_psi": 0.0, "sigma_obs": 0.0}
 
@@ -645,6 +647,8 @@ def test_keep_gaps_projection_keeps_every_gap_open_or_closed() -> None:
         else:
             assert not np.array_equal(r, info_plain["radii"])
     assert env.unwrapped.keep_gaps == 1.0 and plain.unwrapped.keep_gaps is None
+    # The env's default margin is the heuristic's (two places that must agree).
+    assert env.unwrapped.action_config.gap_margin == GAP_MARGIN
     env.close()
     plain.close()
 

@@ -25,7 +25,6 @@ from typing import Any
 
 import raven_gym
 from raven_gym._versions import package_versions
-from raven_gym.evaluation.methods import GAP_MARGIN
 from raven_gym.evaluation.runner import Column, EpisodeResult, TraceObserver, run_column
 from raven_gym.evaluation.stats import column_intervals, paired_differences
 from raven_gym.evaluation.table1 import (
@@ -39,6 +38,7 @@ from raven_gym.evaluation.table1 import (
 )
 from raven_gym.evaluation.tables import format_ci_table, format_paired_table, markdown
 from raven_gym.metrics import summarize
+from raven_gym.planning.gaps import GAP_MARGIN
 
 
 def _slug(setting: str) -> str:

@@ -28,8 +28,8 @@ def pair_distances(centres: np.ndarray) -> np.ndarray:
 def keep_gap_topology(radii: np.ndarray, dist: np.ndarray, is_open: np.ndarray,
                       margin: float, lo: float, hi: float, sweeps: int = 50) -> np.ndarray:
     """``radii`` (K,) moved so that every open pair keeps r_i + r_j ≤ D_ij − margin and every
-    closed pair r_i + r_j ≥ D_ij + margin, within [lo, hi] (see
-    :class:`InflationHeuristic`'s ``keep_gaps``). Each violated pair moves both radii by half
+    closed pair r_i + r_j ≥ D_ij + margin, within [lo, hi] (the module docstring says why).
+    Each violated pair moves both radii by half
     the excess, the other one taking what a bound leaves, pair after pair, until a sweep over
     the pairs moves nothing (at most ``sweeps``; where no radii in bounds satisfy every pair,
     what the last sweep left)."""
