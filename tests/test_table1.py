@@ -231,7 +231,8 @@ def test_the_bare_command_has_the_settings_of_the_shipped_table(backend):
                 .splitlines() if x.startswith("Regenerate: "))
     recorded = shlex.split(line.removeprefix("Regenerate: ").strip("`"))[2:]
     mod = _script()
-    (old,) = mod.configs(recorded)
+    # The recorded command may have regenerated several backends: this backend's config.
+    (old,) = [c for c in mod.configs(recorded) if c.locomotion == backend]
     (bare,) = [c for c in mod.configs(["--locomotion", "base", "legged"])
                if c.locomotion == backend]
     skip = {"workers", "command"}
