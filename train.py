@@ -5,6 +5,8 @@
     python train.py --env DirectNav-v0 --timesteps 2000000 --out runs/direct_nav
     python train.py --config my.json --delay 0 0.12 --sigma-pos 0.03
     python train.py --resume runs/direct_nav --timesteps 4000000   # continue to 4M steps
+    python train.py --config raven_gym/training/configs/RavenMeta-v0-reach-gaps-set.json \
+        --teacher-kwargs '{"r_base": 1.0}' --timesteps 0   # the recipe with another teacher
     python train.py --config dagger32.json --imitation-from runs/dagger24/imitation_data.pkl \
         --timesteps 0 --out runs/dagger32    # 8 more DAgger rounds on a kept warm start
 
@@ -24,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from raven_gym.training import ALGOS, ENV_IDS, TrainConfig, default_config, load_config, merge
+from raven_gym.training.imitation import make_teacher
 from raven_gym.training.runner import CONFIG_FILE, train
 from raven_gym.training.vec_env import VEC_ENV_KINDS
 
@@ -58,6 +61,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--imitation-workers", type=int, default=None, metavar="N",
                    help="processes for the imitation warm start's rollouts (imitation.workers; "
                         "the same dataset as 1, bit for bit; allowed with --resume)")
+    p.add_argument("--teacher-kwargs", default=None, metavar="JSON",
+                   help="merged into the config's imitation.teacher_kwargs, e.g. "
+                        "'{\"r_base\": 1.0}' (the same recipe with another teacher)")
     p.add_argument("--eval-every", type=int, default=None, help="env steps between evaluations")
     p.add_argument("--eval-episodes", type=int, default=None, help="episodes per evaluation")
     p.add_argument("--checkpoint-every", type=int, default=None,
@@ -88,18 +94,21 @@ def _range(name: str, values: list[float] | None) -> Any:
     raise ValueError(f"{name} takes one value or LO HI, got {values}")
 
 
+def json_object(flag: str, text: str) -> dict[str, Any]:
+    """``text`` parsed as a JSON object; ValueError naming ``flag`` otherwise."""
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{flag} must be a JSON object, got {text!r}: {exc}") from None
+    if not isinstance(value, dict):
+        raise ValueError(f"{flag} must be a JSON object, got {text!r}")
+    return value
+
+
 def env_overrides(args: argparse.Namespace) -> dict[str, Any]:
     kw: dict[str, Any] = {}
     if args.env_kwargs is not None:
-        try:
-            extra = json.loads(args.env_kwargs)
-        except json.JSONDecodeError as exc:
-            raise ValueError(
-                f"--env-kwargs must be a JSON object, got {args.env_kwargs!r}: {exc}"
-            ) from None
-        if not isinstance(extra, dict):
-            raise ValueError(f"--env-kwargs must be a JSON object, got {args.env_kwargs!r}")
-        kw.update(extra)
+        kw.update(json_object("--env-kwargs", args.env_kwargs))
     for key, value in (
         ("delay", _range("--delay", args.delay)),
         ("state_delay", _range("--state-delay", args.state_delay)),
@@ -139,8 +148,26 @@ def build_config(args: argparse.Namespace) -> TrainConfig:
     env_kw = env_overrides(args)
     if env_kw:
         changes["env_kwargs"] = env_kw
-    return with_imitation_workers(merge(cfg, changes, source="command line"),
-                                  args.imitation_workers)
+    cfg = with_imitation_workers(merge(cfg, changes, source="command line"),
+                                 args.imitation_workers)
+    return with_teacher_kwargs(cfg, args.teacher_kwargs)
+
+
+def with_teacher_kwargs(cfg: TrainConfig, text: str | None) -> TrainConfig:
+    """``cfg`` with the JSON object ``text`` merged into ``imitation.teacher_kwargs`` (``None``:
+    unchanged); the teacher is built once here, so an unknown or bad argument is a ValueError
+    now rather than after the env is made."""
+    if text is None:
+        return cfg
+    extra = json_object("--teacher-kwargs", text)
+    if not cfg.imitation:
+        raise ValueError("--teacher-kwargs needs a config with an imitation warm start")
+    imitation = {**cfg.imitation, "teacher_kwargs": {**cfg.imitation["teacher_kwargs"], **extra}}
+    try:
+        make_teacher(imitation)
+    except ValueError as exc:
+        raise ValueError(f"--teacher-kwargs {text}: {exc}") from None
+    return cfg.replace(imitation=imitation)
 
 
 def with_imitation_workers(cfg: TrainConfig, workers: int | None) -> TrainConfig:

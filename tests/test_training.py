@@ -295,6 +295,34 @@ def test_train_py_imitation_workers_sets_only_the_worker_count():
         cli.build_config(cli.parse_args(["--env", "DirectNav-v0", "--imitation-workers", "2"]))
 
 
+def test_train_py_teacher_kwargs_merges_into_the_teacher_only():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("train_cli", ROOT / "train.py")
+    cli = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(cli)
+    config = str(ROOT / "raven_gym/training/configs/RavenMeta-v0-reach-gaps-set.json")
+    base = cli.build_config(cli.parse_args(["--config", config]))
+    cfg = cli.build_config(cli.parse_args(
+        ["--config", config, "--teacher-kwargs", '{"r_base": 1.0, "gain": 0.25}']))
+    want = {**base.imitation["teacher_kwargs"], "r_base": 1.0, "gain": 0.25}
+    assert cfg.imitation["teacher_kwargs"] == want
+    assert base.imitation["teacher_kwargs"]["r_base"] != 1.0
+    assert {k: v for k, v in cfg.imitation.items() if k != "teacher_kwargs"} == {
+        k: v for k, v in base.imitation.items() if k != "teacher_kwargs"}
+    assert cfg.replace(imitation=base.imitation) == base
+    with pytest.raises(ValueError, match="--teacher-kwargs must be a JSON object"):
+        cli.build_config(cli.parse_args(["--config", config, "--teacher-kwargs", "[1]"]))
+    with pytest.raises(ValueError, match=r"--teacher-kwargs.*r_base"):
+        cli.build_config(cli.parse_args(
+            ["--config", config, "--teacher-kwargs", '{"r_base": -1}']))
+    with pytest.raises(ValueError, match=r"--teacher-kwargs.*radius_gain"):
+        cli.build_config(cli.parse_args(
+            ["--config", config, "--teacher-kwargs", '{"radius_gain": 1}']))
+    with pytest.raises(ValueError, match="--teacher-kwargs needs a config with an imitation"):
+        cli.build_config(cli.parse_args(["--env", "DirectNav-v0", "--teacher-kwargs", "{}"]))
+
+
 @pytest.mark.slow
 def test_short_training_beats_the_initial_policy(tmp_path):
     """The shipped easy task (no obstacles, goal 1.5-2.5 m away, 4 s episodes, reward 50 per
