@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch as th
 
 pytest.importorskip("stable_baselines3")
 
@@ -252,8 +253,8 @@ def test_input_noise_shrinks_the_fit_like_regression_dilution():
 def test_parallel_collection_equals_the_serial_one_bit_for_bit(dagger):
     """``workers`` 2 runs the episodes in two processes and must give the serial dataset
     exactly: observations, labels, rewards, episode starts and the cut-off last episode,
-    metrics, fall weights; for the teacher's rollouts and for a DAgger round (an untrained
-    student acting, shipped to the workers)."""
+    metrics, fall weights; for the teacher's rollouts and for a DAgger round (a student after
+    a gradient step acting, shipped to the workers)."""
     from raven_gym.training.imitation import Student, TeacherData
 
     env = {"max_episode_seconds": 1.5, "decimation": 5}
@@ -266,10 +267,20 @@ def test_parallel_collection_equals_the_serial_one_bit_for_bit(dagger):
                           algo_kwargs={"n_steps": 32, "batch_size": 32})
         venv = build_venv(cfg, seed=0)
         model = build_model(cfg, venv)
+        # one training step first, as before a real DAgger round: the action distribution
+        # then holds tensors with autograd history, which the process pickler refuses once
+        # torch's tensor reductions are registered (train.py's imports register them)
+        import torch.multiprocessing  # noqa: F401
+
+        obs = venv.reset()
+        obs_t, _ = model.policy.obs_to_tensor(obs)
+        _, log_prob, _ = model.policy.evaluate_actions(obs_t, th.zeros((1, 3)))
+        log_prob.sum().backward()
         actor = Student(model.policy, venv)
-    serial = collect("DirectNav-v0", env, spec, seed=3, actor=actor, first_episode=2)
+    # the parallel run first: the serial one's predict calls would overwrite that history
     par = collect("DirectNav-v0", env, {**spec, "workers": 2}, seed=3, actor=actor,
                   first_episode=2)
+    serial = collect("DirectNav-v0", env, spec, seed=3, actor=actor, first_episode=2)
     assert isinstance(par, TeacherData) and len(serial.actions) == 130
     assert serial.resets == par.resets and serial.resets >= 3
     assert not serial.starts[-1] or serial.resets == int(serial.starts.sum())

@@ -429,6 +429,25 @@ class Student:
         self.policy = policy
         self.normalizer = normalizer
 
+    def __getstate__(self) -> dict[str, Any]:
+        # The action distribution keeps the tensors of the policy's last forward pass; after a
+        # training step they carry autograd history, which torch's process pickler refuses
+        # ("non-leaf tensor which requires_grad"). They are a cache that the next predict
+        # overwrites: ship a shallow copy of the policy (the same parameters) without them.
+        state = dict(self.__dict__)
+        dist = getattr(self.policy, "action_dist", None)
+        if dist is not None:
+            dist = copy.copy(dist)
+            for name, value in vars(dist).items():
+                if isinstance(value, th.distributions.Distribution):
+                    setattr(dist, name, None)
+                elif isinstance(value, th.Tensor):
+                    setattr(dist, name, value.detach())
+            policy = copy.copy(self.policy)
+            policy.action_dist = dist
+            state["policy"] = policy
+        return state
+
     def __call__(self, obs: dict[str, np.ndarray]) -> np.ndarray:
         batch = {k: np.asarray(v, dtype=np.float32)[None] for k, v in obs.items()}
         if self.normalizer is not None:
