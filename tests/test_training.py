@@ -279,12 +279,19 @@ def test_train_py_rejects_bad_arguments(tmp_path):
     assert res.returncode != 0 and "invalid choice" in res.stderr
 
 
-def test_train_py_imitation_workers_sets_only_the_worker_count():
+@pytest.fixture(scope="module")
+def train_cli():
+    """train.py loaded as a module (its argument parsing and config building)."""
     import importlib.util
 
     spec = importlib.util.spec_from_file_location("train_cli", ROOT / "train.py")
     cli = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(cli)
+    return cli
+
+
+def test_train_py_imitation_workers_sets_only_the_worker_count(train_cli):
+    cli = train_cli
     config = str(ROOT / "raven_gym/training/configs/DirectNav-v0-dagger.json")
     base = cli.build_config(cli.parse_args(["--config", config]))
     cfg = cli.build_config(cli.parse_args(["--config", config, "--imitation-workers", "2"]))
@@ -295,12 +302,8 @@ def test_train_py_imitation_workers_sets_only_the_worker_count():
         cli.build_config(cli.parse_args(["--env", "DirectNav-v0", "--imitation-workers", "2"]))
 
 
-def test_train_py_teacher_kwargs_merges_into_the_teacher_only():
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("train_cli", ROOT / "train.py")
-    cli = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(cli)
+def test_train_py_teacher_kwargs_merges_into_the_teacher_only(train_cli):
+    cli = train_cli
     config = str(ROOT / "raven_gym/training/configs/RavenMeta-v0-reach-gaps-set.json")
     base = cli.build_config(cli.parse_args(["--config", config]))
     cfg = cli.build_config(cli.parse_args(
