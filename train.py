@@ -61,6 +61,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--imitation-workers", type=int, default=None, metavar="N",
                    help="processes for the imitation warm start's rollouts (imitation.workers; "
                         "the same dataset as 1, bit for bit; allowed with --resume)")
+    p.add_argument("--dagger-rounds", type=int, default=None, metavar="N",
+                   help="DAgger rounds after the imitation warm start's first fit "
+                        "(imitation.dagger_rounds)")
     p.add_argument("--teacher-kwargs", default=None, metavar="JSON",
                    help="merged into the config's imitation.teacher_kwargs, e.g. "
                         "'{\"r_base\": 1.0}' (the same recipe with another teacher)")
@@ -150,6 +153,10 @@ def build_config(args: argparse.Namespace) -> TrainConfig:
         changes["env_kwargs"] = env_kw
     cfg = with_imitation_workers(merge(cfg, changes, source="command line"),
                                  args.imitation_workers)
+    if args.dagger_rounds is not None:
+        if not cfg.imitation:
+            raise ValueError("--dagger-rounds needs a config with an imitation warm start")
+        cfg = cfg.replace(imitation={**cfg.imitation, "dagger_rounds": args.dagger_rounds})
     return with_teacher_kwargs(cfg, args.teacher_kwargs)
 
 

@@ -326,6 +326,19 @@ def test_train_py_teacher_kwargs_merges_into_the_teacher_only(train_cli):
         cli.build_config(cli.parse_args(["--env", "DirectNav-v0", "--teacher-kwargs", "{}"]))
 
 
+def test_train_py_dagger_rounds_sets_only_the_round_count(train_cli):
+    cli = train_cli
+    config = str(ROOT / "raven_gym/training/configs/RavenMeta-v0-reach-gaps-set.json")
+    base = cli.build_config(cli.parse_args(["--config", config]))
+    cfg = cli.build_config(cli.parse_args(["--config", config, "--dagger-rounds", "4"]))
+    assert cfg.imitation == {**base.imitation, "dagger_rounds": 4}
+    assert base.imitation["dagger_rounds"] == 2
+    with pytest.raises(ValueError, match=r"imitation\.dagger_rounds must be an int >= 0"):
+        cli.build_config(cli.parse_args(["--config", config, "--dagger-rounds", "-1"]))
+    with pytest.raises(ValueError, match="--dagger-rounds needs a config with an imitation"):
+        cli.build_config(cli.parse_args(["--env", "DirectNav-v0", "--dagger-rounds", "2"]))
+
+
 @pytest.mark.slow
 def test_short_training_beats_the_initial_policy(tmp_path):
     """The shipped easy task (no obstacles, goal 1.5-2.5 m away, 4 s episodes, reward 50 per
