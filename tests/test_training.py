@@ -290,16 +290,20 @@ def train_cli():
     return cli
 
 
-def test_train_py_imitation_workers_sets_only_the_worker_count(train_cli):
+@pytest.mark.parametrize("flag, key, value, bad, error", [
+    ("--imitation-workers", "workers", 2, "0", r"imitation\.workers must be a positive int"),
+    ("--dagger-rounds", "dagger_rounds", 4, "-1", r"imitation\.dagger_rounds must be an int >= 0"),
+])
+def test_train_py_imitation_flags_set_only_their_key(train_cli, flag, key, value, bad, error):
     cli = train_cli
-    config = str(ROOT / "raven_gym/training/configs/DirectNav-v0-dagger.json")
+    config = str(ROOT / "raven_gym/training/configs/RavenMeta-v0-reach-gaps-set.json")
     base = cli.build_config(cli.parse_args(["--config", config]))
-    cfg = cli.build_config(cli.parse_args(["--config", config, "--imitation-workers", "2"]))
-    assert cfg.imitation == {**base.imitation, "workers": 2} and base.imitation["workers"] == 1
-    with pytest.raises(ValueError, match=r"imitation\.workers must be a positive int"):
-        cli.build_config(cli.parse_args(["--config", config, "--imitation-workers", "0"]))
-    with pytest.raises(ValueError, match="--imitation-workers needs a config with an imitation"):
-        cli.build_config(cli.parse_args(["--env", "DirectNav-v0", "--imitation-workers", "2"]))
+    cfg = cli.build_config(cli.parse_args(["--config", config, flag, str(value)]))
+    assert cfg.imitation == {**base.imitation, key: value} and base.imitation[key] != value
+    with pytest.raises(ValueError, match=error):
+        cli.build_config(cli.parse_args(["--config", config, flag, bad]))
+    with pytest.raises(ValueError, match=f"{flag} needs a config with an imitation"):
+        cli.build_config(cli.parse_args(["--env", "DirectNav-v0", flag, "2"]))
 
 
 def test_train_py_teacher_kwargs_merges_into_the_teacher_only(train_cli):
@@ -324,19 +328,6 @@ def test_train_py_teacher_kwargs_merges_into_the_teacher_only(train_cli):
             ["--config", config, "--teacher-kwargs", '{"radius_gain": 1}']))
     with pytest.raises(ValueError, match="--teacher-kwargs needs a config with an imitation"):
         cli.build_config(cli.parse_args(["--env", "DirectNav-v0", "--teacher-kwargs", "{}"]))
-
-
-def test_train_py_dagger_rounds_sets_only_the_round_count(train_cli):
-    cli = train_cli
-    config = str(ROOT / "raven_gym/training/configs/RavenMeta-v0-reach-gaps-set.json")
-    base = cli.build_config(cli.parse_args(["--config", config]))
-    cfg = cli.build_config(cli.parse_args(["--config", config, "--dagger-rounds", "4"]))
-    assert cfg.imitation == {**base.imitation, "dagger_rounds": 4}
-    assert base.imitation["dagger_rounds"] == 2
-    with pytest.raises(ValueError, match=r"imitation\.dagger_rounds must be an int >= 0"):
-        cli.build_config(cli.parse_args(["--config", config, "--dagger-rounds", "-1"]))
-    with pytest.raises(ValueError, match="--dagger-rounds needs a config with an imitation"):
-        cli.build_config(cli.parse_args(["--env", "DirectNav-v0", "--dagger-rounds", "2"]))
 
 
 @pytest.mark.slow
