@@ -154,10 +154,16 @@ def build_config(args: argparse.Namespace) -> TrainConfig:
     cfg = with_imitation_workers(merge(cfg, changes, source="command line"),
                                  args.imitation_workers)
     if args.dagger_rounds is not None:
-        if not cfg.imitation:
-            raise ValueError("--dagger-rounds needs a config with an imitation warm start")
-        cfg = cfg.replace(imitation={**cfg.imitation, "dagger_rounds": args.dagger_rounds})
+        cfg = with_imitation(cfg, "--dagger-rounds", dagger_rounds=args.dagger_rounds)
     return with_teacher_kwargs(cfg, args.teacher_kwargs)
+
+
+def with_imitation(cfg: TrainConfig, flag: str, **changes: Any) -> TrainConfig:
+    """``cfg`` with the keys ``changes`` of its imitation spec replaced (checked by
+    ``TrainConfig``); ValueError naming ``flag`` without an imitation warm start."""
+    if not cfg.imitation:
+        raise ValueError(f"{flag} needs a config with an imitation warm start")
+    return cfg.replace(imitation={**cfg.imitation, **changes})
 
 
 def with_teacher_kwargs(cfg: TrainConfig, text: str | None) -> TrainConfig:
@@ -167,14 +173,13 @@ def with_teacher_kwargs(cfg: TrainConfig, text: str | None) -> TrainConfig:
     if text is None:
         return cfg
     extra = json_object("--teacher-kwargs", text)
-    if not cfg.imitation:
-        raise ValueError("--teacher-kwargs needs a config with an imitation warm start")
-    imitation = {**cfg.imitation, "teacher_kwargs": {**cfg.imitation["teacher_kwargs"], **extra}}
+    kwargs = {**(cfg.imitation or {}).get("teacher_kwargs", {}), **extra}
+    cfg = with_imitation(cfg, "--teacher-kwargs", teacher_kwargs=kwargs)
     try:
-        make_teacher(imitation)
+        make_teacher(cfg.imitation)
     except ValueError as exc:
         raise ValueError(f"--teacher-kwargs {text}: {exc}") from None
-    return cfg.replace(imitation=imitation)
+    return cfg
 
 
 def with_imitation_workers(cfg: TrainConfig, workers: int | None) -> TrainConfig:
@@ -182,9 +187,7 @@ def with_imitation_workers(cfg: TrainConfig, workers: int | None) -> TrainConfig
     imitation warm start or for a bad count."""
     if workers is None:
         return cfg
-    if not cfg.imitation:
-        raise ValueError("--imitation-workers needs a config with an imitation warm start")
-    return cfg.replace(imitation={**cfg.imitation, "workers": workers})
+    return with_imitation(cfg, "--imitation-workers", workers=workers)
 
 
 def main(argv: list[str] | None = None) -> None:
