@@ -35,9 +35,10 @@ from raven_gym.evaluation import table1 as t1  # noqa: E402
 
 #: The settings of the shipped tables, per backend (what a flag given on the command line
 #: replaces): so ``python docs/make_results.py --locomotion base legged`` regenerates both.
-#: Both backends give the heuristic the reach and the kept gaps of RAVEN's teacher (the same
-#: teacher on both); ``base``: 100 tuning episodes per candidate; ``legged``: 50 per candidate
-#: and a coarser sweep, for CPU.
+#: Both backends give the heuristic the shape of RAVEN's teacher there: its reach and kept
+#: gaps, and on ``legged`` its turn lever c = 3 m (with the teacher's gain 0.17 among the
+#: candidates); ``base``: 100 tuning episodes per candidate; ``legged``: 50 per candidate and a
+#: coarser sweep, for CPU.
 SHIPPED: dict[str, dict[str, object]] = {
     "base": {
         "episodes": 200,
@@ -52,7 +53,8 @@ SHIPPED: dict[str, dict[str, object]] = {
         "tuning_episodes": 50,
         "sweep_radii": (1.0, 1.05, 1.1, 1.15, 1.2),
         "curve_radii": (1.0, 1.05, 1.1, 1.2),
-        "heuristic_gains": (0.1, 0.25, 0.5, 1.0),
+        "heuristic_gains": (0.05, 0.1, 0.17, 0.25, 0.5),
+        "heuristic_turn_lever": 3.0,
         "heuristic_reach": 2.0,
         "heuristic_reach_ramp": 1.0,
         "heuristic_keep_gaps": 1.0,
