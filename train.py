@@ -151,16 +151,19 @@ def build_config(args: argparse.Namespace) -> TrainConfig:
     env_kw = env_overrides(args)
     if env_kw:
         changes["env_kwargs"] = env_kw
-    cfg = with_imitation_workers(merge(cfg, changes, source="command line"),
-                                 args.imitation_workers)
-    if args.dagger_rounds is not None:
-        cfg = with_imitation(cfg, "--dagger-rounds", dagger_rounds=args.dagger_rounds)
+    cfg = merge(cfg, changes, source="command line")
+    cfg = with_imitation_workers(cfg, args.imitation_workers)
+    cfg = with_imitation(cfg, "--dagger-rounds", dagger_rounds=args.dagger_rounds)
     return with_teacher_kwargs(cfg, args.teacher_kwargs)
 
 
 def with_imitation(cfg: TrainConfig, flag: str, **changes: Any) -> TrainConfig:
     """``cfg`` with the keys ``changes`` of its imitation spec replaced (checked by
-    ``TrainConfig``); ValueError naming ``flag`` without an imitation warm start."""
+    ``TrainConfig``; a ``None`` value, a flag not given, changes nothing); ValueError naming
+    ``flag`` without an imitation warm start."""
+    changes = {k: v for k, v in changes.items() if v is not None}
+    if not changes:
+        return cfg
     if not cfg.imitation:
         raise ValueError(f"{flag} needs a config with an imitation warm start")
     return cfg.replace(imitation={**cfg.imitation, **changes})
@@ -185,8 +188,6 @@ def with_teacher_kwargs(cfg: TrainConfig, text: str | None) -> TrainConfig:
 def with_imitation_workers(cfg: TrainConfig, workers: int | None) -> TrainConfig:
     """``cfg`` with ``imitation.workers`` set (``None``: unchanged); ValueError without an
     imitation warm start or for a bad count."""
-    if workers is None:
-        return cfg
     return with_imitation(cfg, "--imitation-workers", workers=workers)
 
 
