@@ -37,23 +37,28 @@ import numpy as np
 from raven_gym._angles import wrap_scalar
 from raven_gym._validation import renamed_error, require_choice, require_int
 from raven_gym.config import (
+    RANDOM_SCENARIO_KINDS,
     RENDER_HEIGHT,
     RENDER_WIDTH,
     DelayNoiseConfig,
     LocomotionConfig,
     ObservationConfig,
     ScenarioConfig,
+    RobustProfile,
     TaskConfig,
+    profile_from,
     resolve_config,
 )
-from raven_gym.envs.delay_noise import CommandDelay, make_estimator
+from raven_gym.envs.delay_noise import CommandDelay, StateNoise, make_estimator
 from raven_gym.envs.observations import nav_features, nav_obs_dim, pose_history_features
+from raven_gym.envs.randomize import ProfileDraw, delay_tick_range, draw_profile
 from raven_gym.envs.rewards import StepAccumulator
 from raven_gym.envs.scenarios import (
     NAMED_SCENARIOS,
     Scenario,
     check_random_scenarios,
     named_scenario,
+    sample_gap_scenario,
     sample_scenario,
 )
 from raven_gym.metrics import EpisodeMetrics, MetricsTracker
@@ -98,6 +103,21 @@ COMMON_ARGUMENTS = """\
     ``pose_history`` (0)       H past observed poses appended to the observation (field
                                ``pose_history``, 3H entries; 0 = the paper's layout);
                                ``observation_config.pose_history``.
+    ``command_history`` (0)    C past commands appended after it (field
+                               ``command_history``, 3C entries);
+                               ``observation_config.command_history``.
+    ``profile`` (None)         per-episode randomisation: ``None`` / ``"paper"`` (the
+                               fixed delay and noise above), ``"robust"``, a
+                               :class:`~raven_gym.config.RobustProfile` or a dict of its
+                               fields. At every reset it draws the command delay (0-0.3 s
+                               in whole ticks), σ_pos, σ_ψ, σ_obs (0-0.05 each), the
+                               locomotion's response (``base``: lag, tracking gains, yaw
+                               bias; ``legged``: floor friction, servo stiffness, trunk
+                               mass, pushes) and the scenario kind (random or narrow
+                               gaps); ``info["profile"]`` reports the draw, the actor
+                               never sees it, the critic does (``critic_draw``). It sets
+                               ``pose_history`` and ``command_history`` to 10 unless they
+                               are given; ``delay`` and the sigmas must not be given.
     ``locomotion_config``      :class:`~raven_gym.config.LocomotionConfig` or dict (rates,
                                lag, slew, servo gains, sway, velocity noise, obstacles).
     ``scenario_config``        :class:`~raven_gym.config.ScenarioConfig` or dict (arena,
@@ -138,6 +158,8 @@ class NavigationEnv(gym.Env):
         locomotion: str | None = None,
         privileged_obs: bool | None = None,
         pose_history: int | None = None,
+        command_history: int | None = None,
+        profile: str | RobustProfile | dict | None = None,
         max_episode_seconds: float | None = None,
         decimation: int | None = None,
         scenario: str | None = None,
@@ -155,6 +177,21 @@ class NavigationEnv(gym.Env):
         render_height: int | None = None,
     ) -> None:
         super().__init__()
+        # -- the robustness profile (it draws the delay and the noise; module randomize) -------
+        self.profile: RobustProfile | None = profile_from(profile)
+        if self.profile is not None:
+            for flat, value in (("delay", delay), ("sigma_pos", sigma_pos),
+                                ("sigma_psi", sigma_psi), ("sigma_obs", sigma_obs)):
+                if value is not None:
+                    raise ValueError(
+                        f"{flat}={value!r} contradicts the profile, which draws it at every "
+                        f"reset; give the range in the profile instead (profile={{...}})"
+                    )
+            if observation_config is None:  # the profile's history, unless the user set one
+                if pose_history is None:
+                    pose_history = self.profile.pose_history
+                if command_history is None:
+                    command_history = self.profile.command_history
         # -- configs: flat shortcuts over the dataclasses ----------------------------------
         self.task = resolve_config(
             TaskConfig,
@@ -202,8 +239,18 @@ class NavigationEnv(gym.Env):
             {
                 "privileged_obs": ("privileged_obs", privileged_obs),
                 "pose_history": ("pose_history", pose_history),
+                "command_history": ("command_history", command_history),
             },
         )
+        if self.profile is not None and delay_noise_config is not None:
+            default = DelayNoiseConfig()
+            for f in ("command_delay", "sigma_pos", "sigma_psi", "sigma_obs"):
+                if getattr(self.delay_noise, f) != getattr(default, f):
+                    raise ValueError(
+                        f"delay_noise_config.{f}={getattr(self.delay_noise, f)!r} contradicts "
+                        f"the profile, which draws it at every reset (delay_noise_config may "
+                        f"set state_delay)"
+                    )
 
         # -- cross-config checks (each names the argument the user passed) -----------------
         def arg(flat_value: Any, flat: str, config_given: Any, field: str) -> str:
@@ -238,11 +285,13 @@ class NavigationEnv(gym.Env):
                 f"{loco.obstacle_radius!r}"
             )
         horizon = task.max_episode_seconds
-        for field, flat, flat_value in (
-            ("command_delay", "delay", delay),
-            ("state_delay", "state_delay", state_delay),
-        ):
+        delays = [("command_delay", "delay", delay), ("state_delay", "state_delay", state_delay)]
+        if self.profile is not None:
+            delays[0] = ("command_delay", "profile.command_delay", None)
+        for field, flat, flat_value in delays:
             value = getattr(self.delay_noise, field)
+            if flat == "profile.command_delay":
+                value = self.profile.command_delay
             high = value[1] if isinstance(value, tuple) else value
             if high > horizon:
                 name = arg(flat_value, flat, delay_noise_config, f"delay_noise_config.{field}")
@@ -265,6 +314,13 @@ class NavigationEnv(gym.Env):
         self.scenario_name = sc.name
         self.privileged_obs = self.observation_config.privileged_obs
         self.pose_history = int(self.observation_config.pose_history)
+        self.command_history = int(self.observation_config.command_history)
+        self._profile_draw: ProfileDraw | None = None
+        self._draw_names: tuple[str, ...] = ()
+        if self.profile is not None:
+            delay_tick_range(self.profile, self.ctrl_dt)  # the range holds a whole tick
+            self._draw_names = RobustProfile.draw_names(loco.backend)
+            self._check_scenario_mix(self.profile)
 
         if render_mode not in (None, "rgb_array"):
             raise ValueError(
@@ -284,17 +340,26 @@ class NavigationEnv(gym.Env):
         self.robot: Locomotion = make_locomotion(loco, k)
         # The env validates actions at step and builds every command and state array itself, so
         # the layers below trust their inputs (one check per step, at the boundary).
+        command_delay = self.delay_noise.command_delay
+        if self.profile is not None:  # the range it draws from (delay_range reports it)
+            command_delay = self.profile.command_delay
         self.locomotion: CommandDelay = CommandDelay(
-            self.robot, self.delay_noise.command_delay, self.ctrl_dt, validate=False
+            self.robot, command_delay, self.ctrl_dt, validate=False
         )
         self.estimator = make_estimator(self.delay_noise, self.ctrl_dt, validate=False)
         self._tracker = MetricsTracker(self.task.r_pen)
 
-        d = nav_obs_dim(k, self._meta_obs, self.pose_history)
+        d = nav_obs_dim(k, self._meta_obs, self.pose_history, self.command_history)
         self.obs_dim = d
+        self._critic_extra = (
+            len(self._draw_names) if self.profile is not None and self.profile.critic_draw
+            else 0
+        )
         actor = gym.spaces.Box(-np.inf, np.inf, shape=(d,), dtype=np.float32)
         if self.privileged_obs:
-            critic = gym.spaces.Box(-np.inf, np.inf, shape=(2 * d,), dtype=np.float32)
+            critic = gym.spaces.Box(
+                -np.inf, np.inf, shape=(2 * d + self._critic_extra,), dtype=np.float32
+            )
             self.observation_space = gym.spaces.Dict({"actor": actor, "critic": critic})
         else:
             self.observation_space = actor
@@ -311,6 +376,8 @@ class NavigationEnv(gym.Env):
         # Poses of the last pose_history observations, most recent first (estimate, true).
         self._history_estimate: deque = deque(maxlen=self.pose_history)
         self._history_true: deque = deque(maxlen=self.pose_history)
+        # previous_command of the last command_history observations, most recent first.
+        self._history_command: deque = deque(maxlen=self.command_history)
         self._ticks = 0
         self._acc = StepAccumulator()
         self._fell = False
@@ -355,7 +422,30 @@ class NavigationEnv(gym.Env):
         return {}
 
     # ------------------------------------------------------------------ scenario
-    def _choose_scenario(self, options: dict[str, Any] | None) -> Scenario:
+    def _check_scenario_mix(self, profile: RobustProfile) -> None:
+        """Every kind of ``profile.scenario_mix`` must be samplable with this env's obstacles
+        (raises ``ValueError`` naming ``profile.scenario_mix``)."""
+        for kind, _ in profile.scenario_mix:
+            if kind in RANDOM_SCENARIO_KINDS:
+                if kind == "gaps":
+                    try:
+                        sample_gap_scenario(np.random.default_rng(0), self.scenario_config,
+                                            self.task)
+                    except (ValueError, RuntimeError) as exc:
+                        raise ValueError(f"profile.scenario_mix kind 'gaps': {exc}") from None
+                continue
+            if kind not in NAMED_SCENARIOS:
+                raise ValueError(
+                    f"profile.scenario_mix kinds must be among "
+                    f"{(*RANDOM_SCENARIO_KINDS, *NAMED_SCENARIOS)}, got {kind!r}"
+                )
+            try:
+                named_scenario(kind, self.num_obstacles)
+            except ValueError as exc:
+                raise ValueError(f"profile.scenario_mix: {exc}") from None
+
+    def _choose_scenario(self, options: dict[str, Any] | None, kind: str | None = None
+                         ) -> Scenario:
         opts = dict(options or {})
         unknown = set(opts) - {"scenario", "start", "goal", "obstacles"}
         if unknown:
@@ -374,6 +464,10 @@ class NavigationEnv(gym.Env):
                 opts["start"], opts["goal"], opts["obstacles"], num_obstacles=self.num_obstacles
             )
         name = opts.get("scenario", self.scenario_name)
+        if name == "random" and kind is not None and "scenario" not in opts:
+            name = kind  # the profile's draw
+            if name == "gaps":
+                return sample_gap_scenario(self.np_random, self.scenario_config, self.task)
         if name == "random":
             return sample_scenario(self.np_random, self.scenario_config, self.task)
         return named_scenario(
@@ -385,7 +479,16 @@ class NavigationEnv(gym.Env):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[Any, dict[str, Any]]:
         super().reset(seed=seed)
-        sc = self._choose_scenario(options)
+        draw = None
+        if self.profile is not None:  # its own child stream, before the scenario
+            s_prof = int(self.np_random.integers(0, _SEED_HIGH))
+            draw = draw_profile(self.profile, self.locomotion_config.backend, self.ctrl_dt,
+                                np.random.default_rng(s_prof))
+            if self.robot.dynamics_names:
+                self.robot.set_dynamics(draw.dynamics)
+            self._noise_layer().set_sigmas(draw.sigma_pos, draw.sigma_psi, draw.sigma_obs)
+        self._profile_draw = draw
+        sc = self._choose_scenario(options, None if draw is None else draw.scenario_kind)
         self.scenario = sc
         # Independent child streams, drawn in a fixed order so that every method sees the same
         # scenario, delay and noise for the same seed.
@@ -393,6 +496,8 @@ class NavigationEnv(gym.Env):
         self.locomotion.set_obstacles(sc.centers)
         self.locomotion.set_goal(sc.goal)
         self.locomotion.reset(sc.start, np.random.default_rng(int(s_loco)))
+        if draw is not None:
+            self.locomotion.set_delay_ticks(draw.delay_ticks)
         self.estimator.reset(np.random.default_rng(int(s_est)))
         self._pose = self.locomotion.base_pose()
         self._centers_list = [tuple(c) for c in sc.centers.tolist()]
@@ -404,6 +509,8 @@ class NavigationEnv(gym.Env):
             est, true = tuple(self._estimate_pose.tolist()), tuple(self._pose.tolist())
             self._history_estimate.extend([est] * self.pose_history)
             self._history_true.extend([true] * self.pose_history)
+        if self.command_history:
+            self._history_command.extend([(0.0, 0.0, 0.0)] * self.command_history)
         self._tracker.reset(self._pose, sc.centers)
         self._prev_command = np.zeros(3)
         self._command = np.zeros(3)
@@ -440,6 +547,8 @@ class NavigationEnv(gym.Env):
         if self.pose_history:  # the poses the previous observation showed
             self._history_estimate.appendleft(tuple(self._estimate_pose.tolist()))
             self._history_true.appendleft(tuple(prev_pose.tolist()))
+        if self.command_history:  # the previous_command the previous observation showed
+            self._history_command.appendleft(tuple(self._prev_command.tolist()))
         terminated = False
         px, py, _ = prev_pose.tolist()
         # The last step of an episode stops at the horizon (decimation need not divide it).
@@ -472,6 +581,13 @@ class NavigationEnv(gym.Env):
         return self._observation(), reward, terminated, truncated, info
 
     # ------------------------------------------------------------------ helpers
+    def _noise_layer(self) -> StateNoise:
+        """The :class:`StateNoise` layer of the estimator stack."""
+        layer = self.estimator
+        while not isinstance(layer, StateNoise):
+            layer = layer.estimator
+        return layer
+
     def _measure(self) -> None:
         est = self.estimator.measure(self._pose, self.scenario.centers)
         self._estimate_pose = est.pose
@@ -493,11 +609,19 @@ class NavigationEnv(gym.Env):
         if self.pose_history:
             actor += pose_history_features(
                 tuple(self._estimate_pose.tolist()), self._history_estimate)
+        commands: list[float] = []
+        if self.command_history:
+            for c in self._history_command:
+                commands += c
+            actor += commands
         if not self.privileged_obs:
             return np.array(actor, dtype=np.float32)
         clean = nav_features(self._pose, goal, self.scenario.centers, self._command, prev_action)
         if self.pose_history:
             clean += pose_history_features(tuple(self._pose.tolist()), self._history_true)
+        clean += commands
+        if self._critic_extra:
+            clean += self._profile_draw.vector()
         critic = np.array(actor + clean, dtype=np.float32)
         return {"actor": critic[: self.obs_dim].copy(), "critic": critic}
 
@@ -525,6 +649,8 @@ class NavigationEnv(gym.Env):
             "physics_warnings": self.robot.physics_warnings(),
         }
         info.update(self._method_info())
+        if self._profile_draw is not None:
+            info["profile"] = self._profile_draw.as_info()
         if self._episode_metrics is not None:
             info["episode_metrics"] = self._episode_metrics
         return info

@@ -284,6 +284,18 @@ class CommandDelay(_DelayInfo):
         self._reset_fifo()
         self._inner.reset(pose, rng)
 
+    def set_delay_ticks(self, ticks: int) -> None:
+        """Replace this episode's delay by ``ticks`` control ticks (>= 0) and clear the FIFO
+        to zeros: for a delay drawn elsewhere (a robustness profile). Call it right after
+        :meth:`reset`, before the first :meth:`step`; the next :meth:`reset` samples again."""
+        ticks = int(ticks)
+        if ticks < 0:
+            raise ValueError(f"ticks must be >= 0, got {ticks!r}")
+        d = self._delay
+        d.ticks = ticks
+        d.seconds_sampled = ticks * d.ctrl_dt
+        self._reset_fifo()
+
     def set_command(self, command: np.ndarray) -> None:
         """Hold ``command`` (3,) = (vx [m/s], vy [m/s], wz [rad/s]) body frame; it reaches the
         inner locomotion ``delay_ticks`` steps later."""
@@ -465,6 +477,14 @@ class StateNoise(EstimatorWrapper):
         self.sigma_obs = require_non_negative("sigma_obs", sigma_obs)
         self._rng: np.random.Generator | None = None
         self._scale = np.zeros(0)  # per-draw std [sigma_pos, sigma_pos, sigma_psi, sigma_obs...]
+
+    def set_sigmas(self, sigma_pos: float, sigma_psi: float, sigma_obs: float) -> None:
+        """Change the three noise levels (a robustness profile's draw); the draws per
+        :meth:`measure` stay the same."""
+        self.sigma_pos = require_non_negative("sigma_pos", sigma_pos)
+        self.sigma_psi = require_non_negative("sigma_psi", sigma_psi)
+        self.sigma_obs = require_non_negative("sigma_obs", sigma_obs)
+        self._scale = np.zeros(0)  # rebuilt at the next measure
 
     def reset(self, rng: np.random.Generator) -> None:
         _require_generator(rng)

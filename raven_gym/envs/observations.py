@@ -16,10 +16,14 @@ heading, psi_g goal heading, R(psi) the planar rotation):
     ..+3H        3H     only with ``ObservationConfig.pose_history`` H > 0: for j = 1..H
                         the pose observed j env steps ago in the body frame of the
                         pose observed now, R(psi)^T (p_j - p), wrap(psi_j - psi)
+    ..+3C        3C     only with ``ObservationConfig.command_history`` C > 0: for
+                        j = 1..C the ``previous command`` field of the observation
+                        j env steps ago (zeros before the episode's first steps)
     ===========  =====  ===================================================
 
 The actor sees it computed from the noisy/delayed estimate; the critic sees
-``[actor, same vector from the clean state]``.
+``[actor, same vector from the clean state]`` and, under a robustness profile with
+``critic_draw``, the episode's draw after them (``RobustProfile.draw_names``).
 """
 
 from __future__ import annotations
@@ -33,17 +37,21 @@ import numpy as np
 from raven_gym._angles import wrap_scalar
 
 
-def nav_obs_dim(num_obstacles: int, meta: bool, pose_history: int = 0) -> int:
+def nav_obs_dim(num_obstacles: int, meta: bool, pose_history: int = 0,
+                command_history: int = 0) -> int:
     """Actor observation dimension: 15 + 4K (DirectNav) or 15 + 5K (RavenMeta), plus 3H with
-    ``pose_history`` H."""
-    return 15 + (5 if meta else 4) * num_obstacles + 3 * int(pose_history)
+    ``pose_history`` H and 3C with ``command_history`` C."""
+    return (15 + (5 if meta else 4) * num_obstacles + 3 * int(pose_history)
+            + 3 * int(command_history))
 
 
-def actor_fields(num_obstacles: int, meta: bool, pose_history: int = 0) -> dict[str, slice]:
+def actor_fields(num_obstacles: int, meta: bool, pose_history: int = 0,
+                 command_history: int = 0) -> dict[str, slice]:
     """The named slices of the actor vector (the table above), in order: ``robot_pose_world``,
     ``goal_pose_world``, ``goal_pose_body``, ``obstacles_world``, ``obstacles_body``,
-    ``previous_command``, for ``RavenMeta-v0`` (``meta``) ``previous_action`` and, with
-    ``pose_history`` H > 0, ``pose_history``."""
+    ``previous_command``, for ``RavenMeta-v0`` (``meta``) ``previous_action``, with
+    ``pose_history`` H > 0 ``pose_history`` and with ``command_history`` C > 0
+    ``command_history``."""
     k = int(num_obstacles)
     sizes = [("robot_pose_world", 4), ("goal_pose_world", 4), ("goal_pose_body", 4),
              ("obstacles_world", 2 * k), ("obstacles_body", 2 * k), ("previous_command", 3)]
@@ -51,6 +59,8 @@ def actor_fields(num_obstacles: int, meta: bool, pose_history: int = 0) -> dict[
         sizes.append(("previous_action", k))
     if pose_history:
         sizes.append(("pose_history", 3 * int(pose_history)))
+    if command_history:
+        sizes.append(("command_history", 3 * int(command_history)))
     out, start = {}, 0
     for name, size in sizes:
         out[name] = slice(start, start + size)
@@ -77,9 +87,9 @@ def indices_of(names: list[str] | tuple[str, ...], fields: Mapping[str, slice]) 
 
 
 def field_indices(names: list[str] | tuple[str, ...], num_obstacles: int, meta: bool,
-                  pose_history: int = 0) -> list[int]:
+                  pose_history: int = 0, command_history: int = 0) -> list[int]:
     """:func:`indices_of` the named fields in the layout of :func:`actor_fields`."""
-    return indices_of(names, actor_fields(num_obstacles, meta, pose_history))
+    return indices_of(names, actor_fields(num_obstacles, meta, pose_history, command_history))
 
 
 def env_actor_fields(env_id: str, env_kwargs: Mapping[str, Any]) -> dict[str, slice]:
@@ -93,9 +103,11 @@ def env_actor_fields(env_id: str, env_kwargs: Mapping[str, Any]) -> dict[str, sl
         u = probe.unwrapped
         k = int(u.num_obstacles)
         h = int(u.observation_config.pose_history)
+        c = int(u.observation_config.command_history)
     finally:
         probe.close()
-    return actor_fields(k, meta=env_id.startswith("RavenMeta"), pose_history=h)
+    return actor_fields(k, meta=env_id.startswith("RavenMeta"), pose_history=h,
+                        command_history=c)
 
 
 def env_field_indices(env_id: str, env_kwargs: Mapping[str, Any],

@@ -186,6 +186,80 @@ def sample_scenario(
     )
 
 
+#: Width range [m] of the gap between the two keep-out circles of a ``"gaps"`` scenario,
+#: D - 2 r_pen with D the distance of the pair's centres: from 0.2 m of overlap (closed at the
+#: paper's radius r_pen) to 0.6 m open (passable up to a radius of r_pen + 0.3 m).
+GAP_WIDTH = (-0.2, 0.6)
+
+
+def sample_gap_scenario(
+    rng: np.random.Generator,
+    config: ScenarioConfig,
+    task: TaskConfig,
+    max_tries: int = 200,
+) -> Scenario:
+    """Sample a narrow-gap scenario (the profile's ``"gaps"`` kind; K >= 2).
+
+    Start, goal and headings are drawn as in :func:`sample_scenario`. Obstacles 0 and 1 form a
+    pair across the start-goal segment: its midpoint at a fraction t ~ U(0.35, 0.65) along the
+    segment, shifted sideways by U(-0.3, 0.3) m, the two centres on the segment's normal
+    D = 2 r_pen + w apart with w ~ U(:data:`GAP_WIDTH`), so the straight line runs through the
+    gap and the gap is open at the paper's radius for w > 0 only. The other obstacles are
+    placed near the corridor as in :func:`sample_scenario`. Every centre lies in the arena and
+    keeps ``r_pen + clearance`` from start and goal; the pair's partners keep
+    ``min_obstacle_gap`` from the other obstacles.
+    """
+    k = config.num_obstacles
+    if k < 2:
+        raise ValueError(f"a gaps scenario needs num_obstacles >= 2, got {k}")
+    cx, cy = config.arena_center
+    hx, hy = 0.5 * config.arena[0], 0.5 * config.arena[1]
+    lo = np.array([cx - hx, cy - hy])
+    hi = np.array([cx + hx, cy + hy])
+    margin = config.start_goal_margin
+    keep = task.r_pen + config.clearance
+    d_lo, d_hi = config.start_goal_distance
+    span = (hi - lo) - 2.0 * margin
+    for _ in range(max_tries):
+        dist = rng.uniform(d_lo, d_hi)
+        ang = rng.uniform(-math.pi, math.pi)
+        mid_u = rng.uniform(0.0, 1.0, size=2)
+        headings = rng.uniform(-math.pi, math.pi, size=2)
+        t_pair = rng.uniform(0.35, 0.65)
+        shift = rng.uniform(-0.3, 0.3)
+        width = rng.uniform(*GAP_WIDTH)
+        t_other = rng.uniform(0.1, 0.9, size=max(k - 2, 1))
+        off_other = rng.uniform(-2.5, 2.5, size=max(k - 2, 1))
+        v = dist * np.array([math.cos(ang), math.sin(ang)])
+        if np.any(np.abs(v) > span):
+            continue
+        mid = lo + margin + 0.5 * np.abs(v) + mid_u * (span - np.abs(v))
+        start_xy, goal_xy = mid - 0.5 * v, mid + 0.5 * v
+        seg = goal_xy - start_xy
+        normal = np.array([-seg[1], seg[0]]) / max(float(np.linalg.norm(seg)), 1e-12)
+        half = 0.5 * (2.0 * task.r_pen + width)
+        gap_mid = start_xy + t_pair * seg + shift * normal
+        centers = np.zeros((k, 2))
+        centers[0] = gap_mid + half * normal
+        centers[1] = gap_mid - half * normal
+        for j in range(2, k):
+            centers[j] = start_xy + t_other[j - 2] * seg + off_other[j - 2] * normal
+        ok = bool(np.all((centers >= lo) & (centers <= hi)))
+        ok &= bool(np.all(np.linalg.norm(centers - start_xy, axis=1) >= keep))
+        ok &= bool(np.all(np.linalg.norm(centers - goal_xy, axis=1) >= keep))
+        for j in range(2, k):
+            ok &= bool(np.all(np.linalg.norm(centers[:j] - centers[j], axis=1)
+                              >= config.min_obstacle_gap))
+        if not ok:
+            continue
+        start = np.array([start_xy[0], start_xy[1], headings[0]])
+        goal = np.array([goal_xy[0], goal_xy[1], headings[1]])
+        return Scenario(start, goal, centers, "gaps")
+    raise RuntimeError(  # pragma: no cover - checked feasible when the env is made
+        f"could not sample a gaps scenario in {max_tries} tries with {config!r}"
+    )
+
+
 #: A random scenario configuration must sample in one batch at least this often (estimated
 #: over ``FEASIBILITY_TRIALS`` seeded batches); then a reset fails to find a scenario in all
 #: ``max_tries = 100`` batches with probability below (1 - 0.2)^100 = 2e-10.

@@ -63,6 +63,7 @@ the Trunk moves less than 0.02 m per tick beyond ``|v| h``).
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 
 import mujoco
 import numpy as np
@@ -202,6 +203,11 @@ class BaseLocomotion(SceneLocomotion):
         affine[1::2, 7] = 0.5 * home - 0.5 * math.pi
         self._angle_map = affine
 
+        # Randomised response (set_dynamics; off until it is called): per-axis tracking gains
+        # on the slewed command and a yaw-rate bias while walking.
+        self._dyn_on = False
+        self._gain = (1.0, 1.0, 1.0)
+        self._yaw_bias = 0.0
         # Lag input r per axis (vx, vy, wz) as a float tuple, like u and s (SceneLocomotion).
         self._lag_tuple = (0.0, 0.0, 0.0)
         self._coeff = np.zeros(8)  # 7 gait coefficients and a constant 1
@@ -232,6 +238,31 @@ class BaseLocomotion(SceneLocomotion):
         super().set_obstacles(centers)
         self._obstacle_list = [tuple(c) for c in self._obstacle_xyz[:, :2].tolist()]
 
+    #: ``set_dynamics`` keys: ``lag_scale`` (multiplier of every axis's lag ``tau``), the
+    #: tracking gains ``gain_vx``, ``gain_vy``, ``gain_wz`` (lag input = gain × slewed command
+    #: per axis, so the steady-state velocity is gain × command) and ``yaw_bias`` [rad/s]
+    #: (added to the yaw-rate lag input while walking).
+    dynamics_names = ("lag_scale", "gain_vx", "gain_vy", "gain_wz", "yaw_bias")
+
+    def set_dynamics(self, params: Mapping[str, float]) -> None:
+        """Set the lag scale, tracking gains and yaw bias (:attr:`dynamics_names`) for the
+        episodes to come; the lag is written into this backend's private model."""
+        super().set_dynamics(params)
+        scale = float(params["lag_scale"])
+        if not scale > 0.0:
+            raise ValueError(f"lag_scale must be > 0, got {scale!r}")
+        cfg = self.config
+        for i, act in enumerate(self.ids.base_actuators):
+            self.model.actuator_dynprm[act, 0] = float(cfg.tau[i]) * scale
+        self._gain = (float(params["gain_vx"]), float(params["gain_vy"]),
+                      float(params["gain_wz"]))
+        self._yaw_bias = float(params["yaw_bias"])
+        self._dyn_on = True
+        omega = 2.0 * math.pi * self._freq
+        tau_y = float(cfg.tau[1]) * scale
+        self._sway_gain = cfg.sway_amplitude * omega * math.sqrt(1.0 + (omega * tau_y) ** 2)
+        self._sway_lead = math.atan(omega * tau_y)
+
     def reset(self, pose: np.ndarray, rng: np.random.Generator) -> None:
         p = require_array("pose", pose, (3,))
         self._rng = self._check_rng(rng)
@@ -254,6 +285,11 @@ class BaseLocomotion(SceneLocomotion):
         walking = s0 * s0 + s1 * s1 + s2 * s2 > WALK_THRESHOLD * WALK_THRESHOLD
         # 2. lag input = slewed command + sway + noise, held for the tick
         r0, r1, r2 = s0, s1, s2
+        if self._dyn_on:
+            g0, g1, g2 = self._gain
+            r0, r1, r2 = g0 * s0, g1 * s1, g2 * s2
+            if walking:
+                r2 += self._yaw_bias
         if walking and self._sway_on:
             phi_mid = self._phase + 0.5 * self._phase_step
             r1 += self._sway_gain * math.cos(2.0 * math.pi * phi_mid + self._sway_lead)

@@ -35,7 +35,7 @@ from __future__ import annotations
 import abc
 import importlib
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 
 import mujoco
 import numpy as np
@@ -136,6 +136,19 @@ class Locomotion(abc.ABC):
     def physics_warnings(self) -> tuple[str, ...]:
         """Names of simulator warnings since the last reset (none by default)."""
         return ()
+
+    #: Names of the parameters :meth:`set_dynamics` takes (none by default).
+    dynamics_names: tuple[str, ...] = ()
+
+    def set_dynamics(self, params: Mapping[str, float]) -> None:
+        """Change the response of the locomotion for the episodes to come (a robustness
+        profile's draw; call it before :meth:`reset`). ``params`` must hold exactly
+        :attr:`dynamics_names`; a backend without randomisable dynamics takes only ``{}``."""
+        if set(params) != set(self.dynamics_names):
+            raise ValueError(
+                f"{type(self).__name__}.set_dynamics takes exactly {list(self.dynamics_names)}, "
+                f"got {sorted(params)}"
+            )
 
 
 class SceneLocomotion(Locomotion):

@@ -60,19 +60,23 @@ class TaskSymmetry:
         arena_center: (c_x, c_y) [m], the centre of the mirrors.
         u_min, u_max: DirectNav's command limits; the v_y and ω limits must be symmetric
             (u_min = -u_max) for the mirrored action to be the mirrored command.
-        pose_history: H, the past poses at the end of the vector (``ObservationConfig``);
+        pose_history: H, the past poses after the paper's entries (``ObservationConfig``);
             their body-frame lateral offsets and heading differences flip under a mirror.
+        command_history: C, the past commands at the end of the vector; their v_y and ω flip
+            under a mirror.
 
     Raises:
         ValueError: asymmetric v_y or ω limits for DirectNav.
     """
 
     def __init__(self, num_obstacles: int, meta: bool, arena_center: tuple[float, float],
-                 u_min: Any = None, u_max: Any = None, pose_history: int = 0) -> None:
+                 u_min: Any = None, u_max: Any = None, pose_history: int = 0,
+                 command_history: int = 0) -> None:
         self.k = int(num_obstacles)
         self.meta = bool(meta)
         h = int(pose_history)
-        self.dim = nav_obs_dim(self.k, self.meta, h)
+        c_hist = int(command_history)
+        self.dim = nav_obs_dim(self.k, self.meta, h, c_hist)
         self.cx, self.cy = (float(v) for v in arena_center)
         if not self.meta:
             lo, hi = np.asarray(u_min, dtype=float), np.asarray(u_max, dtype=float)
@@ -90,8 +94,10 @@ class TaskSymmetry:
         # the relative yaw's sine, the command's v_y and ω.
         flip = [9, 10, self._cmd + 1, self._cmd + 2]
         flip += [self._bo + 2 * j + 1 for j in range(k)]
-        history = self.dim - 3 * h
+        history = self.dim - 3 * h - 3 * c_hist
         flip += [history + 3 * j + c for j in range(h) for c in (1, 2)]
+        commands = self.dim - 3 * c_hist
+        flip += [commands + 3 * j + c for j in range(c_hist) for c in (1, 2)]
         self._flip = th.tensor(flip)
         # Mirror y: world y's and the headings' sines; mirror x: world x's and the cosines.
         self._world_y = th.tensor([1, 5] + [self._wo + 2 * j + 1 for j in range(k)])
@@ -106,7 +112,8 @@ class TaskSymmetry:
         meta = hasattr(u, "r_min")
         return cls(int(u.num_obstacles), meta, tuple(u.scenario_config.arena_center),
                    None if meta else u.u_min, None if meta else u.u_max,
-                   pose_history=int(u.pose_history))
+                   pose_history=int(u.pose_history),
+                   command_history=int(u.command_history))
 
     def sample(self, n: int, gen: th.Generator) -> tuple[th.Tensor, th.Tensor, th.Tensor]:
         """n random group elements: (mirror_y (n,) bool, mirror_x (n,) bool, perm (n, K))."""

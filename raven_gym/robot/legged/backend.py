@@ -31,6 +31,7 @@ world velocity rotated into the heading frame (vx forward, vy left) and the worl
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 
 import mujoco
 import numpy as np
@@ -103,15 +104,57 @@ class LeggedLocomotion(SceneLocomotion):
         self._phase = jf.PHASE_START
         self._fall_reason: str | None = None
         self._rng = np.random.default_rng(0)
+        # Nominal values that set_dynamics scales (read once from the compiled model).
+        m = self.model
+        self._floor = int(ids.floor_geom)
+        self._trunk = int(ids.trunk_body)
+        self._kp0 = m.actuator_gainprm[self._act, 0].copy()
+        self._mass0 = float(m.body_mass[self._trunk])
+        self._inertia0 = m.body_inertia[self._trunk].copy()
+        self._push_speed = 0.0
+        self._push_ticks = 0  # 0: no pushes
+        self._push_count = 0
         self.reset(np.zeros(3), np.random.default_rng(0))
 
     # -- interface ------------------------------------------------------------------------
+
+    #: ``set_dynamics`` keys: ``friction`` (the floor's sliding friction; the scene's is 0.6),
+    #: ``kp_scale`` (multiplier of the 23 joint servos' stiffness), ``trunk_mass`` (mass added
+    #: to the Trunk [kg], its inertia scaled with it), ``push_speed`` [m/s] and
+    #: ``push_interval`` [s] (every interval, the Trunk's horizontal velocity changes by
+    #: push_speed in a direction uniform in [-pi, pi) drawn from the reset generator).
+    dynamics_names = ("friction", "kp_scale", "trunk_mass", "push_speed", "push_interval")
+
+    def set_dynamics(self, params: Mapping[str, float]) -> None:
+        """Write the floor friction, servo stiffness and trunk mass into this backend's private
+        model and arm the pushes (:attr:`dynamics_names`), for the episodes to come."""
+        super().set_dynamics(params)
+        m = self.model
+        friction, scale = float(params["friction"]), float(params["kp_scale"])
+        mass = self._mass0 + float(params["trunk_mass"])
+        interval, speed = float(params["push_interval"]), float(params["push_speed"])
+        for name, v in (("friction", friction), ("kp_scale", scale), ("trunk mass", mass),
+                        ("push_interval", interval)):
+            if not v > 0.0:
+                raise ValueError(f"{name} must be > 0, got {v!r}")
+        if not speed >= 0.0:
+            raise ValueError(f"push_speed must be >= 0, got {speed!r}")
+        m.geom_friction[self._floor, 0] = friction
+        kp = self._kp0 * scale
+        m.actuator_gainprm[self._act, 0] = kp
+        m.actuator_biasprm[self._act, 1] = -kp
+        m.body_mass[self._trunk] = mass
+        m.body_inertia[self._trunk] = self._inertia0 * (mass / self._mass0)
+        mujoco.mj_setConst(m, self.data)
+        self._push_speed = speed
+        self._push_ticks = max(1, round(interval / self.ctrl_dt)) if speed > 0.0 else 0
 
     def reset(self, pose: np.ndarray, rng: np.random.Generator) -> None:
         """Home pose at (x, y, psi) = ``pose``, Trunk at ``standing_height``, at rest.
 
         Command, slewed command and previous action 0, gait phase (0, pi). Deterministic: the
-        backend draws no random numbers (``rng`` is kept for interface compatibility).
+        backend draws no random numbers, except the push directions once ``set_dynamics``
+        armed pushes (from ``rng``).
         """
         p = require_array("pose", pose, (3,))
         self._rng = self._check_rng(rng)
@@ -125,6 +168,7 @@ class LeggedLocomotion(SceneLocomotion):
         self._action[:] = 0.0
         self._phase = jf.PHASE_START
         self._fall_reason = None
+        self._push_count = 0
         mujoco.mj_forward(self.model, self.data)
 
     def step(self) -> None:
@@ -142,6 +186,14 @@ class LeggedLocomotion(SceneLocomotion):
             np.add(self.home, self._action, out=self._ctrl[self._act])
         elif self._fall_reason is None:
             self._fall_reason = "policy"  # previous targets held
+        if self._push_ticks:
+            self._push_count += 1
+            if self._push_count >= self._push_ticks:
+                self._push_count = 0
+                theta = float(self._rng.uniform(-math.pi, math.pi))
+                d = self._rd
+                self._qvel[d] += self._push_speed * math.cos(theta)
+                self._qvel[d + 1] += self._push_speed * math.sin(theta)
         mujoco.mj_step(self.model, self.data, nstep=self.n_substeps)
         pl, pr = self._phase
         dphi = self._dphi
