@@ -96,6 +96,7 @@ def confidence(text: str) -> float:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from raven_gym.config import PROFILE_NAMES
     from raven_gym.envs.scenarios import NAMED_SCENARIOS
 
     p = argparse.ArgumentParser(
@@ -158,11 +159,21 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--episodes", type=_integer(1), default=10, help="episodes per column")
     g.add_argument("--seed", type=_integer(0), default=0, help="episode i uses seed + i")
     g.add_argument(
-        "--delay", nargs="+", type=non_negative, default=[0.0, 0.06], help="command delays [s]"
+        "--delay", nargs="+", type=non_negative, default=None,
+        help="command delays [s] (default 0 0.06)"
     )
-    g.add_argument("--sigma-pos", type=non_negative, default=0.0, help="position noise std [m]")
-    g.add_argument("--sigma-psi", type=non_negative, default=0.0, help="heading noise std [rad]")
-    g.add_argument("--sigma-obs", type=non_negative, default=0.0, help="obstacle noise std [m]")
+    g.add_argument("--sigma-pos", type=non_negative, default=None,
+                   help="position noise std [m] (0)")
+    g.add_argument("--sigma-psi", type=non_negative, default=None,
+                   help="heading noise std [rad] (0)")
+    g.add_argument("--sigma-obs", type=non_negative, default=None,
+                   help="obstacle noise std [m] (0)")
+    g.add_argument(
+        "--profile", default="paper", choices=PROFILE_NAMES,
+        help="robust: delay, noise, locomotion response and scenario kind drawn per episode "
+        "(RobustProfile; then --delay and --sigma-* are not allowed); paper (default): the "
+        "fixed --delay and noise"
+    )
     g.add_argument(
         "--scenario", default="random", choices=("random", *NAMED_SCENARIOS), help="scenario"
     )
@@ -208,6 +219,16 @@ def parse_args(argv: Sequence[str] | None = None) -> tuple[argparse.Namespace, A
     no environment happens here (usage errors exit with status 2)."""
     p = build_parser()
     a = p.parse_args(argv)
+    sigmas = ("--sigma-pos", a.sigma_pos), ("--sigma-psi", a.sigma_psi), ("--sigma-obs", a.sigma_obs)
+    if a.profile != "paper":
+        given = [o for o, v in (("--delay", a.delay), *sigmas) if v is not None]
+        if given:
+            p.error(f"--profile {a.profile} draws the delay and the noise per episode; "
+                    f"{', '.join(given)} cannot be given with it")
+        a.delay = [a.profile]
+    elif a.delay is None:
+        a.delay = [0.0, 0.06]
+    a.sigma_pos, a.sigma_psi, a.sigma_obs = (0.0 if v is None else v for _, v in sigmas)
     for option, values in (("--method", a.method), ("--delay", a.delay), ("--radius", a.radius)):
         twice = sorted({str(v) for v in values if values.count(v) > 1})
         if twice:
@@ -442,7 +463,11 @@ def _main(argv: Sequence[str] | None, stop: StopFlag) -> int:
     methods = [m for _, m in named]
     extra = {} if a.locomotion is None else {"locomotion": a.locomotion}
     try:
-        shared = setting_env_kwargs(a.scenario, (a.sigma_pos, a.sigma_psi, a.sigma_obs), **extra)
+        if a.profile == "paper":
+            shared = setting_env_kwargs(a.scenario, (a.sigma_pos, a.sigma_psi, a.sigma_obs),
+                                        **extra)
+        else:  # the column adds profile=...
+            shared = {"scenario": a.scenario, **extra}
         ev = Evaluation(methods, a.delay, episodes=a.episodes, seed=a.seed, env_kwargs=shared)
         ev.make_envs()
     except ValueError as exc:
@@ -489,7 +514,9 @@ def _main(argv: Sequence[str] | None, stop: StopFlag) -> int:
         status = f"interrupted by {signal.Signals(signum).name}"
 
     noise = "no noise"
-    if a.sigma_pos or a.sigma_psi or a.sigma_obs:
+    if a.profile != "paper":
+        noise = f"profile {a.profile} (delay, noise and locomotion drawn per episode)"
+    elif a.sigma_pos or a.sigma_psi or a.sigma_obs:
         noise = f"noise σ_pos={a.sigma_pos} m, σ_ψ={a.sigma_psi} rad, σ_obs={a.sigma_obs} m"
     last = a.seed + a.episodes - 1
     seeds = f"seed {a.seed}" if a.episodes == 1 else f"seeds {a.seed}..{last}"

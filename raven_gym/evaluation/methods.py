@@ -88,6 +88,9 @@ STRUCTURAL_ENV_KWARGS = (
     "turn_weight",
     "r_pen",
     "obstacle_radius",
+    "pose_history",
+    "command_history",
+    "observation_config",
 )
 
 
@@ -597,6 +600,9 @@ class LearnedPolicy:
             )
         kwargs = config.get("env_kwargs") or {}
         self._env_kwargs = {k: kwargs[k] for k in STRUCTURAL_ENV_KWARGS if k in kwargs}
+        if "observation_config" not in self._env_kwargs:  # a profile must not change them
+            for k in ("pose_history", "command_history"):
+                self._env_kwargs.setdefault(k, 0)
 
     def env_kwargs(self) -> dict[str, Any]:
         return dict(self._env_kwargs)

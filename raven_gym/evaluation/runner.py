@@ -52,22 +52,30 @@ class EpisodeResult:
 
 @dataclass
 class Column:
-    """One (method, delay) column of an evaluation, with the episodes finished so far."""
+    """One (method, delay) column of an evaluation, with the episodes finished so far.
+
+    ``delay`` is the command delay [s], or the name of a robustness profile (``"robust"``)
+    whose env draws the delay per episode (``env_kwargs`` then holds ``profile``, no
+    ``delay``)."""
 
     method: Method
-    delay: float
+    delay: float | str
     env_kwargs: dict[str, Any]
     results: list[EpisodeResult] = field(default_factory=list)
     env: Any = None
 
     @property
     def label(self) -> str:
-        """Table label, e.g. ``"MPC 1 m @ 0.06 s"``."""
+        """Table label, e.g. ``"MPC 1 m @ 0.06 s"`` or ``"MPC 1 m @ robust"``."""
+        if isinstance(self.delay, str):
+            return f"{self.method.name} @ {self.delay}"
         return f"{self.method.name} @ {self.delay:g} s"
 
     @property
     def key(self) -> str:
-        """Path-safe identifier, e.g. ``"mpc_1/delay_0.06"``."""
+        """Path-safe identifier, e.g. ``"mpc_1/delay_0.06"`` or ``"mpc_1/robust"``."""
+        if isinstance(self.delay, str):
+            return f"{self.method.key}/{self.delay}"
         return f"{self.method.key}/delay_{self.delay:g}"
 
     @property
@@ -101,6 +109,12 @@ def setting_env_kwargs(
     out.update({n: require_non_negative(n, s) for n, s in zip(names, sigmas)})
     out.update(extra)
     return out
+
+
+def delay_env_kwargs(delay: float | str) -> dict[str, Any]:
+    """The env argument of a column's ``delay``: ``{"delay": seconds}`` or, for a profile
+    name, ``{"profile": name}``."""
+    return {"profile": delay} if isinstance(delay, str) else {"delay": delay}
 
 
 def _call(observers: Sequence[Any], hook: str, *args: Any) -> None:
@@ -168,7 +182,8 @@ class Evaluation:
 
     Args:
         methods: the methods (:class:`~raven_gym.evaluation.methods.Method`), in column order.
-        delays: command delays [s], each >= 0; every method runs at every delay.
+        delays: command delays [s], each >= 0, or profile names (``"robust"``: the env draws
+            the delay, the noise and the rest per episode); every method runs at every one.
         episodes: episodes per column (>= 1).
         seed: episode i uses ``seed + i`` (>= 0).
         env_kwargs: setting shared by all columns (:func:`setting_env_kwargs`); each column adds
@@ -191,11 +206,12 @@ class Evaluation:
         self.seeds = episode_seeds(seed, episodes)
         self.seed = int(seed)
         self.episodes = len(self.seeds)
-        self.delays = [require_non_negative("delay", d) for d in delays]
+        self.delays = [d if isinstance(d, str) else require_non_negative("delay", d)
+                       for d in delays]
         self.methods = list(methods)
         self.env_kwargs = dict(env_kwargs or {})
         self.columns = [
-            Column(m, d, {**self.env_kwargs, **m.env_kwargs(), "delay": d})
+            Column(m, d, {**self.env_kwargs, **m.env_kwargs(), **delay_env_kwargs(d)})
             for m in self.methods
             for d in self.delays
         ]
@@ -357,6 +373,7 @@ __all__ = [
     "EpisodeTrace",
     "Evaluation",
     "TraceObserver",
+    "delay_env_kwargs",
     "episode_seeds",
     "make_column_env",
     "run_column",

@@ -150,7 +150,8 @@ def _run_chunk(task: tuple[int, MethodSpec, tuple[tuple[str, Any], ...], tuple[i
     if method is None:
         method = _WORKER_METHODS[spec] = spec.build()
     kwargs = dict(env_kwargs)
-    column = Column(method, float(kwargs["delay"]), {**kwargs, **method.env_kwargs()})
+    delay = float(kwargs["delay"]) if "delay" in kwargs else "profile"
+    column = Column(method, delay, {**kwargs, **method.env_kwargs()})
     try:
         run_column(column, seeds)
     finally:
