@@ -219,7 +219,8 @@ def parse_args(argv: Sequence[str] | None = None) -> tuple[argparse.Namespace, A
     no environment happens here (usage errors exit with status 2)."""
     p = build_parser()
     a = p.parse_args(argv)
-    sigmas = ("--sigma-pos", a.sigma_pos), ("--sigma-psi", a.sigma_psi), ("--sigma-obs", a.sigma_obs)
+    sigmas = (("--sigma-pos", a.sigma_pos), ("--sigma-psi", a.sigma_psi),
+              ("--sigma-obs", a.sigma_obs))
     if a.profile != "paper":
         given = [o for o, v in (("--delay", a.delay), *sigmas) if v is not None]
         if given:

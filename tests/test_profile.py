@@ -290,7 +290,8 @@ def test_command_history_holds_the_previous_commands(env_id):
             np.testing.assert_array_equal(hist[j], want)
         shown.append(obs["actor"][f["previous_command"]].copy())
         clean = obs["critic"][u.obs_dim:]
-        np.testing.assert_array_equal(clean[f["command_history"]], obs["actor"][f["command_history"]])
+        np.testing.assert_array_equal(clean[f["command_history"]],
+                                      obs["actor"][f["command_history"]])
 
 
 def test_gap_scenarios():
