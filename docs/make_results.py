@@ -4,6 +4,7 @@
     python docs/make_results.py --locomotion base legged # every backend, one after the other
     python docs/make_results.py --quick                  # a few episodes, seconds (smoke test)
     python docs/make_results.py --reuse                  # rerun only what changed (a model)
+    python docs/make_results.py --profile robust         # Table II and the transfer table
 
 Without flags each backend gets the settings of its shipped table (:data:`SHIPPED`); a flag
 replaces one of them (``--no-shipped``: ``Table1Config``'s defaults instead).
@@ -31,6 +32,7 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:  # run from anywhere: the checkout's package first
     sys.path.insert(0, str(ROOT))
 
+from raven_gym.evaluation import robust as t2  # noqa: E402
 from raven_gym.evaluation import table1 as t1  # noqa: E402
 
 #: The settings of the shipped tables, per backend (what a flag given on the command line
@@ -118,6 +120,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=2, help="worker processes (2)")
     p.add_argument("--chunk", type=int, default=None, help="episodes per task (10)")
     p.add_argument("--quick", action="store_true", help="a few episodes: a smoke test")
+    g = p.add_argument_group("the robust profile (Table II and transfer)")
+    g.add_argument("--profile", default="paper", choices=("paper", "robust"),
+                   help="robust: Table II under the robust profile into "
+                        "docs/results/<backend>/robust/ instead of Table I (paper)")
+    g.add_argument("--transfer", default=None,
+                   help="with --profile robust: the backend the first backend's methods and "
+                        "models transfer to (default legged; 'none' to skip)")
+    g.add_argument("--transfer-episodes", type=int, default=None,
+                   help="episodes per transfer column (200)")
     return p
 
 
@@ -206,8 +217,67 @@ def _known_columns(cfg: t1.Table1Config, cache: Path) -> dict:
     return known
 
 
+#: --quick with --profile robust: the whole pipeline on a few episodes.
+QUICK_ROBUST = {
+    "episodes": 2,
+    "tuning_episodes": 2,
+    "sweep_radii": (1.0, 1.2),
+    "heuristic_gains": (0.5,),
+    "lookaheads": (1,),
+    "transfer_episodes": 1,
+    "chunk": 1,
+}
+
+
+def robust_configs(argv: Sequence[str] | None = None) -> list[t2.RobustConfig]:
+    """One ``RobustConfig`` per backend given on the command line ``argv`` (with
+    ``--profile robust``); the first backend transfers to ``--transfer`` (legged)."""
+    p = build_parser()
+    a = p.parse_args(argv)
+    command = shlex.join(["python", "docs/make_results.py", *(sys.argv[1:] if argv is None
+                                                               else argv)])  # fmt: skip
+    models = Path(a.models)
+    out = []
+    for i, loco in enumerate(a.locomotion):
+        base: dict[str, object] = dict(QUICK_ROBUST) if a.quick else {}
+        for name in ("episodes", "tuning_episodes", "chunk", "transfer_episodes"):
+            if getattr(a, name) is not None:
+                base[name] = getattr(a, name)
+        if a.sweep_radii is not None:
+            base["sweep_radii"] = tuple(a.sweep_radii)
+        if a.heuristic_gains is not None:
+            base["heuristic_gains"] = tuple(a.heuristic_gains)
+        transfer = (a.transfer or "legged") if i == 0 else None
+        if transfer in ("none", loco):
+            transfer = None
+        tmodels = {}
+        if transfer is not None:
+            for kind, stem, label in (("rl", "direct_nav", "RL"), ("raven", "raven_meta", "RAVEN")):
+                for src in (loco, transfer):
+                    tmodels[f"{label} ({src}-trained)"] = (kind, models / f"{stem}_{src}")
+        try:
+            cfg = t2.RobustConfig(
+                locomotion=loco, out=Path(a.out) / loco / "robust", pen_ratio=a.pen_ratio,
+                models={"rl": models / f"direct_nav_{loco}",
+                        "raven": models / f"raven_meta_{loco}"},
+                transfer_locomotion=transfer, transfer_models=tmodels, workers=a.workers,
+                command=command, **base)
+        except ValueError as exc:
+            p.error(str(exc))
+        out.append(cfg)
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, _terminate)
+    if "robust" in (argv if argv is not None else sys.argv[1:]):
+        a = build_parser().parse_args(argv)
+        if a.profile == "robust":
+            for cfg in robust_configs(argv):
+                print(f"== {cfg.locomotion} backend, robust profile -> {cfg.out}", flush=True)
+                cache = Path(a.cache_dir) / f"table2_{cfg.locomotion}.pkl"
+                t2.run_table2(cfg, log=lambda s: print(s, flush=True), cache=cache)
+            return 0
     cfgs, args = _configs(argv)
     cache_dir = Path(args.cache_dir)
     for cfg in cfgs:

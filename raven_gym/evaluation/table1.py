@@ -98,7 +98,7 @@ class MethodSpec:
 
         p = dict(self.params)
         if self.kind == "mpc":
-            return FixedRadiusMpc(p["radius"], name=self.label)
+            return FixedRadiusMpc(p["radius"], lookahead=p.get("lookahead", 0), name=self.label)
         if self.kind == "heuristic":
             return InflationHeuristic(**p, name=self.label)
         if self.kind in ("rl", "raven"):
@@ -110,11 +110,19 @@ class MethodSpec:
         return {"kind": self.kind, "label": self.label, **dict(self.params)}
 
 
-def mpc_spec(radius: float, label: str | None = None) -> MethodSpec:
+def mpc_spec(radius: float, label: str | None = None, lookahead: int = 0) -> MethodSpec:
+    """MPC with every radius ``radius`` [m]; ``lookahead`` j > 0: the lead-compensated MPC
+    (``MpcConfig.command_lookahead``; the parameter is recorded only when set)."""
     from raven_gym.evaluation.methods import format_radius
 
     radius = require_positive("radius", radius)
-    return MethodSpec("mpc", label or f"MPC {format_radius(radius)} m", (("radius", radius),))
+    lookahead = require_int("lookahead", lookahead, minimum=0)
+    params: tuple[tuple[str, Any], ...] = (("radius", radius),)
+    name = f"MPC {format_radius(radius)} m"
+    if lookahead:
+        params += (("lookahead", lookahead),)
+        name += f", lead {lookahead}"
+    return MethodSpec("mpc", label or name, params)
 
 
 def heuristic_spec(gain: float, label: str | None = None, **kwargs: float) -> MethodSpec:

@@ -1,0 +1,524 @@
+"""Table II and the transfer table: every method under the robust profile.
+
+Under ``profile="robust"`` (:class:`~raven_gym.config.RobustProfile`) each episode draws its
+own command delay (0-0.3 s), noise (σ 0-0.05), locomotion response and scenario kind (random
+or a narrow gap), and no method is told the draw, except the oracle reference. Protocol (the
+defaults of :class:`RobustConfig`):
+
+1. **Tuning** on seeds ``tuning_seed + i`` (400000, ...), under the profile, by the selection
+   rule of Table I (:func:`~raven_gym.evaluation.table1.select_best`: the shortest mean path
+   among the candidates with mean max penetration ≤ ρ · MPC 1.0 m's, success ≥ 99 % and falls
+   ≤ 1 %; else the smallest penetration):
+
+   * the best fixed radius over ``sweep_radii``;
+   * the heuristic *without* the true delay: it assumes ``heuristic_assumed_delay`` (the
+     profile's mean delay) and its gain k is tuned (k scales k · (delay + lag), so tuning k
+     also tunes what it assumes);
+   * the heuristic told the true delay (the oracle: a reference, not a competitor), its gain
+     tuned alike;
+   * the classical delay compensation: the MPC with a command lead j (``command_lookahead``)
+     at 1.0 m and at the best fixed radius, j over ``lookaheads``.
+
+2. **Evaluation** on seeds ``eval_seed + i`` (500000, ...), disjoint from the tuning seeds,
+   from Table I's (100000+, 200000+) and from the trainer's: every method above, MPC 1.0 m and
+   the learned models that exist, each column on the same seeds (paired differences), and the
+   fixed-radius curve. Each episode's draw is known from its seed (the env draws it first), so
+   the results are also broken down by the drawn delay (:data:`DELAY_BINS`).
+
+3. **The room** the profile leaves: the best non-oracle method (by the selection rule, on the
+   evaluation columns) against the oracle.
+
+4. **Transfer** (optional): the ``base``-trained learned models and the ``base``-tuned
+   classical methods on ``transfer_locomotion`` (``legged``) under the same profile, without
+   retraining, beside the models trained there.
+
+Outputs in ``out`` (``docs/results/<backend>/robust/``): ``table2.md``, ``results.json``
+(selections, per-episode metrics and draws), ``tradeoff.png`` and, with transfer,
+``transfer.md`` / ``transfer.json``.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import pickle
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from raven_gym._validation import require_int, require_non_negative, require_positive
+from raven_gym.config import RobustProfile, profile_from
+from raven_gym.evaluation.runner import EpisodeResult, episode_seeds
+from raven_gym.evaluation.table1 import (
+    REFERENCE,
+    Job,
+    MethodSpec,
+    Selection,
+    Summary,
+    _job_id,
+    curve_path_at,
+    dump_json,
+    heuristic_spec,
+    learned_specs,
+    mpc_spec,
+    run_jobs,
+    select_best,
+)
+from raven_gym.evaluation.tables import format_ci_table, format_paired_table, markdown
+
+#: First evaluation and tuning seeds of the robust tables.
+ROBUST_EVAL_SEED = 500_000
+ROBUST_TUNING_SEED = 400_000
+#: Drawn-delay bins [s] of the breakdown (low inclusive, high exclusive; the last one closed).
+DELAY_BINS = ((0.0, 0.1), (0.1, 0.2), (0.2, 0.3))
+ORACLE = "oracle"
+
+
+@dataclass
+class RobustConfig:
+    """Everything one backend's Table II depends on (module docstring).
+
+    ``models`` maps ``"rl"`` / ``"raven"`` to a model directory (missing: skipped with a note);
+    ``transfer_models`` maps a column label to ``(kind, model_dir)`` for the transfer table.
+    """
+
+    locomotion: str = "base"
+    out: Path = Path("docs/results/base/robust")
+    profile: str | dict | RobustProfile = "robust"
+    episodes: int = 200
+    tuning_episodes: int = 100
+    eval_seed: int = ROBUST_EVAL_SEED
+    tuning_seed: int = ROBUST_TUNING_SEED
+    sweep_radii: tuple[float, ...] = (1.0, 1.05, 1.1, 1.15, 1.2, 1.25, 1.3, 1.35, 1.4)
+    heuristic_gains: tuple[float, ...] = (0.25, 0.5, 1.0, 2.0)
+    heuristic_assumed_delay: float = 0.15
+    heuristic_shape: dict[str, float] = field(default_factory=lambda: {
+        "turn_lever": 1.0, "reach": 2.0, "reach_ramp": 1.0, "keep_gaps": 1.0})
+    lookaheads: tuple[int, ...] = (1, 2, 3)
+    pen_ratio: float = 0.25
+    models: dict[str, Path | None] = field(default_factory=dict)
+    transfer_locomotion: str | None = None
+    transfer_episodes: int = 200
+    transfer_models: dict[str, tuple[str, Path]] = field(default_factory=dict)
+    workers: int = 2
+    chunk: int = 10
+    command: str = ""
+
+    def __post_init__(self) -> None:
+        self.out = Path(self.out)
+        if profile_from(self.profile) is None:
+            raise ValueError(f"profile must be a robustness profile, got {self.profile!r}")
+        self.episodes = require_int("episodes", self.episodes, minimum=1)
+        self.tuning_episodes = require_int("tuning_episodes", self.tuning_episodes, minimum=1)
+        self.transfer_episodes = require_int("transfer_episodes", self.transfer_episodes,
+                                             minimum=1)
+        if set(episode_seeds(self.eval_seed, self.episodes)) & set(
+                episode_seeds(self.tuning_seed, self.tuning_episodes)):
+            raise ValueError(f"tuning seeds {self.tuning_seed}.. overlap the evaluation seeds "
+                             f"{self.eval_seed}..")
+        self.sweep_radii = tuple(require_positive("sweep_radii", r) for r in self.sweep_radii)
+        if 1.0 not in self.sweep_radii:
+            raise ValueError(f"sweep_radii must contain the reference 1.0 m, got "
+                             f"{self.sweep_radii}")
+        self.heuristic_gains = tuple(require_non_negative("heuristic_gains", k)
+                                     for k in self.heuristic_gains)
+        self.heuristic_assumed_delay = require_non_negative("heuristic_assumed_delay",
+                                                            self.heuristic_assumed_delay)
+        self.lookaheads = tuple(require_int("lookaheads", j, minimum=1) for j in self.lookaheads)
+        self.pen_ratio = require_positive("pen_ratio", self.pen_ratio)
+        self.workers = require_int("workers", self.workers, minimum=1)
+        self.chunk = require_int("chunk", self.chunk, minimum=1)
+
+    def setting(self, locomotion: str | None = None) -> dict[str, Any]:
+        """The env kwargs every column shares (the profile draws delay and noise)."""
+        profile = self.profile
+        if isinstance(profile, RobustProfile):
+            profile = asdict(profile)
+        return {"scenario": "random", "locomotion": locomotion or self.locomotion,
+                "profile": profile}
+
+
+@dataclass
+class RobustResult:
+    """What :func:`run_table2` computed (``table``: label -> episodes, in column order)."""
+
+    config: RobustConfig
+    selections: dict[str, Selection]
+    tuning: dict[str, dict[float, Summary]]
+    table: dict[str, list[EpisodeResult]]
+    oracle: str
+    curve: dict[float, list[EpisodeResult]]
+    draws: dict[int, dict[str, float]]
+    transfer: dict[str, list[EpisodeResult]]
+    transfer_draws: dict[int, dict[str, float]]
+    notes: list[str]
+    wall_s: float = 0.0
+    files: list[Path] = field(default_factory=list)
+
+
+def profile_draws(setting: Mapping[str, Any], seeds: Sequence[int]) -> dict[int, dict]:
+    """``info["profile"]`` of every seed's episode in ``setting`` (a reset each; the draw comes
+    first and does not depend on the method)."""
+    import gymnasium as gym
+
+    env = gym.make("DirectNav-v0", **setting)
+    try:
+        return {int(s): env.reset(seed=int(s))[1]["profile"] for s in seeds}
+    finally:
+        env.close()
+
+
+def delay_bin(delay: float) -> int:
+    """Index of the :data:`DELAY_BINS` bin of a drawn delay [s] (the last bin is closed)."""
+    for i, (lo, hi) in enumerate(DELAY_BINS):
+        if lo - 1e-9 <= delay < hi - 1e-9:
+            return i
+    return len(DELAY_BINS) - 1
+
+
+def _summaries(columns: Mapping[Any, list[EpisodeResult]]) -> dict[Any, Summary]:
+    return {k: Summary.of(v) for k, v in columns.items()}
+
+
+def _select(candidates: Mapping[float, list[EpisodeResult]], ref: list[EpisodeResult],
+            pen_ratio: float) -> Selection:
+    return select_best(_summaries(candidates), Summary.of(ref), pen_ratio=pen_ratio)
+
+
+def run_table2(config: RobustConfig, *, log: Callable[[str], None] = print,
+               cache: Path | None = None) -> RobustResult:
+    """Run the protocol of the module docstring and write its artifacts to ``config.out``."""
+    from raven_gym.evaluation.methods import format_radius
+
+    t0 = time.perf_counter()
+    cfg = config
+    notes: list[str] = []
+    setting = cfg.setting()
+    tune_seeds = episode_seeds(cfg.tuning_seed, cfg.tuning_episodes)
+    eval_seeds = episode_seeds(cfg.eval_seed, cfg.episodes)
+    shape = dict(cfg.heuristic_shape)
+
+    def progress(phase: str) -> Callable[[int, int], None]:
+        last = [0.0]
+
+        def report(done: int, total: int) -> None:
+            now = time.perf_counter()
+            if done == total or now - last[0] > 30.0:
+                last[0] = now
+                log(f"  {phase}: {done}/{total} episodes, {now - t0:.0f} s")
+
+        return report
+
+    import gymnasium as gym
+
+    gym.make("RavenMeta-v0", **setting).close()  # a bad setting fails before the workers
+    pool = multiprocessing.get_context("spawn").Pool(cfg.workers) if cfg.workers > 1 else None
+
+    def run(jobs: list[Job], phase: str) -> list[list[EpisodeResult]]:
+        """Jobs equal up to their label run once."""
+        unique: dict[Job, Job] = {}
+        for j in jobs:
+            unique.setdefault(_job_id(j), j)
+        got = dict(zip(unique, run_jobs(list(unique.values()), workers=cfg.workers,
+                                        chunk=cfg.chunk, pool=pool, progress=progress(phase))))
+        return [got[_job_id(j)] for j in jobs]
+
+    try:
+        # 1. Tuning.
+        radii = {r: mpc_spec(r) for r in cfg.sweep_radii}
+        blind = {k: heuristic_spec(k, delay=cfg.heuristic_assumed_delay, **shape)
+                 for k in cfg.heuristic_gains}
+        oracle = {k: heuristic_spec(k, **shape) for k in cfg.heuristic_gains}
+        lead = {float(j): mpc_spec(1.0, lookahead=j) for j in cfg.lookaheads}
+        groups = {"radius": radii, "heuristic": blind, "oracle": oracle, "lead": lead}
+        specs = [s for g in groups.values() for s in g.values()]
+        log(f"tuning: {len(specs)} candidates x {len(tune_seeds)} episodes")
+        res = iter(run([Job.make(s, setting, tune_seeds) for s in specs], "tuning"))
+        tuned = {name: {k: next(res) for k in g} for name, g in groups.items()}
+        ref = tuned["radius"][1.0]
+        sel = {name: _select(c, ref, cfg.pen_ratio) for name, c in tuned.items()}
+        r_best = sel["radius"].value
+        if r_best == 1.0:
+            notes.append("the best fixed radius is the reference 1.0 m itself")
+        best_lead = {float(j): mpc_spec(r_best, lookahead=j) for j in cfg.lookaheads}
+        res2 = run([Job.make(s, setting, tune_seeds) for s in best_lead.values()], "tuning 2")
+        tuned["best_lead"] = dict(zip(best_lead, res2))
+        sel["best_lead"] = _select(tuned["best_lead"], ref, cfg.pen_ratio)
+        for name, s in sel.items():
+            log(f"{name}: {s.value:g} ({s.reason})")
+
+        # 2. Evaluation and the curve.
+        rb = format_radius(r_best)
+        k_b, k_o = sel["heuristic"].value, sel["oracle"].value
+        j1, j2 = int(sel["lead"].value), int(sel["best_lead"].value)
+        d_assumed = cfg.heuristic_assumed_delay
+        oracle_label = f"Heuristic k={k_o:g}, true delay ({ORACLE})"
+        methods = [
+            mpc_spec(1.0, REFERENCE),
+            mpc_spec(r_best, f"Best fixed {rb} m"),
+            heuristic_spec(k_b, f"Heuristic k={k_b:g} (assumes {d_assumed:g} s)",
+                           delay=d_assumed, **shape),
+            heuristic_spec(k_o, oracle_label, **shape),
+            mpc_spec(1.0, f"MPC 1.0 m, lead {j1}", lookahead=j1),
+            mpc_spec(r_best, f"Best fixed {rb} m, lead {j2}", lookahead=j2),
+        ]
+        for spec in learned_specs(cfg.models, notes):
+            methods.append(MethodSpec(spec.kind, f"{spec.label} (shipped)", spec.params))
+        curve_specs = {r: radii[r] for r in cfg.sweep_radii}
+        jobs = [Job.make(s, setting, eval_seeds) for s in methods]
+        jobs += [Job.make(s, setting, eval_seeds) for s in curve_specs.values()]
+        log(f"evaluation: {len(jobs)} columns x {len(eval_seeds)} episodes")
+        res = run(jobs, "evaluation")
+        table = {m.label: r for m, r in zip(methods, res[: len(methods)])}
+        curve = dict(zip(curve_specs, res[len(methods):]))
+
+        # 4. Transfer.
+        transfer: dict[str, list[EpisodeResult]] = {}
+        transfer_draws: dict[int, dict[str, float]] = {}
+        if cfg.transfer_locomotion is not None:
+            tset = cfg.setting(cfg.transfer_locomotion)
+            tseeds = episode_seeds(cfg.eval_seed, cfg.transfer_episodes)
+            tmethods = [methods[0], methods[1], methods[2]]
+            for label, (kind, d) in cfg.transfer_models.items():
+                got = learned_specs({kind: d}, notes)
+                if got:
+                    tmethods.append(MethodSpec(kind, label, got[0].params))
+            log(f"transfer ({cfg.transfer_locomotion}): {len(tmethods)} columns x "
+                f"{len(tseeds)} episodes")
+            tres = run([Job.make(s, tset, tseeds) for s in tmethods], "transfer")
+            transfer = {m.label: r for m, r in zip(tmethods, tres)}
+            transfer_draws = profile_draws(tset, tseeds)
+    except BaseException:
+        if pool is not None:
+            pool.terminate()
+        raise
+    finally:
+        if pool is not None:
+            pool.close()
+            pool.join()
+    draws = profile_draws(setting, eval_seeds)
+    tuning = {name: _summaries(c) for name, c in tuned.items()}
+    result = RobustResult(cfg, sel, tuning, table, oracle_label, curve, draws, transfer,
+                          transfer_draws, notes)
+    result.wall_s = time.perf_counter() - t0
+    if cache is not None:
+        cache.parent.mkdir(parents=True, exist_ok=True)
+        cache.write_bytes(pickle.dumps(result))
+        log(f"results cached in {cache}")
+    result.files = write_all(result, log=log)
+    return result
+
+
+# --------------------------------------------------------------------------------------------
+# Reports
+
+
+def by_delay_bin(results: Sequence[EpisodeResult], draws: Mapping[int, Mapping[str, float]]
+                 ) -> list[list[EpisodeResult]]:
+    """``results`` split by the :data:`DELAY_BINS` bin of each episode's drawn delay."""
+    out: list[list[EpisodeResult]] = [[] for _ in DELAY_BINS]
+    for r in results:
+        out[delay_bin(draws[r.seed]["command_delay"])].append(r)
+    return out
+
+
+def room(result: RobustResult) -> dict[str, Any]:
+    """The best non-oracle column (the selection rule against MPC 1.0 m on the evaluation
+    columns) and its mean differences to the oracle: path [m], penetration [m], falls."""
+    table = result.table
+    ref = Summary.of(table[REFERENCE])
+    rivals = {i: Summary.of(v) for i, (lab, v) in enumerate(table.items())
+              if lab != result.oracle}
+    sel = select_best(rivals, ref, pen_ratio=result.config.pen_ratio)
+    label = list(table)[int(sel.value)]
+    reason = sel.reason.split("; it lies at the edge")[0]  # column indices are no grid
+    best, orc = Summary.of(table[label]), Summary.of(table[result.oracle])
+    return {"best": label, "rule": reason, "path_m": best.path_length - orc.path_length,
+            "penetration_m": best.max_penetration - orc.max_penetration,
+            "fall": best.fall - orc.fall, "success": best.success - orc.success,
+            "best_summary": asdict(best), "oracle_summary": asdict(orc)}
+
+
+def _cell(s: Summary) -> list[str]:
+    return [f"{s.n}", f"{100 * s.success:.1f}", f"{100 * s.fall:.1f}", f"{s.path_length:.3f}",
+            f"{s.max_penetration:.3f}"]
+
+
+def _bin_table(columns: Mapping[str, list[EpisodeResult]],
+               draws: Mapping[int, Mapping[str, float]]) -> str:
+    rows = [["method", *(f"{lo:g}-{hi:g} s: n / success % / falls % / path m / pen m"
+                         for lo, hi in DELAY_BINS)]]
+    for label, res in columns.items():
+        cells = []
+        for part in by_delay_bin(res, draws):
+            cells.append(" / ".join(_cell(Summary.of(part))) if part else "-")
+        rows.append([label, *cells])
+    return markdown(rows)
+
+
+def _curve_lines(result: RobustResult) -> list[str]:
+    curve = {r: Summary.of(v) for r, v in result.curve.items()}
+    rows = [["method", "mean max pen. [m]", "mean path [m]", "curve at that pen. [m]",
+             "below the curve by [m]"]]
+    for label, res in result.table.items():
+        s = Summary.of(res)
+        at = curve_path_at(curve, s.max_penetration)
+        below = "-" if math.isinf(at) else f"{at - s.path_length:+.3f}"
+        rows.append([label, f"{s.max_penetration:.4f}", f"{s.path_length:.3f}",
+                     "safer than the whole curve" if math.isinf(at) else f"{at:.3f}", below])
+    crows = [["radius [m]", "n", "success %", "falls %", "path [m]", "pen [m]"]]
+    for r, s in sorted(curve.items()):
+        crows.append([f"{r:g}", *_cell(s)])
+    return [markdown(crows), "", "Each method against the curve (positive: strictly below it, "
+            "a shorter path than any fixed radius at the same mean penetration):", "",
+            markdown(rows)]
+
+
+def _profile_text(cfg: RobustConfig) -> str:
+    p = profile_from(cfg.profile)
+    fields = [f"`{k}` {v}" for k, v in asdict(p).items()]
+    return ", ".join(fields)
+
+
+def write_markdown(result: RobustResult, figure: Path | None) -> Path:
+    cfg = result.config
+    out = cfg.out
+    n, seeds = cfg.episodes, f"{cfg.eval_seed}..{cfg.eval_seed + cfg.episodes - 1}"
+    sel = result.selections
+    rm = room(result)
+    lines = [
+        f"# Table II: the robust profile ({cfg.locomotion})",
+        "",
+        f"Generated by `{cfg.command or 'python docs/make_results.py --profile robust'}` "
+        f"({result.wall_s / 60:.1f} min on this machine's {cfg.workers} workers). Every episode "
+        f"draws its own command delay, noise, locomotion response and scenario kind; no "
+        f"method is told the draw except the oracle. Profile: {_profile_text(cfg)}.",
+        "",
+        f"Evaluation: {n} episodes per column on seeds {seeds}, the same seeds in every "
+        f"column (paired); tuning on {cfg.tuning_episodes} episodes per candidate, seeds "
+        f"{cfg.tuning_seed}.., by Table I's rule (ρ = {cfg.pen_ratio:g}).",
+        "",
+        "## Tuning",
+        "",
+    ]
+    names = {"radius": "best fixed radius [m]",
+             "heuristic": f"heuristic gain k, assuming {cfg.heuristic_assumed_delay:g} s",
+             "oracle": "oracle heuristic gain k (true delay)",
+             "lead": "command lead j at 1.0 m [MPC steps]",
+             "best_lead": "command lead j at the best fixed radius [MPC steps]"}
+    rows = [["what", "chosen", "candidates: value (success %, falls %, path m, pen m)", "why"]]
+    for key, label in names.items():
+        cands = "; ".join(f"{v:g} ({100 * s.success:.0f}, {100 * s.fall:.1f}, "
+                          f"{s.path_length:.2f}, {s.max_penetration:.3f})"
+                          for v, s in sorted(result.tuning[key].items()))
+        rows.append([label, f"{sel[key].value:g}", cands, sel[key].reason])
+    lines += [markdown(rows), "", "## Table II", "",
+              format_ci_table(result.table), "",
+              f"Paired differences against {REFERENCE} (same seeds):", "",
+              format_paired_table(result.table, {k: REFERENCE for k in result.table}), "",
+              "## By drawn delay", "", _bin_table(result.table, result.draws), "",
+              "## The fixed-radius curve", "", *_curve_lines(result), ""]
+    if figure is not None:
+        lines += [f"![trade-off]({figure.name})", ""]
+    lines += [
+        "## The room the profile leaves",
+        "",
+        f"Best non-oracle method by the selection rule on these columns: **{rm['best']}** "
+        f"({rm['rule']}). Against the oracle ({result.oracle}): path {rm['path_m']:+.3f} m, "
+        f"mean max penetration {rm['penetration_m']:+.4f} m, falls "
+        f"{100 * rm['fall']:+.1f} pp, success {100 * rm['success']:+.1f} pp.",
+        "",
+    ]
+    if result.notes:
+        lines += ["## Notes", "", *(f"- {n}" for n in result.notes), ""]
+    path = out / "table2.md"
+    path.write_text("\n".join(lines))
+    return path
+
+
+def write_transfer(result: RobustResult) -> list[Path]:
+    cfg = result.config
+    if not result.transfer:
+        return []
+    loco = cfg.transfer_locomotion
+    lines = [
+        f"# Transfer: `{cfg.locomotion}`-tuned and -trained methods on `{loco}`",
+        "",
+        f"The robust profile on `{loco}`, {cfg.transfer_episodes} episodes per column on seeds "
+        f"{cfg.eval_seed}.. (paired). The classical methods keep the parameters tuned on "
+        f"`{cfg.locomotion}` (Table II); the learned models run without retraining beside "
+        f"those trained on `{loco}`. Generated with Table II by "
+        f"`{cfg.command or 'python docs/make_results.py --profile robust'}`.",
+        "",
+        format_ci_table(result.transfer), "",
+        f"Paired differences against {REFERENCE}:", "",
+        format_paired_table(result.transfer, {k: REFERENCE for k in result.transfer}), "",
+        "By drawn delay:", "", _bin_table(result.transfer, result.transfer_draws), "",
+    ]
+    if result.notes:
+        lines += ["Notes:", "", *(f"- {n}" for n in result.notes), ""]
+    md = cfg.out / "transfer.md"
+    md.write_text("\n".join(lines))
+    js = dump_json(cfg.out / "transfer.json", {
+        "locomotion": loco, "seeds": episode_seeds(cfg.eval_seed, cfg.transfer_episodes),
+        "columns": {k: [{"seed": r.seed, **r.metrics.as_dict(),
+                         "profile": result.transfer_draws[r.seed]} for r in v]
+                    for k, v in result.transfer.items()}})
+    return [md, js]
+
+
+def write_all(result: RobustResult, *, log: Callable[[str], None] = print) -> list[Path]:
+    """Write ``table2.md``, ``results.json``, ``tradeoff.png`` and the transfer table."""
+    from raven_gym._versions import package_versions
+
+    cfg = result.config
+    cfg.out.mkdir(parents=True, exist_ok=True)
+    files = []
+    figure = None
+    try:
+        from raven_gym.viz.figures import plot_tradeoff
+
+        figure = plot_tradeoff(result.curve, result.table, cfg.out / "tradeoff.png",
+                               title=f"robust profile, {cfg.locomotion}")
+        files.append(figure)
+    except ImportError:  # matplotlib is the viz extra
+        log("note: tradeoff.png not written (pip install -e '.[viz]')")
+    files.append(write_markdown(result, figure))
+    data = {
+        "config": {k: v for k, v in asdict(cfg).items()},
+        "versions": package_versions(),
+        "wall_s": result.wall_s,
+        "selections": {k: asdict(v) for k, v in result.selections.items()},
+        "tuning": {k: {str(v): asdict(s) for v, s in c.items()}
+                   for k, c in result.tuning.items()},
+        "room": room(result),
+        "oracle": result.oracle,
+        "columns": {k: [{"seed": r.seed, **r.metrics.as_dict(),
+                         "profile": result.draws[r.seed]} for r in v]
+                    for k, v in result.table.items()},
+        "curve": {str(r): [{"seed": e.seed, **e.metrics.as_dict()} for e in v]
+                  for r, v in result.curve.items()},
+        "notes": result.notes,
+    }
+    files.append(dump_json(cfg.out / "results.json", data))
+    files += write_transfer(result)
+    for f in files:
+        log(f"wrote {f}")
+    return files
+
+
+__all__ = [
+    "DELAY_BINS",
+    "ROBUST_EVAL_SEED",
+    "ROBUST_TUNING_SEED",
+    "RobustConfig",
+    "RobustResult",
+    "by_delay_bin",
+    "delay_bin",
+    "profile_draws",
+    "room",
+    "run_table2",
+    "write_all",
+]
