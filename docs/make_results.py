@@ -116,7 +116,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="take every column this run shares with the raw JSON already in --out "
                         "(e.g. the committed results) and the cached result of the last run "
                         "(--cache-dir, table1_<backend>.pkl): same method, model "
-                        "fingerprint, settings and seeds; only the rest runs")
+                        "fingerprint, settings and seeds; only the rest runs; with --profile "
+                        "robust: the columns of --cache-dir/table2_<backend>_jobs.pkl, which "
+                        "every run extends after each phase)")
     p.add_argument("--workers", type=int, default=2, help="worker processes (2)")
     p.add_argument("--chunk", type=int, default=None, help="episodes per task (10)")
     p.add_argument("--quick", action="store_true", help="a few episodes: a smoke test")
@@ -276,7 +278,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             for cfg in robust_configs(argv):
                 print(f"== {cfg.locomotion} backend, robust profile -> {cfg.out}", flush=True)
                 cache = Path(a.cache_dir) / f"table2_{cfg.locomotion}.pkl"
-                t2.run_table2(cfg, log=lambda s: print(s, flush=True), cache=cache)
+                jobs = Path(a.cache_dir) / f"table2_{cfg.locomotion}_jobs.pkl"
+                t2.run_table2(cfg, log=lambda s: print(s, flush=True), cache=cache,
+                              job_cache=jobs, reuse=a.reuse)
             return 0
     cfgs, args = _configs(argv)
     cache_dir = Path(args.cache_dir)

@@ -408,6 +408,10 @@ class RobustProfile:
             of the Trunk [m/s] in a uniformly random direction (0 disables).
         legged_push_interval: ``legged``: seconds between two pushes (drawn once per episode;
             the first push comes one interval after the start).
+            The legged ranges are what the shipped walking policy survives at their corners:
+            standing and walking at 0.6 m/s for 8 s with pushes every 2 s, no fall at kp ×0.9
+            with +2 kg and 0.2 m/s pushes, while kp ×0.85 or 0.9 with +1 to +3 kg and
+            0.3 m/s pushes sank it (``fall_reason`` "low") in 2-4 of 8 runs.
         scenario_mix: ``(kind, weight)`` pairs; each episode's scenario kind is drawn with
             these weights from ``"random"``, ``"gaps"`` or a named scenario (used only when the
             env's scenario is ``"random"`` and ``reset`` got no scenario option).
@@ -428,9 +432,9 @@ class RobustProfile:
     base_tracking_gain: float | tuple[float, float] = (0.8, 1.1)
     base_yaw_bias: float | tuple[float, float] = (-0.05, 0.05)
     legged_friction: float | tuple[float, float] = (0.4, 1.0)
-    legged_kp_scale: float | tuple[float, float] = (0.85, 1.15)
-    legged_trunk_mass: float | tuple[float, float] = (-1.0, 3.0)
-    legged_push_speed: float | tuple[float, float] = (0.0, 0.3)
+    legged_kp_scale: float | tuple[float, float] = (0.9, 1.15)
+    legged_trunk_mass: float | tuple[float, float] = (-1.0, 2.0)
+    legged_push_speed: float | tuple[float, float] = (0.0, 0.2)
     legged_push_interval: float | tuple[float, float] = (2.0, 5.0)
     scenario_mix: tuple[tuple[str, float], ...] = (("random", 0.6), ("gaps", 0.4))
     pose_history: int = 10

@@ -132,12 +132,10 @@ class RobustConfig:
         self.chunk = require_int("chunk", self.chunk, minimum=1)
 
     def setting(self, locomotion: str | None = None) -> dict[str, Any]:
-        """The env kwargs every column shares (the profile draws delay and noise)."""
-        profile = self.profile
-        if isinstance(profile, RobustProfile):
-            profile = asdict(profile)
+        """The env kwargs every column shares (the profile draws delay and noise). The profile
+        is resolved to its :class:`RobustProfile`, so that a job's key holds its ranges."""
         return {"scenario": "random", "locomotion": locomotion or self.locomotion,
-                "profile": profile}
+                "profile": profile_from(self.profile)}
 
 
 @dataclass
@@ -188,8 +186,15 @@ def _select(candidates: Mapping[float, list[EpisodeResult]], ref: list[EpisodeRe
 
 
 def run_table2(config: RobustConfig, *, log: Callable[[str], None] = print,
-               cache: Path | None = None) -> RobustResult:
-    """Run the protocol of the module docstring and write its artifacts to ``config.out``."""
+               cache: Path | None = None, job_cache: Path | None = None,
+               reuse: bool = False) -> RobustResult:
+    """Run the protocol of the module docstring and write its artifacts to ``config.out``.
+
+    ``cache``: the whole result is pickled there before the artifacts are written.
+    ``job_cache``: every finished column is added to this pickle (keyed by the label-free job:
+    method, settings with the profile's ranges, seeds) after each phase; with ``reuse`` the
+    columns already there are taken instead of run (an interrupted or partly changed run
+    resumes; take columns of the same code and library versions only)."""
     from raven_gym.evaluation.methods import format_radius
 
     t0 = time.perf_counter()
@@ -215,15 +220,27 @@ def run_table2(config: RobustConfig, *, log: Callable[[str], None] = print,
 
     gym.make("RavenMeta-v0", **setting).close()  # a bad setting fails before the workers
     pool = multiprocessing.get_context("spawn").Pool(cfg.workers) if cfg.workers > 1 else None
+    known: dict[Job, list[EpisodeResult]] = {}
+    if reuse and job_cache is not None and job_cache.is_file():
+        known = pickle.loads(job_cache.read_bytes())
+        log(f"reuse: {len(known)} columns in {job_cache}")
 
     def run(jobs: list[Job], phase: str) -> list[list[EpisodeResult]]:
-        """Jobs equal up to their label run once."""
+        """Jobs equal up to their label run once; known ones are taken."""
         unique: dict[Job, Job] = {}
         for j in jobs:
             unique.setdefault(_job_id(j), j)
-        got = dict(zip(unique, run_jobs(list(unique.values()), workers=cfg.workers,
-                                        chunk=cfg.chunk, pool=pool, progress=progress(phase))))
-        return [got[_job_id(j)] for j in jobs]
+        todo = [k for k in unique if k not in known]
+        if len(todo) < len(unique):
+            log(f"  {phase}: {len(unique) - len(todo)} of {len(unique)} columns reused")
+        if todo:
+            ran = run_jobs([unique[k] for k in todo], workers=cfg.workers, chunk=cfg.chunk,
+                           pool=pool, progress=progress(phase))
+            known.update(zip(todo, ran))
+            if job_cache is not None:
+                job_cache.parent.mkdir(parents=True, exist_ok=True)
+                job_cache.write_bytes(pickle.dumps(known))
+        return [known[_job_id(j)] for j in jobs]
 
     try:
         # 1. Tuning.
@@ -378,7 +395,8 @@ def _curve_lines(result: RobustResult) -> list[str]:
 
 def _profile_text(cfg: RobustConfig) -> str:
     p = profile_from(cfg.profile)
-    fields = [f"`{k}` {v}" for k, v in asdict(p).items()]
+    fields = [f"`{k}` {v}" for k, v in asdict(p).items()
+              if not k.startswith(("base_", "legged_")) or k.startswith(f"{cfg.locomotion}_")]
     return ", ".join(fields)
 
 
