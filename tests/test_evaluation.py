@@ -411,13 +411,16 @@ def test_learned_policy_model_directory_checks(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="trained on RavenMeta-v0"):
         LearnedPolicy(tmp_path, "DirectNav-v0", policy=GoToGoalPolicy())
     m = LearnedPolicy(tmp_path, "RavenMeta-v0", policy=ConstantRadiusPolicy(1.0))
-    assert m.env_kwargs() == {"r_max": 1.8}  # layout arguments only, not the training delay
+    # Layout arguments only, not the training delay (and no histories: a profile must not
+    # add them).
+    assert m.env_kwargs() == {"r_max": 1.8, "pose_history": 0, "command_history": 0}
     # The action projection is part of the action map the model was trained with: it is kept.
     (tmp_path / "config.json").write_text(json.dumps(
         {"env_id": "RavenMeta-v0", "env_kwargs": {"r_max": 1.2, "r_min": 0.9, "keep_gaps": 1.0,
                                                   "sigma_obs": 0.0}}))
     m = LearnedPolicy(tmp_path, "RavenMeta-v0", policy=ConstantRadiusPolicy(1.0))
-    assert m.env_kwargs() == {"r_max": 1.2, "r_min": 0.9, "keep_gaps": 1.0}
+    assert m.env_kwargs() == {"r_max": 1.2, "r_min": 0.9, "keep_gaps": 1.0, "pose_history": 0,
+                              "command_history": 0}
     env = gym.make(m.env_id, **m.env_kwargs())
     assert env.unwrapped.keep_gaps == 1.0
     env.close()

@@ -325,3 +325,25 @@ def test_both_checkers_pass_with_the_profile(env_id):
     env = gym.make(env_id, profile="robust")
     check_env(env.unwrapped, skip_render_check=True)
     sb3_check_env(gym.make(env_id, profile="robust").unwrapped)
+
+
+def test_a_learned_model_keeps_its_observation_layout_under_a_profile(tmp_path):
+    """A model trained without histories keeps none when evaluated under the profile; one
+    trained under the profile keeps the profile's (or its own) histories elsewhere."""
+    import json
+
+    from raven_gym.evaluation.methods import LearnedPolicy
+
+    class Stand:
+        def predict(self, obs, deterministic=True):
+            return np.zeros(3, dtype=np.float32), None
+
+    cases = [({}, (0, 0)), ({"profile": "robust"}, (10, 10)),
+             ({"profile": "robust", "pose_history": 3}, (3, 10))]
+    for kwargs, (h, c) in cases:
+        (tmp_path / "config.json").write_text(json.dumps({"env_id": "DirectNav-v0",
+                                                          "env_kwargs": kwargs}))
+        m = LearnedPolicy(tmp_path, "DirectNav-v0", policy=Stand())
+        assert (m.env_kwargs()["pose_history"], m.env_kwargs()["command_history"]) == (h, c)
+        env = gym.make("DirectNav-v0", profile="robust", **m.env_kwargs())
+        assert env.observation_space["actor"].shape == (nav_obs_dim(3, False, h, c),)

@@ -43,7 +43,7 @@ from raven_gym._validation import (
     require_non_negative,
     require_positive,
 )
-from raven_gym.config import MpcConfig
+from raven_gym.config import MpcConfig, profile_from
 from raven_gym.envs.raven_meta import action_from_radius
 from raven_gym.planning.gaps import GAP_MARGIN, keep_gap_topology, open_pairs, pair_distances
 
@@ -600,9 +600,13 @@ class LearnedPolicy:
             )
         kwargs = config.get("env_kwargs") or {}
         self._env_kwargs = {k: kwargs[k] for k in STRUCTURAL_ENV_KWARGS if k in kwargs}
-        if "observation_config" not in self._env_kwargs:  # a profile must not change them
+        if "observation_config" not in self._env_kwargs:
+            # The layout the model was trained with: its own histories, else those of the
+            # profile it was trained under (if any), else none; an evaluation profile must not
+            # change them.
+            trained = profile_from(kwargs.get("profile"))
             for k in ("pose_history", "command_history"):
-                self._env_kwargs.setdefault(k, 0)
+                self._env_kwargs.setdefault(k, 0 if trained is None else getattr(trained, k))
 
     def env_kwargs(self) -> dict[str, Any]:
         return dict(self._env_kwargs)

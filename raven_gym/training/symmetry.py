@@ -127,7 +127,11 @@ class TaskSymmetry:
         vector, or the noisy and clean halves of a critic vector) transformed alike."""
         n, width = obs.shape
         if width % self.dim:
-            raise ValueError(f"observation width {width} is not a multiple of {self.dim}")
+            raise ValueError(
+                f"observation width {width} is not a multiple of {self.dim} (a critic with a "
+                f"robustness profile's draw appended? its yaw bias would need a mirror too: "
+                f"make the env with profile={{..., 'critic_draw': False}} to augment)"
+            )
         m = width // self.dim
         my, mx, perm = g
         k = self.k
