@@ -54,15 +54,6 @@ class DirectNavEnv(NavigationEnv):
     truncates itself after ``max_episode_seconds`` (no ``TimeLimit``), and the last step
     carries ``info["episode_metrics"]``. Copying or pickling raises ``TypeError``.
 
-    ## Randomisation (``profile="robust"``)
-    Per episode, from the env's ``np_random``: command delay 0–0.3 s in whole ticks, σ_pos,
-    σ_ψ, σ_obs in 0–0.05, the locomotion's response (``base``: lag ×0.5–2, tracking gains
-    0.8–1.1 per axis, yaw drift ±0.05 rad/s; ``legged``: floor friction 0.4–1.0, joint kp
-    ×0.9–1.15, trunk payload −1…+2 kg, pushes 0–0.2 m/s every 2–5 s) and the scenario kind
-    (60 % random, 40 % a narrow gap); ranges in :class:`~raven_gym.config.RobustProfile`.
-    ``info["profile"]`` is the draw; the actor does not see it, the critic gets it appended
-    (``critic_dim = 2 d + 10``); ``pose_history`` and ``command_history`` default to 10.
-
     ## Version History
     v0: initial release (``base`` locomotion backend); later within v0, without changing any
     existing episode: ``legged`` backend, ``pose_history``, ``command_history``, ``profile``.

@@ -107,6 +107,35 @@ def _segment_point_distance(a: np.ndarray, b: np.ndarray, p: np.ndarray) -> np.n
     return np.linalg.norm(a + t[:, None] * ab - p, axis=1)
 
 
+def _arena(config: ScenarioConfig, task: TaskConfig):
+    """(lo, hi, keep, span) of random scenarios: the arena's corners, the distance start and
+    goal keep from every centre, and the room for the start-goal vector per axis."""
+    cx, cy = config.arena_center
+    hx, hy = 0.5 * config.arena[0], 0.5 * config.arena[1]
+    lo = np.array([cx - hx, cy - hy])
+    hi = np.array([cx + hx, cy + hy])
+    keep = task.r_pen + config.clearance
+    span = (hi - lo) - 2.0 * config.start_goal_margin
+    return lo, hi, keep, span
+
+
+def _ends(lo: np.ndarray, margin: float, span: np.ndarray, v: np.ndarray, mid_u: np.ndarray):
+    """Start and goal (x, y) of a start-goal vector ``v`` whose midpoint is placed by
+    ``mid_u`` in [0, 1)^2 among the midpoints that keep both ends inside, and the unit normal
+    of the segment."""
+    mid = lo + margin + 0.5 * np.abs(v) + mid_u * (span - np.abs(v))
+    start_xy, goal_xy = mid - 0.5 * v, mid + 0.5 * v
+    seg = goal_xy - start_xy
+    normal = np.array([-seg[1], seg[0]]) / max(float(np.linalg.norm(seg)), 1e-12)
+    return start_xy, goal_xy, seg, normal
+
+
+def _scenario(start_xy: np.ndarray, goal_xy: np.ndarray, headings: np.ndarray,
+              centers: np.ndarray, name: str) -> Scenario:
+    return Scenario(np.array([start_xy[0], start_xy[1], headings[0]]),
+                    np.array([goal_xy[0], goal_xy[1], headings[1]]), centers, name)
+
+
 def sample_scenario(
     rng: np.random.Generator,
     config: ScenarioConfig,
@@ -128,16 +157,11 @@ def sample_scenario(
     of draws depends only on the generator state: the same seed gives the same scenario, bit
     for bit.
     """
-    cx, cy = config.arena_center
-    hx, hy = 0.5 * config.arena[0], 0.5 * config.arena[1]
-    lo = np.array([cx - hx, cy - hy])
-    hi = np.array([cx + hx, cy + hy])
+    lo, hi, keep, span = _arena(config, task)
     margin = config.start_goal_margin
-    keep = task.r_pen + config.clearance
     d_lo, d_hi = config.start_goal_distance
     k = config.num_obstacles
     batch = 64
-    span = (hi - lo) - 2.0 * margin  # room for the start-goal vector per axis
     for _ in range(max_tries):
         dist = rng.uniform(d_lo, d_hi)
         ang = rng.uniform(-math.pi, math.pi, size=batch)
@@ -154,11 +178,7 @@ def sample_scenario(
         if not np.any(fits):
             continue
         v = vec[int(np.argmax(fits))]
-        # Midpoints keeping both ends inside: a box of size span - |v| per axis.
-        mid = lo + margin + 0.5 * np.abs(v) + mid_u * (span - np.abs(v))
-        start_xy, goal_xy = mid - 0.5 * v, mid + 0.5 * v
-        seg = goal_xy - start_xy
-        normal = np.array([-seg[1], seg[0]]) / max(float(np.linalg.norm(seg)), 1e-12)
+        start_xy, goal_xy, seg, normal = _ends(lo, margin, span, v, mid_u)
         centers = np.zeros((k, 2))
         ok = True
         for j in range(k):
@@ -178,9 +198,7 @@ def sample_scenario(
             centers[j] = cand[int(np.argmax(valid))]
         if not ok:
             continue
-        start = np.array([start_xy[0], start_xy[1], headings[0]])
-        goal = np.array([goal_xy[0], goal_xy[1], headings[1]])
-        return Scenario(start, goal, centers, "random")
+        return _scenario(start_xy, goal_xy, headings, centers, "random")
     raise RuntimeError(  # pragma: no cover - the defaults succeed within a few tries
         f"could not sample a scenario in {max_tries} batches with {config!r}"
     )
@@ -212,14 +230,9 @@ def sample_gap_scenario(
     k = config.num_obstacles
     if k < 2:
         raise ValueError(f"a gaps scenario needs num_obstacles >= 2, got {k}")
-    cx, cy = config.arena_center
-    hx, hy = 0.5 * config.arena[0], 0.5 * config.arena[1]
-    lo = np.array([cx - hx, cy - hy])
-    hi = np.array([cx + hx, cy + hy])
+    lo, hi, keep, span = _arena(config, task)
     margin = config.start_goal_margin
-    keep = task.r_pen + config.clearance
     d_lo, d_hi = config.start_goal_distance
-    span = (hi - lo) - 2.0 * margin
     for _ in range(max_tries):
         dist = rng.uniform(d_lo, d_hi)
         ang = rng.uniform(-math.pi, math.pi)
@@ -233,10 +246,7 @@ def sample_gap_scenario(
         v = dist * np.array([math.cos(ang), math.sin(ang)])
         if np.any(np.abs(v) > span):
             continue
-        mid = lo + margin + 0.5 * np.abs(v) + mid_u * (span - np.abs(v))
-        start_xy, goal_xy = mid - 0.5 * v, mid + 0.5 * v
-        seg = goal_xy - start_xy
-        normal = np.array([-seg[1], seg[0]]) / max(float(np.linalg.norm(seg)), 1e-12)
+        start_xy, goal_xy, seg, normal = _ends(lo, margin, span, v, mid_u)
         half = 0.5 * (2.0 * task.r_pen + width)
         gap_mid = start_xy + t_pair * seg + shift * normal
         centers = np.zeros((k, 2))
@@ -252,9 +262,7 @@ def sample_gap_scenario(
                               >= config.min_obstacle_gap))
         if not ok:
             continue
-        start = np.array([start_xy[0], start_xy[1], headings[0]])
-        goal = np.array([goal_xy[0], goal_xy[1], headings[1]])
-        return Scenario(start, goal, centers, "gaps")
+        return _scenario(start_xy, goal_xy, headings, centers, "gaps")
     raise RuntimeError(  # pragma: no cover - checked feasible when the env is made
         f"could not sample a gaps scenario in {max_tries} tries with {config!r}"
     )

@@ -40,7 +40,6 @@ Outputs in ``out`` (``docs/results/<backend>/robust/``): ``table2.md``, ``result
 from __future__ import annotations
 
 import math
-import multiprocessing
 import pickle
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -63,8 +62,10 @@ from raven_gym.evaluation.table1 import (
     heuristic_spec,
     learned_specs,
     mpc_spec,
+    progress_logger,
     run_jobs,
     select_best,
+    worker_pool,
 )
 from raven_gym.evaluation.tables import format_ci_table, format_paired_table, markdown
 
@@ -206,43 +207,34 @@ def run_table2(config: RobustConfig, *, log: Callable[[str], None] = print,
     shape = dict(cfg.heuristic_shape)
 
     def progress(phase: str) -> Callable[[int, int], None]:
-        last = [0.0]
-
-        def report(done: int, total: int) -> None:
-            now = time.perf_counter()
-            if done == total or now - last[0] > 30.0:
-                last[0] = now
-                log(f"  {phase}: {done}/{total} episodes, {now - t0:.0f} s")
-
-        return report
+        return progress_logger(phase, log, t0)
 
     import gymnasium as gym
 
     gym.make("RavenMeta-v0", **setting).close()  # a bad setting fails before the workers
-    pool = multiprocessing.get_context("spawn").Pool(cfg.workers) if cfg.workers > 1 else None
-    known: dict[Job, list[EpisodeResult]] = {}
-    if reuse and job_cache is not None and job_cache.is_file():
-        known = pickle.loads(job_cache.read_bytes())
-        log(f"reuse: {len(known)} columns in {job_cache}")
+    with worker_pool(cfg.workers) as pool:
+        known: dict[Job, list[EpisodeResult]] = {}
+        if reuse and job_cache is not None and job_cache.is_file():
+            known = pickle.loads(job_cache.read_bytes())
+            log(f"reuse: {len(known)} columns in {job_cache}")
 
-    def run(jobs: list[Job], phase: str) -> list[list[EpisodeResult]]:
-        """Jobs equal up to their label run once; known ones are taken."""
-        unique: dict[Job, Job] = {}
-        for j in jobs:
-            unique.setdefault(_job_id(j), j)
-        todo = [k for k in unique if k not in known]
-        if len(todo) < len(unique):
-            log(f"  {phase}: {len(unique) - len(todo)} of {len(unique)} columns reused")
-        if todo:
-            ran = run_jobs([unique[k] for k in todo], workers=cfg.workers, chunk=cfg.chunk,
-                           pool=pool, progress=progress(phase))
-            known.update(zip(todo, ran))
-            if job_cache is not None:
-                job_cache.parent.mkdir(parents=True, exist_ok=True)
-                job_cache.write_bytes(pickle.dumps(known))
-        return [known[_job_id(j)] for j in jobs]
+        def run(jobs: list[Job], phase: str) -> list[list[EpisodeResult]]:
+            """Jobs equal up to their label run once; known ones are taken."""
+            unique: dict[Job, Job] = {}
+            for j in jobs:
+                unique.setdefault(_job_id(j), j)
+            todo = [k for k in unique if k not in known]
+            if len(todo) < len(unique):
+                log(f"  {phase}: {len(unique) - len(todo)} of {len(unique)} columns reused")
+            if todo:
+                ran = run_jobs([unique[k] for k in todo], workers=cfg.workers, chunk=cfg.chunk,
+                               pool=pool, progress=progress(phase))
+                known.update(zip(todo, ran))
+                if job_cache is not None:
+                    job_cache.parent.mkdir(parents=True, exist_ok=True)
+                    job_cache.write_bytes(pickle.dumps(known))
+            return [known[_job_id(j)] for j in jobs]
 
-    try:
         # 1. Tuning.
         radii = {r: mpc_spec(r) for r in cfg.sweep_radii}
         blind = {k: heuristic_spec(k, delay=cfg.heuristic_assumed_delay, **shape)
@@ -307,14 +299,6 @@ def run_table2(config: RobustConfig, *, log: Callable[[str], None] = print,
             tres = run([Job.make(s, tset, tseeds) for s in tmethods], "transfer")
             transfer = {m.label: r for m, r in zip(tmethods, tres)}
             transfer_draws = profile_draws(tset, tseeds)
-    except BaseException:
-        if pool is not None:
-            pool.terminate()
-        raise
-    finally:
-        if pool is not None:
-            pool.close()
-            pool.join()
     draws = profile_draws(setting, eval_seeds)
     tuning = {name: _summaries(c) for name, c in tuned.items()}
     result = RobustResult(cfg, sel, tuning, table, oracle_label, curve, draws, transfer,

@@ -38,6 +38,7 @@ Episodes are independent (each is reset with its own seed), so they run in a pro
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import itertools
 import json
@@ -701,6 +702,39 @@ def _summaries(groups: Mapping[Any, Mapping[Any, list[EpisodeResult]]]):
     return {k: {m: Summary.of(r) for m, r in v.items()} for k, v in groups.items()}
 
 
+@contextlib.contextmanager
+def worker_pool(workers: int):
+    """A ``spawn`` process pool of ``workers`` processes (``None`` for 1: run here), closed on
+    exit and terminated at once on an error or an interrupt (not after its queue)."""
+    pool = multiprocessing.get_context("spawn").Pool(workers) if workers > 1 else None
+    try:
+        yield pool
+    except BaseException:
+        if pool is not None:
+            pool.terminate()
+        raise
+    finally:
+        if pool is not None:
+            pool.close()
+            pool.join()
+
+
+def progress_logger(phase: str, log: Callable[[str], None], t0: float,
+                    every: float = 30.0) -> Callable[[int, int], None]:
+    """A ``progress(done, total)`` callback for :func:`run_jobs` that logs
+    ``"  phase: done/total episodes, s"`` at most every ``every`` seconds and at the end
+    (seconds since ``t0``, a ``time.perf_counter()`` reading)."""
+    last = [0.0]
+
+    def report(done: int, total: int) -> None:
+        now = time.perf_counter()
+        if done == total or now - last[0] > every:
+            last[0] = now
+            log(f"  {phase}: {done}/{total} episodes, {now - t0:.0f} s")
+
+    return report
+
+
 def run_table1(
     config: Table1Config,
     *,
@@ -733,15 +767,7 @@ def run_table1(
     eval_seeds = episode_seeds(cfg.eval_seed, cfg.episodes)
 
     def progress(phase: str) -> Callable[[int, int], None]:
-        last = [0.0]
-
-        def report(done: int, total: int) -> None:
-            now = time.perf_counter()
-            if done == total or now - last[0] > 30.0:
-                last[0] = now
-                log(f"  {phase}: {done}/{total} episodes, {now - t0:.0f} s")
-
-        return report
+        return progress_logger(phase, log, t0)
 
     import gymnasium as gym
 
@@ -935,7 +961,9 @@ __all__ = [
     "jsonable",
     "model_fingerprint",
     "mpc_spec",
+    "progress_logger",
     "run_jobs",
     "run_table1",
     "select_best",
+    "worker_pool",
 ]
