@@ -1,4 +1,4 @@
-"""Regenerate the README's results section (the paper's Table I) with one command.
+"""Regenerate the result tables (Table I: docs/table1.md; Table II: docs/robust.md).
 
     python docs/make_results.py                          # base backend, 200 episodes per column
     python docs/make_results.py --locomotion base legged # every backend, one after the other

@@ -394,8 +394,9 @@ class MpcCommand:
     instead of the rate-bounded first move: the
     robot's own slew limiter then ramps towards it at its acceleration limits. As a label it
     depends on where the plan goes rather than on how hard the MPC may accelerate this tick,
-    which is what a learned policy can imitate (measured in the README, "DirectNav by
-    imitation of the MPC"); its closed loop is another controller than ``MPC <radius> m``.
+    which is what a learned policy can imitate (measured in
+    docs/experiments/trained_models.md, "DirectNav by imitation of the MPC"); its closed loop
+    is another controller than ``MPC <radius> m``.
 
     ``anchored=False`` plans as if from rest: the previous command given to the MPC is zero
     (its input-rate cost on the first move then pulls towards 0 instead of towards the command
