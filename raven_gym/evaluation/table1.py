@@ -561,7 +561,9 @@ def learned_specs(models: Mapping[str, Path | None], notes: list[str]) -> list[M
 
     out = []
     for kind, label in (("rl", RL), ("raven", RAVEN)):
-        d = models.get(kind)
+        if kind not in models:  # not asked for
+            continue
+        d = models[kind]
         if d is None or not Path(d).is_dir():
             notes.append(f"{label} skipped: no model directory {d}")
             continue
