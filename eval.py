@@ -416,7 +416,7 @@ def write_json(path: Path, a: argparse.Namespace, ev: Any, refs: dict[str, str],
         "methods": {m.name: {"env_id": m.env_id, **m.params()} for m in ev.methods},
         "columns": columns,
     }
-    from raven_gym.evaluation.table1 import jsonable
+    from raven_gym.evaluation.records import jsonable
 
     path.write_text(json.dumps(jsonable(data), indent=1, allow_nan=False) + "\n")
 
@@ -457,8 +457,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _main(argv: Sequence[str] | None, stop: StopFlag) -> int:
     a, parser = parse_args(argv)
+    from raven_gym.evaluation.formatting import format_ci_table, format_paired_table
     from raven_gym.evaluation.runner import Evaluation, TraceObserver, setting_env_kwargs
-    from raven_gym.evaluation.tables import format_ci_table, format_paired_table
 
     named = make_methods(parser, a)
     methods = [m for _, m in named]

@@ -14,7 +14,7 @@ evaluates MPC 1.0 m, the best fixed radius, the heuristic and, when ``models/dir
 ``models/raven_meta_B`` exist, RL and RAVEN on the evaluation seeds at every delay without and
 with the training-default noise, runs the fixed-radius curve, checks the goals and writes
 ``docs/results/B/`` (``table1.md``, raw per-episode JSON, figures). See
-:mod:`raven_gym.evaluation.table1` for the protocol and the selection rule.
+:mod:`raven_gym.results.table1` for the protocol and the selection rule.
 """
 
 from __future__ import annotations
@@ -32,8 +32,11 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:  # run from anywhere: the checkout's package first
     sys.path.insert(0, str(ROOT))
 
-from raven_gym.evaluation import robust as t2  # noqa: E402
-from raven_gym.evaluation import table1 as t1  # noqa: E402
+from raven_gym.results import table1 as t1  # noqa: E402
+from raven_gym.results import table2 as t2  # noqa: E402
+from raven_gym.results.goals import BARS  # noqa: E402
+from raven_gym.results.table1_report import make_table1  # noqa: E402
+from raven_gym.results.table2_report import make_table2  # noqa: E402
 
 #: The settings of the shipped tables, per backend (what a flag given on the command line
 #: replaces): so ``python docs/make_results.py --locomotion base legged`` regenerates both.
@@ -106,7 +109,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-shipped", action="store_true",
                    help="start from Table1Config's defaults instead of the shipped tables' "
                         "settings (SHIPPED)")
-    p.add_argument("--pen-ratio", type=float, default=0.25, help="selection bar ρ (0.25)")
+    p.add_argument("--pen-ratio", type=float, default=BARS.pen_ratio,
+                   help=f"selection bar ρ ({BARS.pen_ratio:g})")
     p.add_argument("--models", default=str(ROOT / "models"), help="folder of the model dirs")
     p.add_argument("--out", default=str(ROOT / "docs" / "results"), help="output folder")
     p.add_argument("--cache-dir", default=str(ROOT / "runs"),
@@ -279,7 +283,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 print(f"== {cfg.locomotion} backend, robust profile -> {cfg.out}", flush=True)
                 cache = Path(a.cache_dir) / f"table2_{cfg.locomotion}.pkl"
                 jobs = Path(a.cache_dir) / f"table2_{cfg.locomotion}_jobs.pkl"
-                t2.run_table2(cfg, log=lambda s: print(s, flush=True), cache=cache,
+                make_table2(cfg, log=lambda s: print(s, flush=True), cache=cache,
                               job_cache=jobs, reuse=a.reuse)
             return 0
     cfgs, args = _configs(argv)
@@ -288,7 +292,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"== {cfg.locomotion} backend -> {cfg.out}", flush=True)
         cache = cache_dir / f"table1_{cfg.locomotion}.pkl"
         reuse = _known_columns(cfg, cache) if args.reuse else None
-        t1.run_table1(cfg, log=lambda s: print(s, flush=True), cache=cache, reuse=reuse)
+        make_table1(cfg, log=lambda s: print(s, flush=True), cache=cache, reuse=reuse)
     return 0
 
 

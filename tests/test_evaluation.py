@@ -33,8 +33,8 @@ from raven_gym.evaluation import (
     t_interval,
     wilson_interval,
 )
+from raven_gym.evaluation.formatting import format_ci_table, format_paired_table
 from raven_gym.evaluation.methods import LearnedMethodUnavailable, load_policy
-from raven_gym.evaluation.tables import format_ci_table, format_paired_table
 from raven_gym.metrics import EpisodeMetrics
 
 Z95 = 1.959963984540054
@@ -271,7 +271,7 @@ def test_keep_gap_topology_satisfies_every_pair_within_bounds() -> None:
     """Random scenes of 2-5 obstacles (dense, 4 m x 4 m) and random radii: afterwards every
     satisfiable pair keeps its gap open / closed by the margin, every radius is in bounds, and
     radii that violate nothing are returned unchanged."""
-    from raven_gym.evaluation.methods import keep_gap_topology, pair_distances
+    from raven_gym.planning.gaps import keep_gap_topology, pair_distances
 
     rng = np.random.default_rng(0)
     moved = 0

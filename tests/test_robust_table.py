@@ -1,4 +1,4 @@
-"""Table II and the transfer table (raven_gym.evaluation.robust, make_results --profile robust)."""
+"""Table II and the transfer table (raven_gym.results.table2, make_results --profile robust)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,9 @@ import gymnasium as gym
 import pytest
 
 import raven_gym  # noqa: F401
-from raven_gym.evaluation.robust import (
+from raven_gym.evaluation.runner import EpisodeResult
+from raven_gym.metrics import EpisodeMetrics
+from raven_gym.results.table2 import (
     DELAY_BINS,
     RobustConfig,
     RobustResult,
@@ -19,8 +21,6 @@ from raven_gym.evaluation.robust import (
     profile_draws,
     room,
 )
-from raven_gym.evaluation.runner import EpisodeResult
-from raven_gym.metrics import EpisodeMetrics
 
 ROOT = Path(__file__).resolve().parent.parent
 

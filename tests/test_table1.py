@@ -12,17 +12,9 @@ from pathlib import Path
 import pytest
 
 from raven_gym.evaluation import Evaluation, FixedRadiusMpc, InflationHeuristic, setting_env_kwargs
-from raven_gym.evaluation.table1 import (
-    Job,
-    Summary,
-    Table1Config,
-    check_goals,
-    curve_path_at,
-    heuristic_spec,
-    mpc_spec,
-    run_jobs,
-    select_best,
-)
+from raven_gym.results.goals import Summary, check_goals, curve_path_at, select_best
+from raven_gym.results.jobs import Job, heuristic_spec, mpc_spec, run_jobs
+from raven_gym.results.table1 import Table1Config
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -254,7 +246,7 @@ def test_the_bare_command_has_the_settings_of_the_shipped_table(backend):
 def test_heuristic_shape_reads_back_from_its_tuning_record():
     """The heuristic's arguments recorded in ``tuning.json`` name the same jobs as the config
     that wrote them, also for a record written before ``keep_gaps`` existed."""
-    from raven_gym.evaluation.table1 import heuristic_shape
+    from raven_gym.results.table1 import heuristic_shape
 
     for cfg in (Table1Config(), Table1Config(heuristic_reach=2.0, heuristic_reach_ramp=1.0),
                 Table1Config(heuristic_keep_gaps=1.0)):
@@ -317,7 +309,7 @@ def test_quick_mode_writes_every_artifact(tmp_path, capsys):
 
 def test_episodes_from_results_reads_nothing_from_a_missing_folder_and_names_a_bad_file(
         tmp_path):
-    from raven_gym.evaluation import table1 as t1
+    from raven_gym.results import table1 as t1
 
     assert t1.episodes_from_results(tmp_path / "nothing") == {}
     (tmp_path / "table_noise.json").write_text("{")
@@ -338,7 +330,8 @@ def test_reuse_reruns_only_the_columns_that_changed(tmp_path, monkeypatch):
     evaluation column but no tuning candidate. What ran is counted at ``run_jobs``."""
     import shutil
 
-    from raven_gym.evaluation import table1 as t1
+    from raven_gym.results import table1 as t1
+    from raven_gym.results.table1_report import make_table1
 
     ran: list[int] = []
     real = t1.run_jobs
@@ -359,7 +352,7 @@ def test_reuse_reruns_only_the_columns_that_changed(tmp_path, monkeypatch):
                            curve_delays=(0.06,), workers=1, chunk=1, models={"rl": model},
                            out=tmp_path / "out")
         ran.clear()
-        result = t1.run_table1(cfg, log=lambda s: None, reuse=reuse)
+        result = make_table1(cfg, log=lambda s: None, reuse=reuse)
         return result, sum(ran)
 
     fresh, n = run(a)

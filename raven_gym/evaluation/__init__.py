@@ -1,20 +1,21 @@
 """Evaluation of navigation methods on seeded episodes.
 
-* :mod:`~raven_gym.evaluation.methods` — the methods compared (fixed-radius MPC, the
-  delay-aware inflation heuristic, learned policies);
+* :mod:`~raven_gym.evaluation.methods` — the methods compared: the classical ones of
+  :mod:`raven_gym.baselines` (fixed-radius MPC, the delay-aware inflation heuristic) and
+  learned policies;
 * :mod:`~raven_gym.evaluation.runner` — the seeded runner (every method and delay on the same
   episodes, episode i reset with ``seed + i``) and trajectory traces;
 * :mod:`~raven_gym.evaluation.stats` — 95 % confidence intervals (Wilson, t, bootstrap) and
   paired differences;
-* :mod:`~raven_gym.evaluation.tables` — the paper-style tables with intervals;
-* :mod:`~raven_gym.evaluation.table1` — the whole Table I protocol (tuning the best fixed
-  radius and the heuristic on tuning seeds, the evaluation in a process pool, the fixed-radius
-  curve, the goal checks) and :mod:`~raven_gym.evaluation.report`, its Markdown, JSON and
-  figures (``docs/make_results.py`` is its command line).
+* :mod:`~raven_gym.evaluation.formatting` — the paper-style tables with intervals;
+* :mod:`~raven_gym.evaluation.records` — JSON records of results.
+
+The result tables built on this package (Table I, Table II) are :mod:`raven_gym.results`.
 
 ``eval.py`` is the command line over this package.
 """
 
+from raven_gym.evaluation.formatting import format_ci_table, format_paired_table
 from raven_gym.evaluation.methods import (
     DEFAULT_MODEL_DIRS,
     FixedRadiusMpc,
@@ -46,7 +47,6 @@ from raven_gym.evaluation.stats import (
     t_interval,
     wilson_interval,
 )
-from raven_gym.evaluation.tables import format_ci_table, format_paired_table
 
 __all__ = [
     "DEFAULT_MODEL_DIRS",

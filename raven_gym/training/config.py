@@ -13,14 +13,151 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from raven_gym.baselines import FixedRadiusMpc, InflationHeuristic, MpcCommand
 from raven_gym.training.vec_env import VEC_ENV_KINDS
 
 ENV_IDS = ("RavenMeta-v0", "DirectNav-v0")
+
+#: Imitation teachers by name (``imitation["teacher"]``): the classical controllers of
+#: :mod:`raven_gym.baselines`, built with ``imitation["teacher_kwargs"]``.
+TEACHERS: dict[str, type] = {
+    "heuristic": InflationHeuristic,
+    "mpc": FixedRadiusMpc,
+    "mpc_command": MpcCommand,
+}
+
+#: Actor losses of the regression: ``"mse"`` ||mode π(o) − a||² (the conditional mean of the
+#: teacher's actions), ``"l1"`` ||mode π(o) − a||₁ (their conditional median per dimension: where
+#: the teacher's actions at similar states split between two manoeuvres, e.g. passing an
+#: obstacle left or right, the median follows the majority instead of averaging them into a
+#: command that goes between).
+#: ``"nll"`` −log π(a | o), the negative log-likelihood of the teacher's action under the
+#: policy's distribution: with ``action_dist="mixture"`` the components spread over the
+#: manoeuvres the teacher chooses between, and the deterministic action (the heaviest
+#: component's mean) commits to one; with a Gaussian and its fixed log-std it is the squared
+#: error scaled by 1/(2σ²).
+ACTOR_LOSSES = ("mse", "l1", "nll")
+
+
+def _positive_int(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool) and v >= 1
+
+
+def _non_negative_int(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool) and v >= 0
+
+
+def _non_negative_number(v: Any) -> bool:
+    return not isinstance(v, bool) and isinstance(v, (int, float)) and v >= 0
+
+
+@dataclass(frozen=True)
+class ImitationConfig:
+    """The imitation warm start (``TrainConfig.imitation``, :mod:`raven_gym.training.imitation`):
+    the one home of its settings and defaults. ``TrainConfig`` keeps it as the dict of these
+    fields (:func:`check_imitation`), so ``config.json`` files stay plain JSON.
+
+    Attributes:
+        teacher: the teacher's name in :data:`TEACHERS` (required).
+        teacher_kwargs: its constructor arguments.
+        steps: teacher-labelled env steps of the first rollouts.
+        epochs: passes over the dataset per fit.
+        batch_size: minibatch size of the regression.
+        learning_rate: Adam's learning rate (> 0).
+        value_coef: weight of the critic's regression on the discounted returns.
+        dagger_rounds: DAgger rounds after the first fit (the student acts, the teacher labels).
+        dagger_steps: env steps per DAgger round.
+        augment: add the mirror images of every sample (:mod:`raven_gym.training.symmetry`).
+        loss: actor loss, one of :data:`ACTOR_LOSSES`.
+        fall_weight: weight of the last ``fall_window`` samples before each fall (1: none).
+        fall_window: env steps before a fall that ``fall_weight`` applies to.
+        input_noise: ``{actor field: σ}``, Gaussian noise on those fields in the fit only.
+        workers: processes for the rollouts (the dataset is the serial one bit for bit).
+    """
+
+    teacher: str | None = None
+    teacher_kwargs: dict[str, Any] = field(default_factory=dict)
+    steps: int = 20_000
+    epochs: int = 20
+    batch_size: int = 256
+    learning_rate: float = 1e-3
+    value_coef: float = 1.0
+    dagger_rounds: int = 0
+    dagger_steps: int = 20_000
+    augment: bool = False
+    loss: str = "mse"
+    fall_weight: float = 1.0
+    fall_window: int = 20
+    input_noise: dict[str, float] = field(default_factory=dict)
+    workers: int = 1
+
+    def __post_init__(self) -> None:
+        names = tuple(TEACHERS)
+        if self.teacher not in names:
+            raise ValueError(f"imitation.teacher must be one of {names}, got {self.teacher!r}")
+        if not isinstance(self.teacher_kwargs, Mapping):
+            raise ValueError(
+                f"imitation.teacher_kwargs must be a dict, got {self.teacher_kwargs!r}")
+        for key in ("steps", "epochs", "batch_size", "dagger_steps", "workers"):
+            v = getattr(self, key)
+            if not _positive_int(v):
+                raise ValueError(f"imitation.{key} must be a positive int, got {v!r}")
+        if self.loss not in ACTOR_LOSSES:
+            raise ValueError(f"imitation.loss must be one of {ACTOR_LOSSES}, got {self.loss!r}")
+        if not isinstance(self.augment, bool):
+            raise ValueError(f"imitation.augment must be true or false, got {self.augment!r}")
+        if not _non_negative_int(self.dagger_rounds):
+            raise ValueError(
+                f"imitation.dagger_rounds must be an int >= 0, got {self.dagger_rounds!r}")
+        if not _non_negative_int(self.fall_window):
+            raise ValueError(
+                f"imitation.fall_window must be an int >= 0 (env steps), got {self.fall_window!r}")
+        noise = self.input_noise
+        if not isinstance(noise, Mapping) or not all(
+            isinstance(k, str) and _non_negative_number(v) for k, v in noise.items()
+        ):
+            raise ValueError("imitation.input_noise must be a dict of observation field name -> "
+                             f"std >= 0 (e.g. {{'previous_command': 0.2}}), got {noise!r}")
+        for key in ("learning_rate", "value_coef", "fall_weight"):
+            v = getattr(self, key)
+            if not _non_negative_number(v):
+                raise ValueError(f"imitation.{key} must be a number >= 0, got {v!r}")
+        if not self.learning_rate > 0:
+            raise ValueError(f"imitation.learning_rate must be > 0, got {self.learning_rate!r}")
+
+
+#: The fields of :class:`ImitationConfig` with their defaults (``teacher`` is required).
+IMITATION_DEFAULTS: dict[str, Any] = {
+    f.name: (f.default_factory() if f.default is dataclasses.MISSING else f.default)
+    for f in dataclasses.fields(ImitationConfig)
+}
+
+
+def check_imitation(spec: Any) -> dict[str, Any]:
+    """``TrainConfig.imitation`` with its defaults filled in; ``{}`` stays ``{}`` (no warm
+    start). Raises ``ValueError`` naming the key for unknown keys or bad values."""
+    if not isinstance(spec, Mapping):
+        raise ValueError(f"imitation must be a dict, got {spec!r}")
+    if not spec:
+        return {}
+    unknown = sorted(set(spec) - set(IMITATION_DEFAULTS))
+    if unknown:
+        raise ValueError(
+            f"imitation: unknown keys {unknown}; allowed: {sorted(IMITATION_DEFAULTS)}"
+        )
+    checked = ImitationConfig(**spec)
+    return {f.name: getattr(checked, f.name) for f in dataclasses.fields(ImitationConfig)}
+
+
+def teacher_names() -> tuple[str, ...]:
+    """Names accepted as ``imitation["teacher"]``."""
+    return tuple(TEACHERS)
 
 
 @dataclass(frozen=True)
@@ -131,8 +268,6 @@ class TrainConfig:
             raise ValueError("normalize_obs_slots needs normalize_obs true (there are no "
                              "statistics to share without it)")
         _check_curriculum(self.curriculum)
-        from raven_gym.training.imitation import check_imitation
-
         object.__setattr__(self, "imitation", check_imitation(self.imitation))
         if self.init_from is not None:
             if isinstance(self.init_from, os.PathLike):

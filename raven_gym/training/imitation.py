@@ -40,7 +40,7 @@ unless it was killed during it, see "Resuming" below):
    then carries only what survives the noise: the robot's rough speed, not the exact command to
    copy.
 
-Teachers are the evaluation's methods (:mod:`raven_gym.evaluation.methods`), built from
+Teachers are the classical controllers of :mod:`raven_gym.baselines` (:data:`TEACHERS`), built from
 ``{"teacher": name, "teacher_kwargs": {...}}``: ``"heuristic"`` and ``"mpc"`` (planning radii,
 for ``RavenMeta-v0``; clipped to the training env's [r_min, r_max] by their own action map) and
 ``"mpc_command"`` (the DAVG + cf-MPC controller's velocity command, for ``DirectNav-v0``). They
@@ -76,6 +76,16 @@ import gymnasium as gym
 import numpy as np
 import torch as th
 
+from raven_gym.envs.observations import env_actor_fields, indices_of
+from raven_gym.training.config import (
+    ACTOR_LOSSES,
+    IMITATION_DEFAULTS,
+    TEACHERS,
+    check_imitation,
+    teacher_names,
+)
+from raven_gym.training.symmetry import TaskSymmetry
+
 #: Episode j of the teacher rollouts is reset with ``seed + SEED_OFFSET + j`` (disjoint from the
 #: training envs' ``seed + i``, the trainer's evaluations ``1000000 + i`` for seeds < 500000,
 #: and the Table I seeds 100000+ / 200000+).
@@ -84,100 +94,9 @@ SEED_OFFSET = 500_000
 #: Format of the resume state written by :func:`run_imitation` (``state_path``).
 STATE_VERSION = 1
 
-#: Keys of ``TrainConfig.imitation`` and their defaults (``teacher`` is required).
-IMITATION_DEFAULTS: dict[str, Any] = {
-    "teacher": None,
-    "teacher_kwargs": {},
-    "steps": 20_000,
-    "epochs": 20,
-    "batch_size": 256,
-    "learning_rate": 1e-3,
-    "value_coef": 1.0,
-    "dagger_rounds": 0,
-    "dagger_steps": 20_000,
-    "augment": False,
-    "loss": "mse",
-    "fall_weight": 1.0,
-    "fall_window": 20,
-    "input_noise": {},
-    "workers": 1,
-}
-
-#: Actor losses of the regression: ``"mse"`` ||mode π(o) − a||² (the conditional mean of the
-#: teacher's actions), ``"l1"`` ||mode π(o) − a||₁ (their conditional median per dimension: where
-#: the teacher's actions at similar states split between two manoeuvres, e.g. passing an
-#: obstacle left or right, the median follows the majority instead of averaging them into a
-#: command that goes between).
-#: ``"nll"`` −log π(a | o), the negative log-likelihood of the teacher's action under the
-#: policy's distribution: with ``action_dist="mixture"`` the components spread over the
-#: manoeuvres the teacher chooses between, and the deterministic action (the heaviest
-#: component's mean) commits to one; with a Gaussian and its fixed log-std it is the squared
-#: error scaled by 1/(2σ²).
-ACTOR_LOSSES = ("mse", "l1", "nll")
-
-
-def teacher_names() -> tuple[str, ...]:
-    """Names accepted as ``imitation["teacher"]``."""
-    return tuple(_teacher_classes())
-
-
-def _teacher_classes() -> dict[str, Any]:
-    from raven_gym.evaluation.methods import FixedRadiusMpc, InflationHeuristic, MpcCommand
-
-    return {"heuristic": InflationHeuristic, "mpc": FixedRadiusMpc, "mpc_command": MpcCommand}
-
-
-def check_imitation(spec: Any) -> dict[str, Any]:
-    """``TrainConfig.imitation`` with its defaults filled in; ``{}`` stays ``{}`` (no warm
-    start). Raises ``ValueError`` naming the key for unknown keys or bad values."""
-    if not isinstance(spec, Mapping):
-        raise ValueError(f"imitation must be a dict, got {spec!r}")
-    if not spec:
-        return {}
-    unknown = sorted(set(spec) - set(IMITATION_DEFAULTS))
-    if unknown:
-        raise ValueError(
-            f"imitation: unknown keys {unknown}; allowed: {sorted(IMITATION_DEFAULTS)}"
-        )
-    out = {**IMITATION_DEFAULTS, **spec}
-    names = teacher_names()
-    if out["teacher"] not in names:
-        raise ValueError(f"imitation.teacher must be one of {names}, got {out['teacher']!r}")
-    if not isinstance(out["teacher_kwargs"], Mapping):
-        raise ValueError(f"imitation.teacher_kwargs must be a dict, got {out['teacher_kwargs']!r}")
-    for key in ("steps", "epochs", "batch_size", "dagger_steps", "workers"):
-        v = out[key]
-        if not isinstance(v, int) or isinstance(v, bool) or v < 1:
-            raise ValueError(f"imitation.{key} must be a positive int, got {v!r}")
-    if out["loss"] not in ACTOR_LOSSES:
-        raise ValueError(f"imitation.loss must be one of {ACTOR_LOSSES}, got {out['loss']!r}")
-    if not isinstance(out["augment"], bool):
-        raise ValueError(f"imitation.augment must be true or false, got {out['augment']!r}")
-    v = out["dagger_rounds"]
-    if not isinstance(v, int) or isinstance(v, bool) or v < 0:
-        raise ValueError(f"imitation.dagger_rounds must be an int >= 0, got {v!r}")
-    v = out["fall_window"]
-    if not isinstance(v, int) or isinstance(v, bool) or v < 0:
-        raise ValueError(f"imitation.fall_window must be an int >= 0 (env steps), got {v!r}")
-    noise = out["input_noise"]
-    if not isinstance(noise, Mapping) or not all(
-        isinstance(k, str) and not isinstance(v, bool) and isinstance(v, (int, float)) and v >= 0
-        for k, v in noise.items()
-    ):
-        raise ValueError("imitation.input_noise must be a dict of observation field name -> "
-                         f"std >= 0 (e.g. {{'previous_command': 0.2}}), got {noise!r}")
-    for key in ("learning_rate", "value_coef", "fall_weight"):
-        v = out[key]
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not v >= 0:
-            raise ValueError(f"imitation.{key} must be a number >= 0, got {v!r}")
-    if not out["learning_rate"] > 0:
-        raise ValueError(f"imitation.learning_rate must be > 0, got {out['learning_rate']!r}")
-    return out
-
-
 def make_teacher(spec: Mapping[str, Any]) -> Any:
     """The teacher method of a checked ``imitation`` spec."""
-    cls = _teacher_classes()[spec["teacher"]]
+    cls = TEACHERS[spec["teacher"]]
     try:
         return cls(**dict(spec["teacher_kwargs"]))
     except TypeError as exc:
@@ -469,7 +388,6 @@ def actor_noise(env_id: str, env_kwargs: Mapping[str, Any],
     named = dict(spec.get("input_noise") or {})
     if not named:
         return {}
-    from raven_gym.envs.observations import env_actor_fields, indices_of
 
     fields = env_actor_fields(env_id, env_kwargs)  # one probe env for every name
     out: dict[int, float] = {}
@@ -658,7 +576,6 @@ def run_imitation(model: Any, venv: Any, env_id: str, env_kwargs: Mapping[str, A
     key = _state_key(env_id, env_kwargs, spec, gamma, seed)
     symmetry = None
     if spec.get("augment"):
-        from raven_gym.training.symmetry import TaskSymmetry
 
         probe = gym.make(env_id, **dict(env_kwargs))
         try:
@@ -730,9 +647,11 @@ def run_imitation(model: Any, venv: Any, env_id: str, env_kwargs: Mapping[str, A
 
 
 __all__ = [
+    "ACTOR_LOSSES",
     "IMITATION_DEFAULTS",
     "SEED_OFFSET",
     "STATE_VERSION",
+    "TEACHERS",
     "Student",
     "TeacherData",
     "actor_noise",

@@ -40,6 +40,8 @@ from stable_baselines3.common.logger import HumanOutputFormat, Logger
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecNormalize
 
 from raven_gym._versions import package_versions
+from raven_gym.config import LocomotionConfig, ScenarioConfig
+from raven_gym.envs.observations import env_actor_fields, indices_of, obstacle_items
 from raven_gym.training.algos import get_algo
 from raven_gym.training.callbacks import (
     CheckpointCallback,
@@ -49,6 +51,8 @@ from raven_gym.training.callbacks import (
 )
 from raven_gym.training.config import TrainConfig
 from raven_gym.training.deploy import MODEL_FILE, NORMALIZER_FILE
+from raven_gym.training.imitation import read_state as read_imitation_state
+from raven_gym.training.imitation import run_imitation
 from raven_gym.training.logging import CurveWriter, plot_curves, read_curves
 from raven_gym.training.normalizer import share_slot_statistics
 from raven_gym.training.policy import AsymmetricActorCriticPolicy
@@ -79,7 +83,6 @@ class VecRewardScale(VecEnvWrapper):
 def env_objects(env_kwargs: dict[str, Any]) -> dict[str, Any]:
     """JSON env kwargs -> ``gym.make`` kwargs: ``scenario_config`` / ``locomotion_config``
     dicts become their config dataclasses; every other key passes through unchanged."""
-    from raven_gym.config import LocomotionConfig, ScenarioConfig
 
     out = dict(env_kwargs)
     for key, cls in (("scenario_config", ScenarioConfig), ("locomotion_config", LocomotionConfig)):
@@ -317,7 +320,6 @@ def build_venv(
 def obstacle_slots(cfg: TrainConfig) -> list[list[int]]:
     """The per-obstacle actor index groups of ``cfg.env_id`` at its obstacle count
     (:func:`~raven_gym.envs.observations.obstacle_items`)."""
-    from raven_gym.envs.observations import env_actor_fields, obstacle_items
 
     return obstacle_items(env_actor_fields(cfg.env_id, env_objects(cfg.env_kwargs)))
 
@@ -328,7 +330,6 @@ def resolve_policy_kwargs(cfg: TrainConfig) -> dict[str, Any]:
     into the actor-vector indices of ``cfg.env_id`` at its obstacle count, and
     ``actor_items`` ``"obstacles"`` into the per-obstacle index groups
     (:func:`~raven_gym.envs.observations.obstacle_items`)."""
-    from raven_gym.envs.observations import env_actor_fields, indices_of, obstacle_items
 
     kwargs = dict(cfg.policy_kwargs)
     names = kwargs.get("actor_exclude")
@@ -371,7 +372,6 @@ def _imitate(cfg: TrainConfig, model: Any, venv: VecNormalize, env_kwargs: dict[
              logger: Logger, state_path: Path) -> dict[str, Any]:
     """The imitation warm start of ``cfg.imitation`` (logged at env step 0), saving its state
     to ``state_path`` after every fit and continuing a state found there."""
-    from raven_gym.training.imitation import run_imitation
 
     gamma = float(cfg.algo_kwargs.get("gamma", 0.99))
     stats = run_imitation(model, venv, cfg.env_id, env_kwargs, cfg.imitation, gamma, cfg.seed,
@@ -413,7 +413,6 @@ def _check_imitation_from(cfg: TrainConfig, path: str | Path,
     """The imitation state file ``path`` for a fresh run of ``cfg``, checked (readable state,
     a config with imitation, not a resume) before anything is written, and its DAgger round
     count; ValueError naming what is wrong."""
-    from raven_gym.training.imitation import read_state as read_imitation_state
 
     if resume:
         raise ValueError("imitation_from starts a fresh run; a resumed run goes on with its "

@@ -38,9 +38,6 @@ Episodes are independent (each is reset with its own seed), so they run in a pro
 
 from __future__ import annotations
 
-import contextlib
-import hashlib
-import itertools
 import json
 import math
 import multiprocessing
@@ -52,10 +49,33 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from raven_gym._validation import require_int, require_non_negative, require_positive
-from raven_gym.evaluation.runner import Column, EpisodeResult, episode_seeds, run_column
+from raven_gym.baselines import format_radius
+from raven_gym.evaluation.methods import LearnedMethodUnavailable, load_policy
+from raven_gym.evaluation.runner import EpisodeResult, episode_seeds, setting_env_kwargs
+from raven_gym.metrics import EpisodeMetrics
+from raven_gym.results.goals import (
+    BARS,
+    RAVEN,
+    REFERENCE,
+    RL,
+    GoalCheck,
+    Selection,
+    Summary,
+    check_goals,
+    select_best,
+    summaries,
+)
+from raven_gym.results.jobs import (
+    Job,
+    MethodSpec,
+    heuristic_spec,
+    job_id,
+    model_fingerprint,
+    mpc_spec,
+    progress_logger,
+    run_jobs,
+)
 
 #: First evaluation seed (episode i of every column is reset with EVAL_SEED + i).
 EVAL_SEED = 100_000
@@ -74,362 +94,6 @@ HEURISTIC_TURN_LEVER = 1.0
 #: Only obstacles ahead within this distance [m] are inflated by the Table I heuristic
 #: (``InflationHeuristic.reach``); ``None`` (the default): every obstacle ahead.
 HEURISTIC_REACH: float | None = None
-#: Label of the reference column of the paired differences and the goals.
-REFERENCE = "MPC 1.0 m"
-RAVEN = "RAVEN"
-RL = "RL"
-
-
-# --------------------------------------------------------------------------------------------
-# Methods as picklable specifications (built inside the worker processes)
-
-
-@dataclass(frozen=True)
-class MethodSpec:
-    """A method to build in a worker: ``kind`` is ``"mpc"`` (``radius``), ``"heuristic"``
-    (``gain`` and the other :class:`~raven_gym.evaluation.methods.InflationHeuristic`
-    arguments), ``"rl"`` or ``"raven"`` (``model_dir``); ``label`` names its column."""
-
-    kind: str
-    label: str
-    params: tuple[tuple[str, Any], ...] = ()
-
-    def build(self) -> Any:
-        from raven_gym.evaluation.methods import FixedRadiusMpc, InflationHeuristic, LearnedPolicy
-
-        p = dict(self.params)
-        if self.kind == "mpc":
-            return FixedRadiusMpc(p["radius"], lookahead=p.get("lookahead", 0), name=self.label)
-        if self.kind == "heuristic":
-            return InflationHeuristic(**p, name=self.label)
-        if self.kind in ("rl", "raven"):
-            env_id = "RavenMeta-v0" if self.kind == "raven" else "DirectNav-v0"
-            return LearnedPolicy(p["model_dir"], env_id, name=self.label)
-        raise ValueError(f"method kind must be mpc, heuristic, rl or raven, got {self.kind!r}")
-
-    def as_dict(self) -> dict[str, Any]:
-        return {"kind": self.kind, "label": self.label, **dict(self.params)}
-
-
-def mpc_spec(radius: float, label: str | None = None, lookahead: int = 0) -> MethodSpec:
-    """MPC with every radius ``radius`` [m]; ``lookahead`` j > 0: the lead-compensated MPC
-    (``MpcConfig.command_lookahead``; the parameter is recorded only when set)."""
-    from raven_gym.evaluation.methods import format_radius
-
-    radius = require_positive("radius", radius)
-    lookahead = require_int("lookahead", lookahead, minimum=0)
-    params: tuple[tuple[str, Any], ...] = (("radius", radius),)
-    name = f"MPC {format_radius(radius)} m"
-    if lookahead:
-        params += (("lookahead", lookahead),)
-        name += f", lead {lookahead}"
-    return MethodSpec("mpc", label or name, params)
-
-
-def heuristic_spec(gain: float, label: str | None = None, **kwargs: float) -> MethodSpec:
-    gain = require_non_negative("gain", gain)
-    params = (("gain", gain), *sorted(kwargs.items()))
-    return MethodSpec("heuristic", label or f"Heuristic k={gain:g}", params)
-
-
-# --------------------------------------------------------------------------------------------
-# Parallel execution
-
-
-@dataclass(frozen=True)
-class Job:
-    """``spec`` run at ``env_kwargs`` (its delay included) on ``seeds``."""
-
-    spec: MethodSpec
-    env_kwargs: tuple[tuple[str, Any], ...]
-    seeds: tuple[int, ...]
-
-    @staticmethod
-    def make(spec: MethodSpec, env_kwargs: Mapping[str, Any], seeds: Sequence[int]) -> Job:
-        return Job(spec, tuple(sorted(env_kwargs.items())), tuple(int(s) for s in seeds))
-
-
-_WORKER_METHODS: dict[MethodSpec, Any] = {}
-
-
-def _run_chunk(task: tuple[int, MethodSpec, tuple[tuple[str, Any], ...], tuple[int, ...]]):
-    """Worker: run one chunk of a job's seeds; returns (job index, results)."""
-    index, spec, env_kwargs, seeds = task
-    method = _WORKER_METHODS.get(spec)
-    if method is None:
-        method = _WORKER_METHODS[spec] = spec.build()
-    kwargs = dict(env_kwargs)
-    delay = float(kwargs["delay"]) if "delay" in kwargs else "profile"
-    column = Column(method, delay, {**kwargs, **method.env_kwargs()})
-    try:
-        run_column(column, seeds)
-    finally:
-        if column.env is not None:
-            column.env.close()
-    return index, column.results
-
-
-def run_jobs(
-    jobs: Sequence[Job],
-    *,
-    workers: int = 2,
-    chunk: int = 10,
-    progress: Callable[[int, int], None] | None = None,
-    pool: Any = None,
-) -> list[list[EpisodeResult]]:
-    """Run every job; returns, per job, its results in the order of ``job.seeds``.
-
-    Each job is cut into chunks of ``chunk`` seeds that run in ``workers`` processes (a
-    ``spawn`` pool, or ``pool`` if given); ``workers=1`` runs them here, one after the other.
-    Every episode is reset with its own seed, so the results do not depend on the chunking or
-    the number of workers. ``progress(done, total)`` is called after every chunk (episodes).
-    """
-    workers = require_int("workers", workers, minimum=1)
-    chunk = require_int("chunk", chunk, minimum=1)
-    tasks = []
-    for i, job in enumerate(jobs):
-        for k in range(0, len(job.seeds), chunk):
-            tasks.append((i, job.spec, job.env_kwargs, job.seeds[k : k + chunk]))
-    # Longest first would need timings; interleaving jobs keeps the two workers balanced.
-    total = sum(len(j.seeds) for j in jobs)
-    got: list[dict[int, EpisodeResult]] = [{} for _ in jobs]
-    done = 0
-
-    def take(index: int, results: list[EpisodeResult]) -> None:
-        nonlocal done
-        for r in results:
-            got[index][r.seed] = r
-        done += len(results)
-        if progress is not None:
-            progress(done, total)
-
-    if workers == 1 and pool is None:
-        for t in tasks:
-            take(*_run_chunk(t))
-    else:
-        own = pool is None
-        if own:
-            pool = multiprocessing.get_context("spawn").Pool(workers)
-        try:
-            for index, results in pool.imap_unordered(_run_chunk, tasks):
-                take(index, results)
-        except BaseException:
-            if own:
-                pool.terminate()
-            raise
-        finally:
-            if own:
-                pool.close()
-                pool.join()
-    out = []
-    for job, results in zip(jobs, got):
-        missing = [s for s in job.seeds if s not in results]
-        if missing:
-            raise RuntimeError(f"{job.spec.label}: no result for seeds {missing[:5]}")
-        out.append([results[s] for s in job.seeds])
-    return out
-
-
-# --------------------------------------------------------------------------------------------
-# Summaries, selection rule and goals
-
-
-@dataclass(frozen=True)
-class Summary:
-    """Means over one column: path length L [m], max penetration P [m], success and fall rates,
-    over ``n`` episodes."""
-
-    path_length: float
-    max_penetration: float
-    success: float
-    fall: float
-    n: int
-
-    @staticmethod
-    def of(results: Sequence[EpisodeResult]) -> Summary:
-        if not results:
-            raise ValueError("a summary needs at least one episode")
-        ms = [r.metrics for r in results]
-        return Summary(
-            float(np.mean([m.path_length for m in ms])),
-            float(np.mean([m.max_penetration for m in ms])),
-            float(np.mean([m.success for m in ms])),
-            float(np.mean([m.fell for m in ms])),
-            len(ms),
-        )
-
-
-@dataclass(frozen=True)
-class Selection:
-    """Outcome of :func:`select_best`: the chosen parameter, why, and which were admissible."""
-
-    value: float
-    reason: str
-    admissible: tuple[float, ...]
-    reference_penetration: float
-
-
-def select_best(
-    candidates: Mapping[float, Summary],
-    reference: Summary,
-    *,
-    pen_ratio: float = 0.25,
-    min_success: float = 0.99,
-    max_fall: float = 0.01,
-) -> Selection:
-    """The selection rule of the module docstring.
-
-    Args:
-        candidates: parameter (radius [m] or gain) -> its summary on the tuning seeds.
-        reference: MPC 1.0 m's summary on the same seeds and setting.
-        pen_ratio: ρ, the largest admissible P_c / P_ref.
-        min_success, max_fall: the reliability bars (rates in [0, 1]).
-    """
-    if not candidates:
-        raise ValueError("candidates must hold at least one candidate")
-    bound = pen_ratio * reference.max_penetration
-    reliable = [c for c, s in candidates.items() if s.success >= min_success and s.fall <= max_fall]
-    admissible = sorted(c for c in reliable if candidates[c].max_penetration <= bound)
-    if admissible:
-        best = min(admissible, key=lambda c: (candidates[c].path_length, c))
-        reason = (
-            f"shortest mean path among the {len(admissible)} candidates with mean max "
-            f"penetration <= {pen_ratio:g} x {reference.max_penetration:.4f} m = {bound:.4f} m, "
-            f"success >= {min_success:.0%} and falls <= {max_fall:.0%}"
-        )
-    else:
-        pool = reliable or list(candidates)
-        best = min(pool, key=lambda c: (candidates[c].max_penetration, c))
-        bars = "meeting the success and fall bars" if reliable else "(none meets the bars)"
-        reason = (
-            f"no candidate reaches mean max penetration <= {bound:.4f} m; fallback: the "
-            f"smallest penetration among those {bars}"
-        )
-    if len(candidates) > 1 and best in (min(candidates), max(candidates)):
-        reason += "; it lies at the edge of the candidate grid, so extend the grid past it"
-    return Selection(float(best), reason, tuple(float(c) for c in admissible), bound)
-
-
-def curve_path_at(curve: Mapping[float, Summary], penetration: float) -> float:
-    """Shortest mean path length of the fixed-radius curve at mean penetration <= ``penetration``.
-
-    The curve joins the radii's (P, L) points in radius order by straight segments; the value is
-    the minimum of L over every curve point (vertices and points on segments) with
-    P <= ``penetration``, ``inf`` when the whole curve is less safe. A method at (P, L) lies
-    strictly below the curve when L < ``curve_path_at(curve, P)``.
-    """
-    pts = [(curve[r].max_penetration, curve[r].path_length) for r in sorted(curve)]
-    best = math.inf
-    for p, length in pts:
-        if p <= penetration:
-            best = min(best, length)
-    for (p1, l1), (p2, l2) in itertools.pairwise(pts):
-        lo, hi = min(p1, p2), max(p1, p2)
-        if lo < penetration < hi:
-            t = (penetration - p1) / (p2 - p1)
-            best = min(best, l1 + t * (l2 - l1))
-    return best
-
-
-@dataclass(frozen=True)
-class GoalCheck:
-    """One goal in one setting: ``status`` is ``"met"``, ``"missed"`` or ``"not evaluated"``."""
-
-    goal: str
-    setting: str
-    status: str
-    detail: str
-
-    def line(self) -> str:
-        mark = {"met": "MET", "missed": "MISSED"}.get(self.status, "n/a")
-        return f"[{mark:6s}] {self.goal} — {self.setting}: {self.detail}"
-
-
-def _pct(x: float) -> str:
-    return f"{100.0 * x:.1f} %"
-
-
-def check_goals(
-    table: Mapping[tuple[str, float], Mapping[str, Summary]],
-    curves: Mapping[tuple[str, float], Mapping[float, Summary]],
-    *,
-    raven: str = RAVEN,
-    rl: str = RL,
-    reference: str = REFERENCE,
-    goal_delays: Sequence[float] = (0.06, 0.12),
-) -> list[GoalCheck]:
-    """The results' goals, each checked on the point estimates of every setting.
-
-    Args:
-        table: (setting name, delay [s]) -> method label -> summary.
-        curves: (setting name, delay) -> radius -> summary of the fixed-radius curve (same seeds).
-
-    Goals: RAVEN success >= 99 % and falls <= 1 % (every setting); at ``goal_delays`` RAVEN's
-    P <= 25 % of MPC 1.0 m's with L <= 1.01 x MPC 1.0 m's; RAVEN strictly below the fixed-radius
-    curve (:func:`curve_path_at`); RL success >= 90 % and falls <= 5 %. A goal whose method is
-    missing from a setting is ``"not evaluated"``.
-    """
-    out: list[GoalCheck] = []
-
-    def name(key: tuple[str, float]) -> str:
-        return f"{key[0]}, {key[1]:g} s"
-
-    def rates(goal: str, label: str, s_min: float, f_max: float) -> None:
-        for key, cols in table.items():
-            s = cols.get(label)
-            if s is None:
-                out.append(GoalCheck(goal, name(key), "not evaluated", f"no {label} column"))
-                continue
-            ok = s.success >= s_min and s.fall <= f_max
-            detail = f"success {_pct(s.success)}, falls {_pct(s.fall)} (n = {s.n})"
-            out.append(GoalCheck(goal, name(key), "met" if ok else "missed", detail))
-
-    rates("RAVEN success >= 99 %, falls <= 1 %", raven, 0.99, 0.01)
-    goal = "RAVEN penetration <= 25 % of MPC 1.0 m, path <= +1 %"
-    for key, cols in table.items():
-        if not any(abs(key[1] - d) < 1e-9 for d in goal_delays):
-            continue
-        s, ref = cols.get(raven), cols.get(reference)
-        if s is None or ref is None:
-            missing = raven if s is None else reference
-            out.append(GoalCheck(goal, name(key), "not evaluated", f"no {missing} column"))
-            continue
-        ratio = s.max_penetration / ref.max_penetration if ref.max_penetration > 0 else math.inf
-        if s.max_penetration == 0.0:
-            ratio = 0.0
-        dl = s.path_length / ref.path_length - 1.0
-        ok = ratio <= 0.25 and dl <= 0.01
-        detail = (
-            f"P {s.max_penetration:.4f} m = {_pct(ratio)} of {ref.max_penetration:.4f} m; "
-            f"L {s.path_length:.3f} m = {100 * dl:+.2f} % vs {ref.path_length:.3f} m"
-        )
-        out.append(GoalCheck(goal, name(key), "met" if ok else "missed", detail))
-    goal = "RAVEN strictly below the fixed-radius curve"
-    for key, curve in curves.items():
-        s = table.get(key, {}).get(raven)
-        if s is None or not curve:
-            out.append(GoalCheck(goal, name(key), "not evaluated", f"no {raven} column"))
-            continue
-        bound = curve_path_at(curve, s.max_penetration)
-        if math.isinf(bound):
-            detail = (
-                f"P {s.max_penetration:.4f} m is below every radius's "
-                f"(min {min(c.max_penetration for c in curve.values()):.4f} m)"
-            )
-            out.append(GoalCheck(goal, name(key), "met", detail))
-            continue
-        ok = s.path_length < bound
-        detail = (
-            f"L {s.path_length:.3f} m vs {bound:.3f} m of the curve at P <= "
-            f"{s.max_penetration:.4f} m"
-        )
-        out.append(GoalCheck(goal, name(key), "met" if ok else "missed", detail))
-    rates("RL success >= 90 %, falls <= 5 %", rl, 0.90, 0.05)
-    return out
-
-
-# --------------------------------------------------------------------------------------------
-# The pipeline
 
 
 def heuristic_shape(h: Mapping[str, Any]) -> dict[str, float]:
@@ -469,7 +133,7 @@ class Table1Config:
     heuristic_reach: float | None = HEURISTIC_REACH
     heuristic_reach_ramp: float = 0.0
     heuristic_keep_gaps: float | None = None
-    pen_ratio: float = 0.25
+    pen_ratio: float = BARS.pen_ratio
     models: dict[str, Path | None] = field(default_factory=dict)
     paper_scenario: str = "paper"
     confidence: float = 0.95
@@ -528,8 +192,6 @@ class Table1Config:
 
     def settings(self) -> dict[str, dict[str, Any]]:
         """Setting name -> env kwargs (delay excluded) of the two table halves."""
-        from raven_gym.evaluation.runner import setting_env_kwargs
-
         loco = {"locomotion": self.locomotion}
         return {
             "no noise": setting_env_kwargs("random", (0.0, 0.0, 0.0), **loco),
@@ -557,8 +219,6 @@ class Table1Result:
 
 def learned_specs(models: Mapping[str, Path | None], notes: list[str]) -> list[MethodSpec]:
     """RL and RAVEN specs for the model directories that exist (a note for each one skipped)."""
-    from raven_gym.evaluation.methods import LearnedMethodUnavailable, load_policy
-
     out = []
     for kind, label in (("rl", RL), ("raven", RAVEN)):
         d = models.get(kind)
@@ -575,24 +235,9 @@ def learned_specs(models: Mapping[str, Path | None], notes: list[str]) -> list[M
     return out
 
 
-#: The files of a model directory that decide its actions (:func:`model_fingerprint`).
-MODEL_FILES = ("model.zip", "vecnormalize.pkl", "config.json")
-
-
-def model_fingerprint(model_dir: Path | str) -> str:
-    """SHA-256 (16 hex digits) of the :data:`MODEL_FILES` that ``model_dir`` holds: equal for
-    a byte-for-byte copy of the model, different once it is retrained."""
-    h = hashlib.sha256()
-    for name in MODEL_FILES:
-        f = Path(model_dir) / name
-        if f.is_file():
-            h.update(name.encode() + b"\0" + f.read_bytes())
-    return h.hexdigest()[:16]
-
-
 def episodes_by_job(result: Table1Result) -> dict[Job, list[EpisodeResult]]:
     """Every column of ``result`` (tuning, table, curve) keyed by the job that ran it
-    (:func:`_job_id`: label-free, learned models by their fingerprint), rebuilt from its
+    (:func:`job_id`: label-free, learned models by their fingerprint), rebuilt from its
     config, so that :func:`run_table1` ``reuse`` can take the columns a new run shares."""
     cfg = result.config
     settings = cfg.settings()
@@ -602,17 +247,17 @@ def episodes_by_job(result: Table1Result) -> dict[Job, list[EpisodeResult]]:
     shape = cfg.heuristic_shape()
     out: dict[Job, list[EpisodeResult]] = {}
     for r, res in result.tuning_radii.items():
-        out[_job_id(Job.make(mpc_spec(r), tune_kwargs, tuning_seeds))] = res
+        out[job_id(Job.make(mpc_spec(r), tune_kwargs, tuning_seeds))] = res
     for k, res in result.tuning_gains.items():
-        out[_job_id(Job.make(heuristic_spec(k, **shape), tune_kwargs, tuning_seeds))] = res
+        out[job_id(Job.make(heuristic_spec(k, **shape), tune_kwargs, tuning_seeds))] = res
     specs = {m.label: m for m in result.methods}
     for (sname, d), columns in result.table.items():
         for label, res in columns.items():
             job = Job.make(specs[label], {**settings[sname], "delay": d}, eval_seeds)
-            out[_job_id(job)] = res
+            out[job_id(job)] = res
     for (sname, d), columns in result.curves.items():
         for r, res in columns.items():
-            out[_job_id(Job.make(mpc_spec(r), {**settings[sname], "delay": d}, eval_seeds))] = res
+            out[job_id(Job.make(mpc_spec(r), {**settings[sname], "delay": d}, eval_seeds))] = res
     return out
 
 
@@ -624,8 +269,6 @@ def episodes_from_results(out: Path | str) -> dict[Job, list[EpisodeResult]]:
     method records the model's fingerprint (a result written before fingerprints were recorded
     names a directory whose model may have been replaced since: it reruns). Missing files give
     no columns; a malformed one raises ValueError naming it."""
-    from raven_gym.metrics import EpisodeMetrics
-
     out = Path(out)
     known: dict[Job, list[EpisodeResult]] = {}
 
@@ -658,7 +301,7 @@ def episodes_from_results(out: Path | str) -> dict[Job, list[EpisodeResult]]:
         return res
 
     def put(spec: MethodSpec, env_kwargs: Mapping[str, Any], rng: str, column: Mapping) -> None:
-        known[_job_id(Job.make(spec, env_kwargs, seeds(rng)))] = episodes(column)
+        known[job_id(Job.make(spec, env_kwargs, seeds(rng)))] = episodes(column)
 
     try:
         tuning = read("tuning.json")
@@ -698,43 +341,6 @@ def episodes_from_results(out: Path | str) -> dict[Job, list[EpisodeResult]]:
     return known
 
 
-def _summaries(groups: Mapping[Any, Mapping[Any, list[EpisodeResult]]]):
-    return {k: {m: Summary.of(r) for m, r in v.items()} for k, v in groups.items()}
-
-
-@contextlib.contextmanager
-def worker_pool(workers: int):
-    """A ``spawn`` process pool of ``workers`` processes (``None`` for 1: run here), closed on
-    exit and terminated at once on an error or an interrupt (not after its queue)."""
-    pool = multiprocessing.get_context("spawn").Pool(workers) if workers > 1 else None
-    try:
-        yield pool
-    except BaseException:
-        if pool is not None:
-            pool.terminate()
-        raise
-    finally:
-        if pool is not None:
-            pool.close()
-            pool.join()
-
-
-def progress_logger(phase: str, log: Callable[[str], None], t0: float,
-                    every: float = 30.0) -> Callable[[int, int], None]:
-    """A ``progress(done, total)`` callback for :func:`run_jobs` that logs
-    ``"  phase: done/total episodes, s"`` at most every ``every`` seconds and at the end
-    (seconds since ``t0``, a ``time.perf_counter()`` reading)."""
-    last = [0.0]
-
-    def report(done: int, total: int) -> None:
-        now = time.perf_counter()
-        if done == total or now - last[0] > every:
-            last[0] = now
-            log(f"  {phase}: {done}/{total} episodes, {now - t0:.0f} s")
-
-    return report
-
-
 def run_table1(
     config: Table1Config,
     *,
@@ -742,10 +348,11 @@ def run_table1(
     cache: Path | None = None,
     reuse: Table1Result | Mapping[Job, list[EpisodeResult]] | None = None,
 ) -> Table1Result:
-    """Run the whole protocol of the module docstring and write every artifact to
-    ``config.out``; returns what was computed (``files`` lists what was written). With
-    ``cache``, the result is pickled there before the artifacts are written (so that
-    :func:`raven_gym.evaluation.report.write_all` can redo them without rerunning).
+    """Run the whole protocol of the module docstring; returns what was computed (the
+    artifacts are written by :func:`raven_gym.results.table1_report.write_all`, or run and
+    written in one call by :func:`raven_gym.results.table1_report.make_table1`). With
+    ``cache``, the result is pickled there (so that the artifacts can be redone without
+    rerunning).
 
     ``reuse`` (an earlier result, e.g. the cache of the last run, or the columns of
     :func:`episodes_from_results`) supplies every column this run shares with it: the same
@@ -805,8 +412,6 @@ def run_table1(
         log(f"heuristic gain {gain.value:g} ({gain.reason})")
 
         # 2. Evaluation and 3. the curve, in one batch (shared columns run once).
-        from raven_gym.evaluation.methods import format_radius
-
         methods = [
             mpc_spec(1.0, REFERENCE),
             mpc_spec(radius.value, f"Best fixed {format_radius(radius.value)} m"),
@@ -821,14 +426,14 @@ def run_table1(
             for d in cfg.delays:
                 for spec in methods:
                     job = Job.make(spec, {**skw, "delay": d}, eval_seeds)
-                    runs.setdefault(_job_id(job), job)
-                    wanted.setdefault(_job_id(job), []).append(("table", (sname, d), spec.label))
+                    runs.setdefault(job_id(job), job)
+                    wanted.setdefault(job_id(job), []).append(("table", (sname, d), spec.label))
         curve_radii = sorted({*cfg.curve_radii, radius.value})
         for d in cfg.curve_delays:
             for r in curve_radii:
                 job = Job.make(mpc_spec(r), {**noisy, "delay": d}, eval_seeds)
-                runs.setdefault(_job_id(job), job)
-                wanted.setdefault(_job_id(job), []).append(("curve", ("noise", d), r))
+                runs.setdefault(job_id(job), job)
+                wanted.setdefault(job_id(job), []).append(("curve", ("noise", d), r))
         job_list = list(wanted)  # label-free ids; runs[id] is a job to run for each
         log(f"evaluation: {len(job_list)} columns x {len(eval_seeds)} episodes")
         res = _run_or_reuse([runs[j] for j in job_list], known, reused, workers=cfg.workers,
@@ -856,7 +461,7 @@ def run_table1(
     # Columns in method order.
     order = [m.label for m in methods]
     table = {k: {m: v[m] for m in order if m in v} for k, v in table.items()}
-    goals = check_goals(_summaries(table), _summaries(curves))
+    goals = check_goals(summaries(table), summaries(curves))
     result = Table1Result(
         cfg, tuning_radii, tuning_gains, radius, gain, methods, table, curves, notes, goals,
         [], 0.0,
@@ -866,31 +471,14 @@ def run_table1(
         cache.parent.mkdir(parents=True, exist_ok=True)
         cache.write_bytes(pickle.dumps(result))
         log(f"results cached in {cache}")
-    log("figures: paper scenario traces")
-    from raven_gym.evaluation import report
-
-    result.files = report.write_all(result, log=log)
     return result
-
-
-def _job_id(job: Job) -> Job:
-    """Jobs equal up to the method's label run the same episodes: key them without it. A
-    learned method is keyed by its model's fingerprint, not by where the model lies; a spec
-    from before fingerprints were recorded keeps its directory, which no new spec matches (its
-    model may have been replaced since), so its columns are never reused."""
-    params = job.spec.params
-    if job.spec.kind in ("rl", "raven"):
-        p = dict(params)
-        fp = p.get("fingerprint")
-        params = (("fingerprint", fp),) if fp is not None else (("model_dir", p["model_dir"]),)
-    return Job(MethodSpec(job.spec.kind, "", params), job.env_kwargs, job.seeds)
 
 
 def _run_or_reuse(jobs: Sequence[Job], known: Mapping[Job, list[EpisodeResult]],
                   reused: list[int], **kwargs: Any) -> list[list[EpisodeResult]]:
-    """:func:`run_jobs` for the jobs not in ``known`` (by :func:`_job_id`); the others are
+    """:func:`run_jobs` for the jobs not in ``known`` (by :func:`job_id`); the others are
     taken from it. Appends the number of episodes taken to ``reused``."""
-    ids = [_job_id(j) for j in jobs]
+    ids = [job_id(j) for j in jobs]
     todo = [j for j, i in zip(jobs, ids) if i not in known]
     ran = iter(run_jobs(todo, **kwargs) if todo else [])
     out = [known[i] if i in known else next(ran) for i in ids]
@@ -912,32 +500,6 @@ def copy_learning_curves(models: Mapping[str, Path | None], out: Path) -> dict[s
     return got
 
 
-def dump_json(path: Path, data: Any) -> Path:
-    """Strict JSON (NaN -> null, ±inf -> "inf"/"-inf")."""
-    path.write_text(json.dumps(jsonable(data), allow_nan=False, separators=(",", ":")) + "\n")
-    return path
-
-
-def jsonable(x: Any) -> Any:
-    """``x`` as strict-JSON data: NaN becomes null, ±inf the strings "inf"/"-inf", paths
-    strings, numpy scalars Python numbers (recursively through dicts, lists and tuples)."""
-    if isinstance(x, float):
-        if math.isnan(x):
-            return None
-        if math.isinf(x):
-            return "inf" if x > 0 else "-inf"
-        return x
-    if isinstance(x, dict):
-        return {str(k): jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [jsonable(v) for v in x]
-    if isinstance(x, Path):
-        return str(x)
-    if hasattr(x, "item") and callable(x.item):
-        return jsonable(x.item())
-    return x
-
-
 __all__ = [
     "DELAYS",
     "EVAL_SEED",
@@ -947,23 +509,12 @@ __all__ = [
     "SWEEP_RADII",
     "TRAINING_NOISE",
     "TUNING_SEED",
-    "GoalCheck",
-    "Job",
-    "MethodSpec",
-    "Selection",
-    "Summary",
     "Table1Config",
     "Table1Result",
-    "check_goals",
-    "curve_path_at",
+    "copy_learning_curves",
     "episodes_by_job",
-    "heuristic_spec",
-    "jsonable",
-    "model_fingerprint",
-    "mpc_spec",
-    "progress_logger",
-    "run_jobs",
+    "episodes_from_results",
+    "heuristic_shape",
+    "learned_specs",
     "run_table1",
-    "select_best",
-    "worker_pool",
 ]

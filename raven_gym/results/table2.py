@@ -6,7 +6,7 @@ or a narrow gap), and no method is told the draw, except the oracle reference. P
 defaults of :class:`RobustConfig`):
 
 1. **Tuning** on seeds ``tuning_seed + i`` (400000, ...), under the profile, by the selection
-   rule of Table I (:func:`~raven_gym.evaluation.table1.select_best`: the shortest mean path
+   rule of Table I (:func:`~raven_gym.results.table1.select_best`: the shortest mean path
    among the candidates with mean max penetration ≤ ρ · MPC 1.0 m's, success ≥ 99 % and falls
    ≤ 1 %; else the smallest penetration):
 
@@ -39,7 +39,6 @@ Outputs in ``out`` (``docs/results/<backend>/robust/``): ``table2.md``, ``result
 
 from __future__ import annotations
 
-import math
 import pickle
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -48,26 +47,21 @@ from pathlib import Path
 from typing import Any
 
 from raven_gym._validation import require_int, require_non_negative, require_positive
+from raven_gym.baselines import format_radius
 from raven_gym.config import RobustProfile, profile_from
 from raven_gym.evaluation.runner import EpisodeResult, episode_seeds
-from raven_gym.evaluation.table1 import (
-    REFERENCE,
+from raven_gym.results.goals import BARS, REFERENCE, Selection, Summary, select_best
+from raven_gym.results.jobs import (
     Job,
     MethodSpec,
-    Selection,
-    Summary,
-    _job_id,
-    curve_path_at,
-    dump_json,
     heuristic_spec,
-    learned_specs,
+    job_id,
     mpc_spec,
     progress_logger,
     run_jobs,
-    select_best,
     worker_pool,
 )
-from raven_gym.evaluation.tables import format_ci_table, format_paired_table, markdown
+from raven_gym.results.table1 import learned_specs
 
 #: First evaluation and tuning seeds of the robust tables.
 ROBUST_EVAL_SEED = 500_000
@@ -98,7 +92,7 @@ class RobustConfig:
     heuristic_shape: dict[str, float] = field(default_factory=lambda: {
         "turn_lever": 1.0, "reach": 2.0, "reach_ramp": 1.0, "keep_gaps": 1.0})
     lookaheads: tuple[int, ...] = (1, 2, 3)
-    pen_ratio: float = 0.25
+    pen_ratio: float = BARS.pen_ratio
     models: dict[str, Path | None] = field(default_factory=dict)
     transfer_locomotion: str | None = None
     transfer_episodes: int = 200
@@ -189,15 +183,14 @@ def _select(candidates: Mapping[float, list[EpisodeResult]], ref: list[EpisodeRe
 def run_table2(config: RobustConfig, *, log: Callable[[str], None] = print,
                cache: Path | None = None, job_cache: Path | None = None,
                reuse: bool = False) -> RobustResult:
-    """Run the protocol of the module docstring and write its artifacts to ``config.out``.
+    """Run the protocol of the module docstring (the artifacts are written by
+    :func:`raven_gym.results.table2_report.write_all`; ``make_table2`` there runs and writes).
 
     ``cache``: the whole result is pickled there before the artifacts are written.
     ``job_cache``: every finished column is added to this pickle (keyed by the label-free job:
     method, settings with the profile's ranges, seeds) after each phase; with ``reuse`` the
     columns already there are taken instead of run (an interrupted or partly changed run
     resumes; take columns of the same code and library versions only)."""
-    from raven_gym.evaluation.methods import format_radius
-
     t0 = time.perf_counter()
     cfg = config
     notes: list[str] = []
@@ -222,7 +215,7 @@ def run_table2(config: RobustConfig, *, log: Callable[[str], None] = print,
             """Jobs equal up to their label run once; known ones are taken."""
             unique: dict[Job, Job] = {}
             for j in jobs:
-                unique.setdefault(_job_id(j), j)
+                unique.setdefault(job_id(j), j)
             todo = [k for k in unique if k not in known]
             if len(todo) < len(unique):
                 log(f"  {phase}: {len(unique) - len(todo)} of {len(unique)} columns reused")
@@ -233,7 +226,7 @@ def run_table2(config: RobustConfig, *, log: Callable[[str], None] = print,
                 if job_cache is not None:
                     job_cache.parent.mkdir(parents=True, exist_ok=True)
                     job_cache.write_bytes(pickle.dumps(known))
-            return [known[_job_id(j)] for j in jobs]
+            return [known[job_id(j)] for j in jobs]
 
         # 1. Tuning.
         radii = {r: mpc_spec(r) for r in cfg.sweep_radii}
@@ -308,12 +301,7 @@ def run_table2(config: RobustConfig, *, log: Callable[[str], None] = print,
         cache.parent.mkdir(parents=True, exist_ok=True)
         cache.write_bytes(pickle.dumps(result))
         log(f"results cached in {cache}")
-    result.files = write_all(result, log=log)
     return result
-
-
-# --------------------------------------------------------------------------------------------
-# Reports
 
 
 def by_delay_bin(results: Sequence[EpisodeResult], draws: Mapping[int, Mapping[str, float]]
@@ -342,175 +330,6 @@ def room(result: RobustResult) -> dict[str, Any]:
             "best_summary": asdict(best), "oracle_summary": asdict(orc)}
 
 
-def _cell(s: Summary) -> list[str]:
-    return [f"{s.n}", f"{100 * s.success:.1f}", f"{100 * s.fall:.1f}", f"{s.path_length:.3f}",
-            f"{s.max_penetration:.3f}"]
-
-
-def _bin_table(columns: Mapping[str, list[EpisodeResult]],
-               draws: Mapping[int, Mapping[str, float]]) -> str:
-    rows = [["method", *(f"{lo:g}-{hi:g} s: n / success % / falls % / path m / pen m"
-                         for lo, hi in DELAY_BINS)]]
-    for label, res in columns.items():
-        cells = []
-        for part in by_delay_bin(res, draws):
-            cells.append(" / ".join(_cell(Summary.of(part))) if part else "-")
-        rows.append([label, *cells])
-    return markdown(rows)
-
-
-def _curve_lines(result: RobustResult) -> list[str]:
-    curve = {r: Summary.of(v) for r, v in result.curve.items()}
-    rows = [["method", "mean max pen. [m]", "mean path [m]", "curve at that pen. [m]",
-             "below the curve by [m]"]]
-    for label, res in result.table.items():
-        s = Summary.of(res)
-        at = curve_path_at(curve, s.max_penetration)
-        below = "-" if math.isinf(at) else f"{at - s.path_length:+.3f}"
-        rows.append([label, f"{s.max_penetration:.4f}", f"{s.path_length:.3f}",
-                     "safer than the whole curve" if math.isinf(at) else f"{at:.3f}", below])
-    crows = [["radius [m]", "n", "success %", "falls %", "path [m]", "pen [m]"]]
-    for r, s in sorted(curve.items()):
-        crows.append([f"{r:g}", *_cell(s)])
-    return [markdown(crows), "", "Each method against the curve (positive: strictly below it, "
-            "a shorter path than any fixed radius at the same mean penetration):", "",
-            markdown(rows)]
-
-
-def _profile_text(cfg: RobustConfig) -> str:
-    p = profile_from(cfg.profile)
-    fields = [f"`{k}` {v}" for k, v in asdict(p).items()
-              if not k.startswith(("base_", "legged_")) or k.startswith(f"{cfg.locomotion}_")]
-    return ", ".join(fields)
-
-
-def write_markdown(result: RobustResult, figure: Path | None) -> Path:
-    cfg = result.config
-    out = cfg.out
-    n, seeds = cfg.episodes, f"{cfg.eval_seed}..{cfg.eval_seed + cfg.episodes - 1}"
-    sel = result.selections
-    rm = room(result)
-    lines = [
-        f"# Table II: the robust profile ({cfg.locomotion})",
-        "",
-        f"Generated by `{cfg.command or 'python docs/make_results.py --profile robust'}` "
-        f"({result.wall_s / 60:.1f} min on this machine's {cfg.workers} workers). Every episode "
-        f"draws its own command delay, noise, locomotion response and scenario kind; no "
-        f"method is told the draw except the oracle. Profile: {_profile_text(cfg)}.",
-        "",
-        f"Evaluation: {n} episodes per column on seeds {seeds}, the same seeds in every "
-        f"column (paired); tuning on {cfg.tuning_episodes} episodes per candidate, seeds "
-        f"{cfg.tuning_seed}.., by Table I's rule (ρ = {cfg.pen_ratio:g}).",
-        "",
-        "## Tuning",
-        "",
-    ]
-    names = {"radius": "best fixed radius [m]",
-             "heuristic": f"heuristic gain k, assuming {cfg.heuristic_assumed_delay:g} s",
-             "oracle": "oracle heuristic gain k (true delay)",
-             "lead": "command lead j at 1.0 m [MPC steps]",
-             "best_lead": "command lead j at the best fixed radius [MPC steps]"}
-    rows = [["what", "chosen", "candidates: value (success %, falls %, path m, pen m)", "why"]]
-    for key, label in names.items():
-        cands = "; ".join(f"{v:g} ({100 * s.success:.0f}, {100 * s.fall:.1f}, "
-                          f"{s.path_length:.2f}, {s.max_penetration:.3f})"
-                          for v, s in sorted(result.tuning[key].items()))
-        rows.append([label, f"{sel[key].value:g}", cands, sel[key].reason])
-    lines += [markdown(rows), "", "## Table II", "",
-              format_ci_table(result.table), "",
-              f"Paired differences against {REFERENCE} (same seeds):", "",
-              format_paired_table(result.table, {k: REFERENCE for k in result.table}), "",
-              "## By drawn delay", "", _bin_table(result.table, result.draws), "",
-              "## The fixed-radius curve", "", *_curve_lines(result), ""]
-    if figure is not None:
-        lines += [f"![trade-off]({figure.name})", ""]
-    lines += [
-        "## The room the profile leaves",
-        "",
-        f"Best non-oracle method by the selection rule on these columns: **{rm['best']}** "
-        f"({rm['rule']}). Against the oracle ({result.oracle}): path {rm['path_m']:+.3f} m, "
-        f"mean max penetration {rm['penetration_m']:+.4f} m, falls "
-        f"{100 * rm['fall']:+.1f} pp, success {100 * rm['success']:+.1f} pp.",
-        "",
-    ]
-    if result.notes:
-        lines += ["## Notes", "", *(f"- {n}" for n in result.notes), ""]
-    path = out / "table2.md"
-    path.write_text("\n".join(lines))
-    return path
-
-
-def write_transfer(result: RobustResult) -> list[Path]:
-    cfg = result.config
-    if not result.transfer:
-        return []
-    loco = cfg.transfer_locomotion
-    lines = [
-        f"# Transfer: `{cfg.locomotion}`-tuned and -trained methods on `{loco}`",
-        "",
-        f"The robust profile on `{loco}`, {cfg.transfer_episodes} episodes per column on seeds "
-        f"{cfg.eval_seed}.. (paired). The classical methods keep the parameters tuned on "
-        f"`{cfg.locomotion}` (Table II); the learned models run without retraining beside "
-        f"those trained on `{loco}`. Generated with Table II by "
-        f"`{cfg.command or 'python docs/make_results.py --profile robust'}`.",
-        "",
-        format_ci_table(result.transfer), "",
-        f"Paired differences against {REFERENCE}:", "",
-        format_paired_table(result.transfer, {k: REFERENCE for k in result.transfer}), "",
-        "By drawn delay:", "", _bin_table(result.transfer, result.transfer_draws), "",
-    ]
-    if result.notes:
-        lines += ["Notes:", "", *(f"- {n}" for n in result.notes), ""]
-    md = cfg.out / "transfer.md"
-    md.write_text("\n".join(lines))
-    js = dump_json(cfg.out / "transfer.json", {
-        "locomotion": loco, "seeds": episode_seeds(cfg.eval_seed, cfg.transfer_episodes),
-        "columns": {k: [{"seed": r.seed, **r.metrics.as_dict(),
-                         "profile": result.transfer_draws[r.seed]} for r in v]
-                    for k, v in result.transfer.items()}})
-    return [md, js]
-
-
-def write_all(result: RobustResult, *, log: Callable[[str], None] = print) -> list[Path]:
-    """Write ``table2.md``, ``results.json``, ``tradeoff.png`` and the transfer table."""
-    from raven_gym._versions import package_versions
-
-    cfg = result.config
-    cfg.out.mkdir(parents=True, exist_ok=True)
-    files = []
-    figure = None
-    try:
-        from raven_gym.viz.figures import plot_tradeoff
-
-        figure = plot_tradeoff(result.curve, result.table, cfg.out / "tradeoff.png",
-                               title=f"robust profile, {cfg.locomotion}")
-        files.append(figure)
-    except ImportError:  # matplotlib is the viz extra
-        log("note: tradeoff.png not written (pip install -e '.[viz]')")
-    files.append(write_markdown(result, figure))
-    data = {
-        "config": {k: v for k, v in asdict(cfg).items()},
-        "versions": package_versions(),
-        "wall_s": result.wall_s,
-        "selections": {k: asdict(v) for k, v in result.selections.items()},
-        "tuning": {k: {str(v): asdict(s) for v, s in c.items()}
-                   for k, c in result.tuning.items()},
-        "room": room(result),
-        "oracle": result.oracle,
-        "columns": {k: [{"seed": r.seed, **r.metrics.as_dict(),
-                         "profile": result.draws[r.seed]} for r in v]
-                    for k, v in result.table.items()},
-        "curve": {str(r): [{"seed": e.seed, **e.metrics.as_dict()} for e in v]
-                  for r, v in result.curve.items()},
-        "notes": result.notes,
-    }
-    files.append(dump_json(cfg.out / "results.json", data))
-    files += write_transfer(result)
-    for f in files:
-        log(f"wrote {f}")
-    return files
-
-
 __all__ = [
     "DELAY_BINS",
     "ROBUST_EVAL_SEED",
@@ -522,5 +341,4 @@ __all__ = [
     "profile_draws",
     "room",
     "run_table2",
-    "write_all",
 ]

@@ -1,4 +1,4 @@
-"""Artifacts of a Table I run (:func:`raven_gym.evaluation.table1.run_table1`): raw per-episode
+"""Artifacts of a Table I run (:func:`raven_gym.results.table1.run_table1`): raw per-episode
 JSON, the Markdown section (tables with 95 % intervals, paired differences, the tuning sweeps,
 the goals) and the figures.
 
@@ -25,20 +25,20 @@ from typing import Any
 
 import raven_gym
 from raven_gym._versions import package_versions
+from raven_gym.evaluation.formatting import format_ci_table, format_paired_table, markdown
+from raven_gym.evaluation.records import dump_json
 from raven_gym.evaluation.runner import Column, EpisodeResult, TraceObserver, run_column
 from raven_gym.evaluation.stats import column_intervals, paired_differences
-from raven_gym.evaluation.table1 import (
-    REFERENCE,
-    GoalCheck,
-    Summary,
-    Table1Result,
-    check_goals,
-    copy_learning_curves,
-    dump_json,
-)
-from raven_gym.evaluation.tables import format_ci_table, format_paired_table, markdown
 from raven_gym.metrics import summarize
 from raven_gym.planning.gaps import GAP_MARGIN
+from raven_gym.results.goals import BARS, REFERENCE, GoalCheck, Summary, check_goals
+from raven_gym.results.jobs import Job
+from raven_gym.results.table1 import (
+    Table1Config,
+    Table1Result,
+    copy_learning_curves,
+    run_table1,
+)
 
 
 def _slug(setting: str) -> str:
@@ -98,8 +98,8 @@ def write_json(result: Table1Result) -> list[Path]:
                       "keep_gaps": cfg.heuristic_keep_gaps},
         "selection_rule": {
             "pen_ratio": cfg.pen_ratio,
-            "min_success": 0.99,
-            "max_fall": 0.01,
+            "min_success": BARS.success,
+            "max_fall": BARS.fall,
             "objective": "shortest mean path length among admissible candidates",
         },
         "best_radius": {
@@ -300,7 +300,8 @@ def write_markdown(result: Table1Result, figures: Mapping[str, Path]) -> Path:
         "",
         f"Rule: among the candidates with mean max penetration ≤ {cfg.pen_ratio:g} × MPC 1.0 m's "
         f"({cfg.pen_ratio:g} × {ref.max_penetration:.4f} m = "
-        f"{cfg.pen_ratio * ref.max_penetration:.4f} m), success ≥ 99 % and falls ≤ 1 % (the "
+        f"{cfg.pen_ratio * ref.max_penetration:.4f} m), success ≥ {100 * BARS.success:g} % "
+        f"and falls ≤ {100 * BARS.fall:g} % (the "
         "bars RAVEN must clear), the one with the shortest mean path. The best fixed radius is "
         "thus the cheapest fixed radius as safe as RAVEN has to be; RAVEN can only beat it by "
         "a shorter path.",
@@ -397,4 +398,27 @@ def write_all(result: Table1Result, *, log: Callable[[str], None] = print) -> li
     return files
 
 
-__all__ = ["paper_traces", "write_all", "write_figures", "write_json", "write_markdown"]
+def make_table1(
+    config: Table1Config,
+    *,
+    log: Callable[[str], None] = print,
+    cache: Path | None = None,
+    reuse: Table1Result | Mapping[Job, list[EpisodeResult]] | None = None,
+) -> Table1Result:
+    """:func:`~raven_gym.results.table1.run_table1` and then :func:`write_all`: the whole
+    Table I of one backend, computed and written to ``config.out`` (``files`` lists what was
+    written)."""
+    result = run_table1(config, log=log, cache=cache, reuse=reuse)
+    log("figures: paper scenario traces")
+    result.files = write_all(result, log=log)
+    return result
+
+
+__all__ = [
+    "make_table1",
+    "paper_traces",
+    "write_all",
+    "write_figures",
+    "write_json",
+    "write_markdown",
+]
