@@ -30,6 +30,7 @@ tables, the recording and the files then hold the finished episodes, and the exi
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import importlib.util
 import json
 import math
@@ -96,8 +97,13 @@ def confidence(text: str) -> float:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from raven_gym.baselines import InflationHeuristic
     from raven_gym.config import PROFILE_NAMES
     from raven_gym.envs.scenarios import NAMED_SCENARIOS
+
+    # The heuristic's defaults are its dataclass's (None, "off", is 0 on the command line).
+    h = {f.name: f.default for f in dataclasses.fields(InflationHeuristic)}
+    h0 = {k: 0.0 if v is None else v for k, v in h.items()}
 
     p = argparse.ArgumentParser(
         prog="eval.py",
@@ -118,26 +124,29 @@ def build_parser() -> argparse.ArgumentParser:
         "models/raven_meta_<backend>, backend from --locomotion, base if not given); with "
         "both methods use rl=DIR raven=DIR",
     )
-    g.add_argument("--heuristic-base", type=positive, default=1.0, help="heuristic r_base [m]")
-    g.add_argument("--heuristic-gain", type=non_negative, default=1.0, help="heuristic gain k")
-    g.add_argument("--heuristic-lag", type=non_negative, default=0.15, help="heuristic lag [s]")
-    g.add_argument("--heuristic-cap", type=positive, default=1.5, help="heuristic r_cap [m]")
-    g.add_argument("--heuristic-delay", type=non_negative, default=None,
+    g.add_argument("--heuristic-base", type=positive, default=h["r_base"],
+                   help="heuristic r_base [m]")
+    g.add_argument("--heuristic-gain", type=non_negative, default=h["gain"],
+                   help="heuristic gain k")
+    g.add_argument("--heuristic-lag", type=non_negative, default=h["lag"],
+                   help="heuristic lag [s]")
+    g.add_argument("--heuristic-cap", type=positive, default=h["r_cap"], help="heuristic r_cap [m]")
+    g.add_argument("--heuristic-delay", type=non_negative, default=h["delay"],
                    help="heuristic: the command delay [s] to assume (default: the env's "
                         "actual delay; RAVEN's imitation teachers assume a fixed one)")
-    g.add_argument("--heuristic-turn-lever", type=non_negative, default=0.0,
+    g.add_argument("--heuristic-turn-lever", type=non_negative, default=h["turn_lever"],
                    help="heuristic yaw-rate lever c [m] (0: speed only)")
-    g.add_argument("--heuristic-reach", type=non_negative, default=0.0,
+    g.add_argument("--heuristic-reach", type=non_negative, default=h0["reach"],
                    help="heuristic: inflate only obstacles ahead within this distance [m] "
                         "(0: every obstacle ahead)")
-    g.add_argument("--heuristic-reach-ramp", type=non_negative, default=0.0,
+    g.add_argument("--heuristic-reach-ramp", type=non_negative, default=h["reach_ramp"],
                    help="heuristic: width [m] of a linear fade of the growth around the reach "
                         "(0: a step)")
-    g.add_argument("--heuristic-keep-gaps", type=non_negative, default=0.0,
+    g.add_argument("--heuristic-keep-gaps", type=non_negative, default=h0["keep_gaps"],
                    help="heuristic: keep the gap topology of this fixed radius r_0 [m]: a gap "
                         "between two obstacles that r_0 leaves open stays open, one it closes "
                         "stays closed (0: off)")
-    g.add_argument("--heuristic-gap-margin", type=non_negative, default=0.02,
+    g.add_argument("--heuristic-gap-margin", type=non_negative, default=h["gap_margin"],
                    help="heuristic: clearance [m] kept on either side of a gap's threshold")
     g.add_argument("--mpc-lookahead", type=_integer(0), default=0,
                    help="mpc: send the plan's input this many MPC steps ahead "

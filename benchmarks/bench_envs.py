@@ -77,7 +77,10 @@ def _timed(fn: Callable, totals: dict, key: str) -> Callable:
 def raven_breakdown(steps: int, seed: int = 0) -> dict[str, float]:
     """Mean microseconds per RavenMeta-v0 step in each phase (random actions, defaults)."""
     import raven_gym.planning.controller as controller_module
-    import raven_gym.robot.base as base_module
+    try:
+        import raven_gym.robot.planar as base_module
+    except ImportError:  # a tree from before the rename
+        import raven_gym.robot.base as base_module
 
     totals: dict[str, float] = defaultdict(float)
     env, run = _episode_runner("RavenMeta-v0", steps, seed, False, {})

@@ -39,7 +39,7 @@ def main() -> None:
     from raven_gym.training.runner import build_model, build_venv, env_objects
 
     th.set_num_threads(1)
-    cfg = load_config(os.path.join(ROOT, "raven_gym", "training", "configs",
+    cfg = load_config(os.path.join(ROOT, "docs", "experiments", "configs",
                                    "DirectNav-v0-dagger-fallweight-24.json"))
     env_kwargs = env_objects(cfg.env_kwargs)
     actor = None

@@ -39,32 +39,19 @@ from raven_gym.results.table1_report import make_table1  # noqa: E402
 from raven_gym.results.table2_report import make_table2  # noqa: E402
 
 #: The settings of the shipped tables, per backend (what a flag given on the command line
-#: replaces): so ``python docs/make_results.py --locomotion base legged`` regenerates both.
-#: Both backends give the heuristic the shape of RAVEN's teacher there: its reach and kept
-#: gaps, and on ``legged`` its turn lever c = 3 m (with the teacher's gain 0.17 among the
-#: candidates); ``base``: 100 tuning episodes per candidate; ``legged``: 50 per candidate and a
-#: coarser sweep, for CPU.
-SHIPPED: dict[str, dict[str, object]] = {
-    "base": {
-        "episodes": 200,
-        "tuning_episodes": 100,
-        "curve_radii": (0.95, 1.0, 1.05, 1.1, 1.15, 1.2, 1.3),
-        "heuristic_reach": 2.0,
-        "heuristic_reach_ramp": 1.0,
-        "heuristic_keep_gaps": 1.0,
-    },
-    "legged": {
-        "episodes": 200,
-        "tuning_episodes": 50,
-        "sweep_radii": (1.0, 1.05, 1.1, 1.15, 1.2),
-        "curve_radii": (1.0, 1.05, 1.1, 1.2),
-        "heuristic_gains": (0.05, 0.1, 0.17, 0.25, 0.5),
-        "heuristic_turn_lever": 3.0,
-        "heuristic_reach": 2.0,
-        "heuristic_reach_ramp": 1.0,
-        "heuristic_keep_gaps": 1.0,
-    },
-}
+#: replaces), read from :data:`SETTINGS_FILE`, so that ``python docs/make_results.py
+#: --locomotion base legged`` regenerates both.
+SETTINGS_FILE = ROOT / "docs" / "results" / "table1_settings.json"
+
+
+def shipped_settings(path: Path = SETTINGS_FILE) -> dict[str, dict[str, object]]:
+    """Backend -> the :class:`Table1Config` fields of its shipped table (lists as tuples)."""
+    data = json.loads(Path(path).read_text())
+    return {loco: {k: tuple(v) if isinstance(v, list) else v for k, v in fields.items()}
+            for loco, fields in data.items() if not loco.startswith("_")}
+
+
+SHIPPED = shipped_settings()
 
 #: --quick: the whole pipeline on a few episodes and a coarse sweep.
 QUICK = {

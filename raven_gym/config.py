@@ -327,10 +327,10 @@ class DelayNoiseConfig:
 
     ``command_delay`` and ``state_delay`` are seconds, either a fixed value or a ``(low, high)``
     range sampled uniformly per episode; they are quantised to control ticks, nearest tick
-    with ties rounded up (``raven_gym.envs.delay_noise.delay_to_ticks``; 0.06 s at 50 Hz is
+    with ties rounded up (``raven_gym.envs.delays.delay_to_ticks``; 0.06 s at 50 Hz is
     exactly 3 ticks).
     Noise is zero-mean Gaussian, drawn fresh every control tick; the measurement is noised first,
-    then delayed (``raven_gym.envs.delay_noise.make_estimator``). Training default: command delay
+    then delayed (``raven_gym.envs.estimation.make_estimator``). Training default: command delay
     U(0, 0.08) s, sigmas 0.02; ``clean()`` disables everything.
 
     Attributes:
@@ -656,6 +656,11 @@ class ObservationConfig:
             )
 
 
+#: Default clearance [m] kept on either side of a gap's threshold by the gap-keeping rule
+#: (:mod:`raven_gym.planning.gaps`; ``RavenActionConfig.gap_margin``, the heuristic's).
+GAP_MARGIN = 0.02
+
+
 @dataclass(frozen=True)
 class RavenActionConfig:
     """RavenMeta action map: a_i in [-1, 1] -> r_i = (a_i + 1)(r_max - r_min)/2 + r_min [m].
@@ -673,13 +678,13 @@ class RavenActionConfig:
             decided once per episode, on the estimated centres of the first step (so noise
             cannot flip it); the distances are the current estimates.
         gap_margin: clearance [m] kept on either side of the threshold (>= 0; the default is
-            :data:`raven_gym.planning.gaps.GAP_MARGIN`, the heuristic's).
+            :data:`GAP_MARGIN`, the heuristic's too).
     """
 
     r_min: float = 0.8
     r_max: float = 1.5
     keep_gaps: float | None = None
-    gap_margin: float = 0.02
+    gap_margin: float = GAP_MARGIN
 
     def __post_init__(self) -> None:
         lo = require_positive("r_min", self.r_min)

@@ -1,4 +1,4 @@
-"""Tests of the command delay and the state estimators (raven_gym.envs.delay_noise).
+"""Tests of the command delay and the state estimators (raven_gym.envs.actuation, .estimation).
 
 Oracles are independent of the implementation: explicit index arithmetic for the FIFO, the
 analytic distribution of a quantised uniform, and standard errors of sample moments.
@@ -13,18 +13,11 @@ from typing import Any
 import numpy as np
 import pytest
 
+from raven_gym._angles import wrap_angle
 from raven_gym.config import DelayNoiseConfig
-from raven_gym.envs.delay_noise import (
-    CommandDelay,
-    Estimate,
-    StateDelay,
-    StateNoise,
-    TrueState,
-    delay_to_ticks,
-    make_command_delay,
-    make_estimator,
-    wrap_angle,
-)
+from raven_gym.envs.actuation import CommandDelay, make_command_delay
+from raven_gym.envs.delays import delay_to_ticks
+from raven_gym.envs.estimation import Estimate, StateDelay, StateNoise, TrueState, make_estimator
 
 CTRL_DT = 0.02
 

@@ -764,7 +764,7 @@ def test_delay_and_radius_limits(kwargs: dict, match: str) -> None:
 def test_delay_equal_to_the_horizon_is_allowed() -> None:
     env = gym.make("DirectNav-v0", delay=1.0, max_episode_seconds=1.0)
     env.reset(seed=0)
-    assert env.unwrapped.locomotion.delay_ticks == 50
+    assert env.unwrapped.actuation.delay_ticks == 50
 
 
 def test_planner_sides_bounded() -> None:

@@ -19,7 +19,7 @@ from raven_gym.config import (
 )
 from raven_gym.envs.observations import actor_fields, nav_obs_dim
 from raven_gym.envs.scenarios import GAP_WIDTH, sample_gap_scenario
-from raven_gym.robot.base import BaseLocomotion
+from raven_gym.robot.planar import BaseLocomotion
 
 IDS = ("RavenMeta-v0", "DirectNav-v0")
 
@@ -105,7 +105,7 @@ def test_draws_within_ranges_and_cover_them():
             seen[k].append(v)
         t = d["command_delay"] / 0.02
         assert abs(t - round(t)) < 1e-9 and info["command_delay_ticks"] == round(t)
-        assert env.unwrapped.locomotion.delay_ticks == round(t)
+        assert env.unwrapped.actuation.delay_ticks == round(t)
         ticks.append(round(t))
         gaps += info["scenario"] == "gaps"
         assert d["scenario_gaps"] == float(info["scenario"] == "gaps")

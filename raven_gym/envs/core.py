@@ -49,7 +49,8 @@ from raven_gym.config import (
     profile_from,
     resolve_config,
 )
-from raven_gym.envs.delay_noise import CommandDelay, StateNoise, make_estimator
+from raven_gym.envs.actuation import CommandDelay
+from raven_gym.envs.estimation import StateNoise, make_estimator
 from raven_gym.envs.observations import nav_features, nav_obs_dim, pose_history_features
 from raven_gym.envs.randomize import ProfileDraw, delay_tick_range, draw_profile
 from raven_gym.envs.rewards import StepAccumulator
@@ -351,7 +352,7 @@ class NavigationEnv(gym.Env):
         command_delay = self.delay_noise.command_delay
         if self.profile is not None:  # the range it draws from (delay_range reports it)
             command_delay = self.profile.command_delay
-        self.locomotion: CommandDelay = CommandDelay(
+        self.actuation: CommandDelay = CommandDelay(
             self.robot, command_delay, self.ctrl_dt, validate=False
         )
         self.estimator = make_estimator(self.delay_noise, self.ctrl_dt, validate=False)
@@ -501,13 +502,13 @@ class NavigationEnv(gym.Env):
         # Independent child streams, drawn in a fixed order so that every method sees the same
         # scenario, delay and noise for the same seed.
         s_loco, s_est = self.np_random.integers(0, _SEED_HIGH, size=2)
-        self.locomotion.set_obstacles(sc.centers)
-        self.locomotion.set_goal(sc.goal)
-        self.locomotion.reset(sc.start, np.random.default_rng(int(s_loco)))
+        self.actuation.set_obstacles(sc.centers)
+        self.actuation.set_goal(sc.goal)
+        self.actuation.reset(sc.start, np.random.default_rng(int(s_loco)))
         if draw is not None:
-            self.locomotion.set_delay_ticks(draw.delay_ticks)
+            self.actuation.set_delay_ticks(draw.delay_ticks)
         self.estimator.reset(np.random.default_rng(int(s_est)))
-        self._pose = self.locomotion.base_pose()
+        self._pose = self.actuation.base_pose()
         self._centers_list = [tuple(c) for c in sc.centers.tolist()]
         self._goal_list = sc.goal.tolist()
         x, y = float(self._pose[0]), float(self._pose[1])
@@ -547,7 +548,7 @@ class NavigationEnv(gym.Env):
 
         prev_pose = self._pose
         r_pen = self.task.r_pen
-        acc, tracker, robot, locomotion = self._acc, self._tracker, self.robot, self.locomotion
+        acc, tracker, robot, actuation = self._acc, self._tracker, self.robot, self.actuation
         centers_list, ctrl_dt = self._centers_list, self.ctrl_dt
         hypot = math.hypot
         acc.clear()
@@ -563,8 +564,8 @@ class NavigationEnv(gym.Env):
         for _ in range(min(self.decimation, self._max_ticks - self._ticks)):
             command = self._tick_command()
             self._command = command
-            locomotion.set_command(command)
-            locomotion.step()
+            actuation.set_command(command)
+            actuation.step()
             self._ticks += 1
             pose = robot.base_pose()
             x, y, psi = pose.tolist()
@@ -652,7 +653,7 @@ class NavigationEnv(gym.Env):
             "pose": p.copy(),
             "estimate": self._estimate_pose.copy(),
             "time": self._ticks * self.ctrl_dt,
-            "command_delay_ticks": int(self.locomotion.delay_ticks),
+            "command_delay_ticks": int(self.actuation.delay_ticks),
             "scenario": self.scenario.name,
             "physics_warnings": self.robot.physics_warnings(),
         }

@@ -100,13 +100,6 @@ def named_scenario(name: str, num_obstacles: int) -> Scenario:
     )
 
 
-def _segment_point_distance(a: np.ndarray, b: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """Distance from points p (n, 2) to the segment a–b."""
-    ab = b - a
-    t = np.clip(((p - a) @ ab) / max(float(ab @ ab), 1e-12), 0.0, 1.0)
-    return np.linalg.norm(a + t[:, None] * ab - p, axis=1)
-
-
 def _arena(config: ScenarioConfig, task: TaskConfig):
     """(lo, hi, keep, span) of random scenarios: the arena's corners, the distance start and
     goal keep from every centre, and the room for the start-goal vector per axis."""
@@ -318,11 +311,3 @@ def check_random_scenarios(config: ScenarioConfig, task: TaskConfig, name: str) 
         f"{config.start_goal_distance} m); use fewer obstacles, a larger arena, smaller "
         f"margins or a named scenario"
     )
-
-
-def line_blocked(scenario: Scenario, r_pen: float) -> bool:
-    """Whether the straight start–goal segment enters any keep-out circle."""
-    if scenario.num_obstacles == 0:
-        return False
-    d = _segment_point_distance(scenario.start[:2], scenario.goal[:2], scenario.centers)
-    return bool(np.any(d < r_pen))

@@ -13,8 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-#: Default clearance [m] kept on either side of a gap's threshold.
-GAP_MARGIN = 0.02
+from raven_gym.config import GAP_MARGIN
 
 __all__ = ["GAP_MARGIN", "keep_gap_topology", "open_pairs", "pair_distances"]
 

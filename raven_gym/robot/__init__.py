@@ -12,7 +12,6 @@ Public names:
 """
 
 from raven_gym.robot import constants, legged
-from raven_gym.robot.base import BaseLocomotion
 from raven_gym.robot.constants import T1_XML
 from raven_gym.robot.locomotion import (
     Locomotion,
@@ -21,6 +20,7 @@ from raven_gym.robot.locomotion import (
     register_locomotion,
     registered_backends,
 )
+from raven_gym.robot.planar import BaseLocomotion
 from raven_gym.robot.scene import Scene, SceneIds, build_scene
 
 __all__ = [

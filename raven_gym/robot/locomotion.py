@@ -340,7 +340,7 @@ LocomotionFactory = Callable[[LocomotionConfig, int], Locomotion]
 
 # name -> factory, or "module:attribute" resolved lazily (avoids an import cycle with base.py).
 _REGISTRY: dict[str, LocomotionFactory | str] = {
-    "base": "raven_gym.robot.base:BaseLocomotion",
+    "base": "raven_gym.robot.planar:BaseLocomotion",
     "legged": "raven_gym.robot.legged.backend:LeggedLocomotion",
 }
 

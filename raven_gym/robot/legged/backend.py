@@ -307,15 +307,9 @@ class LeggedLocomotion(SceneLocomotion):
         self._fallen = self._fall_reason is not None
 
 
-def make_legged(config: LocomotionConfig, num_obstacles: int) -> LeggedLocomotion:
-    """Registry factory: ``LeggedLocomotion(config, num_obstacles)``."""
-    return LeggedLocomotion(config, num_obstacles)
-
-
 __all__ = [
     "FALL_REASONS",
     "MIN_TRUNK_HEIGHT",
     "MIN_UPRIGHT",
     "LeggedLocomotion",
-    "make_legged",
 ]

@@ -460,12 +460,4 @@ class BaseLocomotion(SceneLocomotion):
         return "implicitfast"
 
 
-def _as_slice(idx: np.ndarray) -> slice:
-    """Contiguous index array -> slice (cheaper numpy writes); raises if not contiguous."""
-    lo, hi = int(idx[0]), int(idx[-1]) + 1
-    if hi - lo != len(idx) or not np.array_equal(idx, np.arange(lo, hi)):
-        raise ValueError(f"expected contiguous indices, got {idx.tolist()}")
-    return slice(lo, hi)
-
-
 __all__ = ["BaseLocomotion"]
