@@ -583,7 +583,8 @@ def test_actor_items_names_resolve_for_the_env_and_bad_ones_are_named():
 
 
 def test_shipped_init_from_configs_fit_the_shipped_models():
-    """A config that starts from a shipped model (``init_from``) builds a policy that the
+    """A config that starts from a shipped model (``init_from``: the package's, or the
+    experiments' fine-tuning recipes in docs/experiments/configs) builds a policy that the
     model's parameters load into, and an env whose spaces are the model's."""
     import dataclasses
 
@@ -593,8 +594,10 @@ def test_shipped_init_from_configs_fit_the_shipped_models():
     from raven_gym.training.runner import _check_init_from, _init_from, build_raw_venv
 
     checked = 0
-    for name in shipped_configs():
-        cfg = shipped_config(name)
+    configs = {name: shipped_config(name) for name in shipped_configs()}
+    for f in sorted((ROOT / "docs" / "experiments" / "configs").glob("*.json")):
+        configs[f.stem] = load_config(f)
+    for name, cfg in configs.items():
         if cfg.init_from is None:
             continue
         cfg = dataclasses.replace(cfg, n_envs=1, vec_env="dummy", n_workers=1,

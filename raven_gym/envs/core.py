@@ -26,9 +26,11 @@ shortcut that contradicts an explicitly passed config raises ``ValueError`` nami
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 from collections import deque
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import gymnasium as gym
@@ -186,72 +188,59 @@ class NavigationEnv(gym.Env):
         render_height: int | None = None,
     ) -> None:
         super().__init__()
+        given = dict(locals())  # the arguments as passed, for error messages that name them
+        given.pop("self")
+        given.pop("__class__", None)
+        self._resolve_configs(given)
+        self._check_configs(given)
+        self._setup_rendering(render_mode, render_width, render_height)
+        self._build_layers()
+        self._init_episode_state()
+
+    @staticmethod
+    def _named(given: Mapping[str, Any], flat: str, config: str, field: str) -> str:
+        """The name of what the user passed: the flat argument ``flat`` when given (or when
+        the config ``config`` was not), else ``field`` of the config."""
+        return flat if given[flat] is not None or given[config] is None else field
+
+    def _resolve_configs(self, given: dict[str, Any]) -> None:
+        """The configs from the flat shortcuts over the dataclasses (and the profile)."""
         # -- the robustness profile (it draws the delay and the noise; module randomize) -------
-        self.profile: RobustProfile | None = profile_from(profile)
+        self.profile: RobustProfile | None = profile_from(given["profile"])
         if self.profile is not None:
-            for flat, value in (("delay", delay), ("sigma_pos", sigma_pos),
-                                ("sigma_psi", sigma_psi), ("sigma_obs", sigma_obs)):
-                if value is not None:
+            for flat in ("delay", "sigma_pos", "sigma_psi", "sigma_obs"):
+                if given[flat] is not None:
                     raise ValueError(
-                        f"{flat}={value!r} contradicts the profile, which draws it at every "
+                        f"{flat}={given[flat]!r} contradicts the profile, which draws it at every "
                         f"reset; give the range in the profile instead (profile={{...}})"
                     )
-            if observation_config is None:  # the profile's history, unless the user set one
-                if pose_history is None:
-                    pose_history = self.profile.pose_history
-                if command_history is None:
-                    command_history = self.profile.command_history
-        # -- configs: flat shortcuts over the dataclasses ----------------------------------
-        self.task = resolve_config(
-            TaskConfig,
-            task_config,
-            "task_config",
-            {
-                "eps_pos": ("eps_pos", eps_pos),
-                "eps_psi": ("eps_psi", eps_psi),
-                "r_pen": ("r_pen", r_pen),
-                "max_episode_seconds": ("max_episode_seconds", max_episode_seconds),
-                "decimation": ("decimation", decimation),
-            },
-        )
+            if given["observation_config"] is None:  # the profile's history, unless the user
+                for k in ("pose_history", "command_history"):  # set one
+                    if given[k] is None:
+                        given[k] = getattr(self.profile, k)
+
+        def flat(*pairs: tuple[str, str]) -> dict[str, tuple[str, Any]]:
+            return {field: (name, given[name]) for field, name in pairs}
+
+        self.task = resolve_config(TaskConfig, given["task_config"], "task_config", flat(
+            ("eps_pos", "eps_pos"), ("eps_psi", "eps_psi"), ("r_pen", "r_pen"),
+            ("max_episode_seconds", "max_episode_seconds"), ("decimation", "decimation")))
         self.scenario_config = resolve_config(
-            ScenarioConfig,
-            scenario_config,
-            "scenario_config",
-            {"num_obstacles": ("num_obstacles", num_obstacles), "name": ("scenario", scenario)},
-        )
+            ScenarioConfig, given["scenario_config"], "scenario_config",
+            flat(("num_obstacles", "num_obstacles"), ("name", "scenario")))
         self.locomotion_config = resolve_config(
-            LocomotionConfig,
-            locomotion_config,
-            "locomotion_config",
-            {
-                "backend": ("locomotion", locomotion),
-                "obstacle_radius": ("obstacle_radius", obstacle_radius),
-            },
-        )
+            LocomotionConfig, given["locomotion_config"], "locomotion_config",
+            flat(("backend", "locomotion"), ("obstacle_radius", "obstacle_radius")))
         self.delay_noise = resolve_config(
-            DelayNoiseConfig,
-            delay_noise_config,
-            "delay_noise_config",
-            {
-                "command_delay": ("delay", delay),
-                "state_delay": ("state_delay", state_delay),
-                "sigma_pos": ("sigma_pos", sigma_pos),
-                "sigma_psi": ("sigma_psi", sigma_psi),
-                "sigma_obs": ("sigma_obs", sigma_obs),
-            },
-        )
+            DelayNoiseConfig, given["delay_noise_config"], "delay_noise_config", flat(
+                ("command_delay", "delay"), ("state_delay", "state_delay"),
+                ("sigma_pos", "sigma_pos"), ("sigma_psi", "sigma_psi"),
+                ("sigma_obs", "sigma_obs")))
         self.observation_config = resolve_config(
-            ObservationConfig,
-            observation_config,
-            "observation_config",
-            {
-                "privileged_obs": ("privileged_obs", privileged_obs),
-                "pose_history": ("pose_history", pose_history),
-                "command_history": ("command_history", command_history),
-            },
-        )
-        if self.profile is not None and delay_noise_config is not None:
+            ObservationConfig, given["observation_config"], "observation_config", flat(
+                ("privileged_obs", "privileged_obs"), ("pose_history", "pose_history"),
+                ("command_history", "command_history")))
+        if self.profile is not None and given["delay_noise_config"] is not None:
             default = DelayNoiseConfig()
             for f in ("command_delay", "sigma_pos", "sigma_psi", "sigma_obs"):
                 if getattr(self.delay_noise, f) != getattr(default, f):
@@ -261,65 +250,40 @@ class NavigationEnv(gym.Env):
                         f"set state_delay)"
                     )
 
-        # -- cross-config checks (each names the argument the user passed) -----------------
-        def arg(flat_value: Any, flat: str, config_given: Any, field: str) -> str:
-            return flat if flat_value is not None or config_given is None else field
-
+    def _check_configs(self, given: Mapping[str, Any]) -> None:
+        """Cross-config checks (each names the argument the user passed) and the derived
+        sizes: obstacles, control tick, horizon, step length, observation layout."""
+        named = functools.partial(self._named, given)
         task, sc, loco = self.task, self.scenario_config, self.locomotion_config
         k = sc.num_obstacles
         self.num_obstacles = k
-        require_backend(
-            arg(locomotion, "locomotion", locomotion_config, "locomotion_config.backend"),
-            loco.backend,
-        )
+        require_backend(named("locomotion", "locomotion_config", "locomotion_config.backend"),
+                        loco.backend)
         self.ctrl_dt = loco.ctrl_dt
         try:
             self._max_ticks = task.max_ticks(self.ctrl_dt)
         except ValueError as exc:
             field = "decimation" if str(exc).startswith("decimation") else "max_episode_seconds"
-            flat_value = decimation if field == "decimation" else max_episode_seconds
-            raise renamed_error(
-                exc, field, arg(flat_value, field, task_config, f"task_config.{field}")
-            ) from None
+            raise renamed_error(exc, field, named(field, "task_config", f"task_config.{field}")
+                                ) from None
         self.decimation = task.decimation
         self.dt = self.ctrl_dt * self.decimation  # seconds per env step
         if loco.obstacle_radius >= task.r_pen:
-            name = arg(
-                obstacle_radius, "obstacle_radius", locomotion_config,
-                "locomotion_config.obstacle_radius",
-            )
+            name = named("obstacle_radius", "locomotion_config",
+                         "locomotion_config.obstacle_radius")
             raise ValueError(
                 f"{name} must be < r_pen = {task.r_pen} m (the keep-out circle must contain the "
                 f"physical obstacle, or episodes start inside a cylinder), got "
                 f"{loco.obstacle_radius!r}"
             )
-        horizon = task.max_episode_seconds
-        delays = [("command_delay", "delay", delay), ("state_delay", "state_delay", state_delay)]
-        if self.profile is not None:
-            delays[0] = ("command_delay", "profile.command_delay", None)
-        for field, flat, flat_value in delays:
-            value = getattr(self.delay_noise, field)
-            if flat == "profile.command_delay":
-                value = self.profile.command_delay
-            high = value[1] if isinstance(value, tuple) else value
-            if high > horizon:
-                name = arg(flat_value, flat, delay_noise_config, f"delay_noise_config.{field}")
-                raise ValueError(
-                    f"{name} must be <= max_episode_seconds = {horizon} s (a longer delay is "
-                    f"never seen within an episode and its buffer grows with it), got {value!r}"
-                )
+        self._check_delays(named)
         if sc.name != "random":
-            require_choice(
-                arg(scenario, "scenario", scenario_config, "scenario_config.name"),
-                sc.name,
-                ("random", *NAMED_SCENARIOS),
-            )
+            require_choice(named("scenario", "scenario_config", "scenario_config.name"),
+                           sc.name, ("random", *NAMED_SCENARIOS))
             named_scenario(sc.name, k)  # validates the obstacle count now, not at reset
         else:
-            check_random_scenarios(
-                sc, task, arg(num_obstacles, "num_obstacles", scenario_config,
-                              "scenario_config.num_obstacles")
-            )
+            check_random_scenarios(sc, task, named("num_obstacles", "scenario_config",
+                                                   "scenario_config.num_obstacles"))
         self.scenario_name = sc.name
         self.privileged_obs = self.observation_config.privileged_obs
         self.pose_history = int(self.observation_config.pose_history)
@@ -331,6 +295,27 @@ class NavigationEnv(gym.Env):
             self._draw_names = RobustProfile.draw_names(loco.backend)
             self._check_scenario_mix(self.profile)
 
+    def _check_delays(self, named: Callable[[str, str, str], str]) -> None:
+        """Every delay (or the profile's delay range) within the horizon."""
+        horizon = self.task.max_episode_seconds
+        delays = [("command_delay", "delay"), ("state_delay", "state_delay")]
+        if self.profile is not None:
+            delays[0] = ("command_delay", "profile.command_delay")
+        for field, flat in delays:
+            value = getattr(self.delay_noise, field)
+            if flat == "profile.command_delay":
+                value = self.profile.command_delay
+            high = value[1] if isinstance(value, tuple) else value
+            if high > horizon:
+                name = (flat if flat == "profile.command_delay"
+                        else named(flat, "delay_noise_config", f"delay_noise_config.{field}"))
+                raise ValueError(
+                    f"{name} must be <= max_episode_seconds = {horizon} s (a longer delay is "
+                    f"never seen within an episode and its buffer grows with it), got {value!r}"
+                )
+
+    def _setup_rendering(self, render_mode: str | None, width: int | None,
+                         height: int | None) -> None:
         if render_mode not in (None, "rgb_array"):
             raise ValueError(
                 f"render_mode must be None or 'rgb_array' (for recordings use "
@@ -338,15 +323,18 @@ class NavigationEnv(gym.Env):
             )
         self.render_mode = render_mode
         self.render_width = require_int(
-            "render_width", RENDER_WIDTH if render_width is None else render_width, minimum=16
+            "render_width", RENDER_WIDTH if width is None else width, minimum=16
         )
         self.render_height = require_int(
-            "render_height", RENDER_HEIGHT if render_height is None else render_height, minimum=16
+            "render_height", RENDER_HEIGHT if height is None else height, minimum=16
         )
         self._renderer = None
 
-        # -- layers ----------------------------------------------------------------------
-        self.robot: Locomotion = make_locomotion(loco, k)
+    def _build_layers(self) -> None:
+        """The robot backend, the command delay in front of it, the estimator, the metrics
+        and the observation spaces."""
+        k = self.num_obstacles
+        self.robot: Locomotion = make_locomotion(self.locomotion_config, k)
         # The env validates actions at step and builds every command and state array itself, so
         # the layers below trust their inputs (one check per step, at the boundary).
         command_delay = self.delay_noise.command_delay
@@ -373,7 +361,9 @@ class NavigationEnv(gym.Env):
         else:
             self.observation_space = actor
 
-        # Episode state (set in reset).
+    def _init_episode_state(self) -> None:
+        """Episode state (set in reset)."""
+        k = self.num_obstacles
         self.scenario: Scenario | None = None
         self._centers_list: list[tuple[float, float]] = []
         self._dists: list[float] = []  # true distance to each obstacle centre [m]

@@ -221,7 +221,9 @@ def learned_specs(models: Mapping[str, Path | None], notes: list[str]) -> list[M
     """RL and RAVEN specs for the model directories that exist (a note for each one skipped)."""
     out = []
     for kind, label in (("rl", RL), ("raven", RAVEN)):
-        d = models.get(kind)
+        if kind not in models:  # not asked for
+            continue
+        d = models[kind]
         if d is None or not Path(d).is_dir():
             notes.append(f"{label} skipped: no model directory {d}")
             continue

@@ -91,7 +91,7 @@ class RobustConfig:
     heuristic_assumed_delay: float = 0.15
     heuristic_shape: dict[str, float] = field(default_factory=lambda: {
         "turn_lever": 1.0, "reach": 2.0, "reach_ramp": 1.0, "keep_gaps": 1.0})
-    lookaheads: tuple[int, ...] = (1, 2, 3)
+    lookaheads: tuple[int, ...] = (1, 2, 3, 4, 5, 6)
     pen_ratio: float = BARS.pen_ratio
     models: dict[str, Path | None] = field(default_factory=dict)
     transfer_locomotion: str | None = None

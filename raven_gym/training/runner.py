@@ -153,6 +153,64 @@ def _truncate_history(out: Path, step: int) -> None:
         evals.write_text(json.dumps(kept, indent=1))
 
 
+def _card_imitation(cfg: TrainConfig, meta: dict[str, Any], steps: int) -> list[str]:
+    """The model card's lines on the imitation warm start."""
+    imit = meta["imitation"]
+    lines: list[str] = []
+    rounds = imit.get("dagger") or []
+    loss = cfg.imitation.get("loss", "mse")
+    lines += [
+        f"Warm start: imitation of `{imit['teacher']}` `{json.dumps(imit['teacher_kwargs'])}`"
+        f" on {int(imit['steps']):,} teacher-labelled steps"
+        + (f" ({len(rounds)} DAgger rounds)" if rounds else "")
+        + (f", the last {cfg.imitation.get('fall_window')} steps before each fall weighted "
+           f"{cfg.imitation['fall_weight']:g}" if cfg.imitation.get("fall_weight", 1) != 1
+           else "")
+        + (f", fitted with input noise {json.dumps(cfg.imitation['input_noise'])}"
+           if cfg.imitation.get("input_noise") else "")
+        + f" ({imit['wall_time']:.0f} s; actor loss ({loss}) "
+        f"{imit['actor_mse_first']:.3g} -> {imit['actor_mse_last']:.3g}), then "
+        + (f"{steps:,} {cfg.algo.upper()} steps." if steps else
+           f"no {cfg.algo.upper()} update (the warm-started policy, `--timesteps 0`)."),
+        "",
+    ]
+    cont = meta.get("imitation_from")
+    if cont:
+        lines += [
+            f"The warm start went on from the kept state `{cont['file']}` (its first fit and "
+            f"{cont['rounds']} DAgger rounds, not rerun here; the wall time includes them).",
+            "",
+        ]
+    if rounds:
+        lines += [
+            "Student on its own rollouts, per DAgger round (success / falls):",
+            "",
+            "    " + ", ".join(
+                f"{r['round']}: {r.get('student_success_rate', float('nan')):.2f} / "
+                f"{r.get('student_fall_rate', float('nan')):.2f}" for r in rounds),
+            "",
+        ]
+    return lines
+
+
+def _card_evaluation(cfg: TrainConfig, final_eval: dict[str, Any]) -> list[str]:
+    """The model card's table of the last evaluation."""
+    return [
+        f"Last evaluation ({final_eval['episodes_run']} episodes, seeds from "
+        f"{cfg.eval_seed}, deterministic actor):",
+        "",
+        "| success | fall | return | max penetration [m] | path [m] | time to goal [s] |",
+        "|---|---|---|---|---|---|",
+        "| " + " | ".join(
+            "n/a" if final_eval[k] is None or not np.isfinite(final_eval[k])
+            else f"{final_eval[k]:.3g}"
+            for k in ("success_rate", "fall_rate", "return", "max_penetration",
+                      "path_length", "time_to_goal")
+        ) + " |",
+        "",
+    ]
+
+
 def _model_card(out: Path, cfg: TrainConfig, meta: dict[str, Any], steps: int, wall: float,
                 final_eval: dict[str, Any] | None) -> str:
     imit = meta.get("imitation")
@@ -184,39 +242,7 @@ def _model_card(out: Path, cfg: TrainConfig, meta: dict[str, Any], steps: int, w
         "",
     ]
     if imit:
-        rounds = imit.get("dagger") or []
-        loss = cfg.imitation.get("loss", "mse")
-        lines += [
-            f"Warm start: imitation of `{imit['teacher']}` `{json.dumps(imit['teacher_kwargs'])}`"
-            f" on {int(imit['steps']):,} teacher-labelled steps"
-            + (f" ({len(rounds)} DAgger rounds)" if rounds else "")
-            + (f", the last {cfg.imitation.get('fall_window')} steps before each fall weighted "
-               f"{cfg.imitation['fall_weight']:g}" if cfg.imitation.get("fall_weight", 1) != 1
-               else "")
-            + (f", fitted with input noise {json.dumps(cfg.imitation['input_noise'])}"
-               if cfg.imitation.get("input_noise") else "")
-            + f" ({imit['wall_time']:.0f} s; actor loss ({loss}) "
-            f"{imit['actor_mse_first']:.3g} -> {imit['actor_mse_last']:.3g}), then "
-            + (f"{steps:,} {cfg.algo.upper()} steps." if steps else
-               f"no {cfg.algo.upper()} update (the warm-started policy, `--timesteps 0`)."),
-            "",
-        ]
-        cont = meta.get("imitation_from")
-        if cont:
-            lines += [
-                f"The warm start went on from the kept state `{cont['file']}` (its first fit and "
-                f"{cont['rounds']} DAgger rounds, not rerun here; the wall time includes them).",
-                "",
-            ]
-        if rounds:
-            lines += [
-                "Student on its own rollouts, per DAgger round (success / falls):",
-                "",
-                "    " + ", ".join(
-                    f"{r['round']}: {r.get('student_success_rate', float('nan')):.2f} / "
-                    f"{r.get('student_fall_rate', float('nan')):.2f}" for r in rounds),
-                "",
-            ]
+        lines += _card_imitation(cfg, meta, steps)
     init = meta.get("init_from")
     if init:
         then = ("the warm start above began from them" if cfg.imitation
@@ -227,20 +253,7 @@ def _model_card(out: Path, cfg: TrainConfig, meta: dict[str, Any], steps: int, w
             "",
         ]
     if final_eval is not None:
-        lines += [
-            f"Last evaluation ({final_eval['episodes_run']} episodes, seeds from "
-            f"{cfg.eval_seed}, deterministic actor):",
-            "",
-            "| success | fall | return | max penetration [m] | path [m] | time to goal [s] |",
-            "|---|---|---|---|---|---|",
-            "| " + " | ".join(
-                "n/a" if final_eval[k] is None or not np.isfinite(final_eval[k])
-                else f"{final_eval[k]:.3g}"
-                for k in ("success_rate", "fall_rate", "return", "max_penetration",
-                          "path_length", "time_to_goal")
-            ) + " |",
-            "",
-        ]
+        lines += _card_evaluation(cfg, final_eval)
     lines += [
         "Load:",
         "",
@@ -473,6 +486,73 @@ def train(
     imitating = bool(cfg.imitation) and (
         not resume or (imitation_state.exists() and not (ckpt / STATE_FILE).exists())
     )
+    state, meta = _open_run(out, cfg, resume=resume, imitating=imitating, command=command,
+                            source=source, keep_imitation_state=keep_imitation_state)
+    th.set_num_threads(cfg.torch_threads)
+    start_step = int(state["num_timesteps"]) if state else 0
+    init = None if resume or cfg.init_from is None else _check_init_from(cfg)
+    venv = _open_venv(cfg, start_step, ckpt if state else init, init)
+    writer = CurveWriter(out)
+    logger = Logger(folder=str(out), output_formats=[writer, HumanOutputFormat(
+        str(out / "train.log"))])
+    try:
+        model = _open_model(cfg, venv, state, init, ckpt, out, meta)
+        model.set_logger(logger)
+        clock = _WallClock(float(state["wall_time"]) if state else 0.0)
+
+        def checkpoint() -> None:
+            save_run(model, venv, ckpt, clock())
+            plot_curves(writer.curves_path, out / "curves.png", f"{cfg.algo} {cfg.env_id}")
+
+        if imitating:
+            meta["imitation"] = _imitate(cfg, model, venv, env_objects(cfg.env_kwargs), logger,
+                                         imitation_state)
+            clock.restart(float(meta["imitation"]["wall_time"]))  # every segment of it
+            _write_config(out, cfg, meta)
+            checkpoint()  # the warm-started policy at step 0, before any PPO update
+            if meta.get("keep_imitation_state"):
+                imitation_state.replace(out / IMITATION_KEPT_FILE)
+            else:
+                imitation_state.unlink(missing_ok=True)
+        final = _learn(cfg, model, venv, out, start_step, resumed=bool(state),
+                       progress_bar=progress_bar, checkpoint=checkpoint)
+        logger.dump(int(model.num_timesteps))
+        model.save(out / MODEL_FILE)
+        venv.save(str(out / NORMALIZER_FILE))
+        total_wall = clock()
+        save_run(model, venv, ckpt, total_wall)
+        plot_curves(writer.curves_path, out / "curves.png", f"{cfg.algo} {cfg.env_id}")
+        (out / "README.md").write_text(
+            _model_card(out, cfg, meta, int(model.num_timesteps), total_wall, final)
+        )
+        return model
+    finally:
+        logger.close()
+        venv.close()
+
+
+class _WallClock:
+    """Wall time of a run across its segments: ``wall0`` seconds before this process, plus the
+    time since the last (re)start."""
+
+    def __init__(self, wall0: float) -> None:
+        self.restart(wall0)
+
+    def restart(self, wall0: float) -> None:
+        self.wall0, self.t0 = wall0, time.perf_counter()
+
+    def __call__(self) -> float:
+        return self.wall0 + time.perf_counter() - self.t0
+
+
+def _open_run(out: Path, cfg: TrainConfig, *, resume: bool, imitating: bool, command: str,
+              source: tuple[Path, int] | None, keep_imitation_state: bool
+              ) -> tuple[dict[str, Any] | None, dict[str, Any]]:
+    """The output directory of a fresh run (refusing an existing one) or of a resumed one;
+    returns the checkpoint's state (``None``: none to continue) and the run's ``meta``, whose
+    config is written."""
+    ckpt = out / CHECKPOINT_DIR
+    imitation_state = out / IMITATION_STATE_FILE
     if resume:
         state = None if imitating else read_state(out)
         meta = json.loads((out / CONFIG_FILE).read_text()).get("meta", {})
@@ -497,18 +577,16 @@ def train(
             meta["keep_imitation_state"] = True
     meta["versions"] = package_versions()
     _write_config(out, cfg, meta)
+    return state, meta
 
-    th.set_num_threads(cfg.torch_threads)
-    algo_cls = get_algo(cfg.algo)
-    env_kwargs = env_objects(cfg.env_kwargs)
-    start_step = int(state["num_timesteps"]) if state else 0
-    init = None if resume or cfg.init_from is None else _check_init_from(cfg)
-    # Resumed segments start new episodes with seeds that continue after the earlier ones.
-    normalizer = ckpt if state else init
-    if normalizer is not None:
-        normalizer = normalizer / NORMALIZER_FILE
+
+def _open_venv(cfg: TrainConfig, start_step: int, normalizer_dir: Path | None,
+               init: Path | None) -> VecEnv:
+    """The training envs (resumed segments start new episodes with seeds that continue after
+    the earlier ones), normalised with the statistics saved in ``normalizer_dir`` if any."""
+    normalizer = None if normalizer_dir is None else normalizer_dir / NORMALIZER_FILE
     try:
-        venv = build_venv(cfg, cfg.seed + start_step, normalizer, start_step)
+        return build_venv(cfg, cfg.seed + start_step, normalizer, start_step)
     except AssertionError as exc:  # SB3's space check of a loaded VecNormalize
         if init is None:
             raise
@@ -516,77 +594,49 @@ def train(
             f"init_from {cfg.init_from!r}: its observation_space does not fit this run's: {exc}"
         ) from None
 
-    writer = CurveWriter(out)
-    text_log = HumanOutputFormat(str(out / "train.log"))
-    logger = Logger(folder=str(out), output_formats=[writer, text_log])
-    try:
-        if state:
-            model = algo_cls.load(ckpt / MODEL_FILE, env=venv, device="cpu")
-            _set_rng_state(state)
-        else:
-            model = build_model(cfg, venv)
-            if init is not None:
-                meta["init_from"] = _init_from(model, algo_cls, init / MODEL_FILE, cfg.init_from)
-                _write_config(out, cfg, meta)
-        model.set_logger(logger)
 
-        wall0 = float(state["wall_time"]) if state else 0.0
-        t0 = time.perf_counter()
-
-        def wall() -> float:
-            return wall0 + time.perf_counter() - t0
-
-        def checkpoint() -> None:
-            save_run(model, venv, ckpt, wall())
-            plot_curves(writer.curves_path, out / "curves.png", f"{cfg.algo} {cfg.env_id}")
-
-        if imitating:
-            meta["imitation"] = _imitate(cfg, model, venv, env_kwargs, logger, imitation_state)
-            wall0 = float(meta["imitation"]["wall_time"])  # every segment of the warm start
-            t0 = time.perf_counter()
-            _write_config(out, cfg, meta)
-            checkpoint()  # the warm-started policy at step 0, before any PPO update
-            if meta.get("keep_imitation_state"):
-                imitation_state.replace(out / IMITATION_KEPT_FILE)
-            else:
-                imitation_state.unlink(missing_ok=True)
-
-        seeds = [cfg.eval_seed + i for i in range(cfg.eval_episodes)]
-        evaluator = EvalCallback(out / "eval.json", cfg.env_id, env_kwargs, seeds,
-                                 cfg.eval_every, venv)
-        callbacks = CallbackList([
-            TorchThreadsCallback(cfg.torch_threads, cfg.update_threads),
-            EpisodeMetricsCallback(),
-            evaluator,
-            CurriculumCallback(cfg, venv, start_step),
-            CheckpointCallback(cfg.checkpoint_every, checkpoint),
-        ])
-        remaining = cfg.total_timesteps - int(model.num_timesteps)
-        if remaining > 0:
-            model.learn(
-                total_timesteps=remaining,
-                callback=callbacks,
-                reset_num_timesteps=not state,
-                progress_bar=progress_bar,
-                log_interval=1,
-            )
-        th.set_num_threads(cfg.torch_threads)
-        if getattr(evaluator, "model", None) is None:  # no PPO step was run
-            evaluator.init_callback(model)
-        final = evaluator.run()
-        logger.dump(int(model.num_timesteps))
-        model.save(out / MODEL_FILE)
-        venv.save(str(out / NORMALIZER_FILE))
-        total_wall = wall()
-        save_run(model, venv, ckpt, total_wall)
-        plot_curves(writer.curves_path, out / "curves.png", f"{cfg.algo} {cfg.env_id}")
-        (out / "README.md").write_text(
-            _model_card(out, cfg, meta, int(model.num_timesteps), total_wall, final)
-        )
+def _open_model(cfg: TrainConfig, venv: VecEnv, state: dict[str, Any] | None,
+                init: Path | None, ckpt: Path, out: Path, meta: dict[str, Any]) -> Any:
+    """The checkpoint's model (with its RNG states) or a fresh one (copied from ``init``)."""
+    algo_cls = get_algo(cfg.algo)
+    if state:
+        model = algo_cls.load(ckpt / MODEL_FILE, env=venv, device="cpu")
+        _set_rng_state(state)
         return model
-    finally:
-        logger.close()
-        venv.close()
+    model = build_model(cfg, venv)
+    if init is not None:
+        meta["init_from"] = _init_from(model, algo_cls, init / MODEL_FILE, cfg.init_from)
+        _write_config(out, cfg, meta)
+    return model
+
+
+def _learn(cfg: TrainConfig, model: Any, venv: VecEnv, out: Path, start_step: int, *,
+           resumed: bool, progress_bar: bool, checkpoint: Any) -> dict[str, Any]:
+    """PPO up to ``cfg.total_timesteps`` with the run's callbacks; returns the final
+    evaluation."""
+    seeds = [cfg.eval_seed + i for i in range(cfg.eval_episodes)]
+    evaluator = EvalCallback(out / "eval.json", cfg.env_id, env_objects(cfg.env_kwargs), seeds,
+                             cfg.eval_every, venv)
+    callbacks = CallbackList([
+        TorchThreadsCallback(cfg.torch_threads, cfg.update_threads),
+        EpisodeMetricsCallback(),
+        evaluator,
+        CurriculumCallback(cfg, venv, start_step),
+        CheckpointCallback(cfg.checkpoint_every, checkpoint),
+    ])
+    remaining = cfg.total_timesteps - int(model.num_timesteps)
+    if remaining > 0:
+        model.learn(
+            total_timesteps=remaining,
+            callback=callbacks,
+            reset_num_timesteps=not resumed,
+            progress_bar=progress_bar,
+            log_interval=1,
+        )
+    th.set_num_threads(cfg.torch_threads)
+    if getattr(evaluator, "model", None) is None:  # no PPO step was run
+        evaluator.init_callback(model)
+    return evaluator.run()
 
 
 __all__ = [
