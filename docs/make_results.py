@@ -14,7 +14,7 @@ evaluates MPC 1.0 m, the best fixed radius, the heuristic and, when ``models/dir
 ``models/raven_meta_B`` exist, RL and RAVEN on the evaluation seeds at every delay without and
 with the training-default noise, runs the fixed-radius curve, checks the goals and writes
 ``docs/results/B/`` (``table1.md``, raw per-episode JSON, figures). See
-:mod:`raven_gym.evaluation.table1` for the protocol and the selection rule.
+:mod:`raven_gym.results.table1` for the protocol and the selection rule.
 """
 
 from __future__ import annotations
@@ -32,36 +32,26 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:  # run from anywhere: the checkout's package first
     sys.path.insert(0, str(ROOT))
 
-from raven_gym.evaluation import robust as t2  # noqa: E402
-from raven_gym.evaluation import table1 as t1  # noqa: E402
+from raven_gym.results import table1 as t1  # noqa: E402
+from raven_gym.results import table2 as t2  # noqa: E402
+from raven_gym.results.goals import BARS  # noqa: E402
+from raven_gym.results.table1_report import make_table1  # noqa: E402
+from raven_gym.results.table2_report import make_table2  # noqa: E402
 
 #: The settings of the shipped tables, per backend (what a flag given on the command line
-#: replaces): so ``python docs/make_results.py --locomotion base legged`` regenerates both.
-#: Both backends give the heuristic the shape of RAVEN's teacher there: its reach and kept
-#: gaps, and on ``legged`` its turn lever c = 3 m (with the teacher's gain 0.17 among the
-#: candidates); ``base``: 100 tuning episodes per candidate; ``legged``: 50 per candidate and a
-#: coarser sweep, for CPU.
-SHIPPED: dict[str, dict[str, object]] = {
-    "base": {
-        "episodes": 200,
-        "tuning_episodes": 100,
-        "curve_radii": (0.95, 1.0, 1.05, 1.1, 1.15, 1.2, 1.3),
-        "heuristic_reach": 2.0,
-        "heuristic_reach_ramp": 1.0,
-        "heuristic_keep_gaps": 1.0,
-    },
-    "legged": {
-        "episodes": 200,
-        "tuning_episodes": 50,
-        "sweep_radii": (1.0, 1.05, 1.1, 1.15, 1.2),
-        "curve_radii": (1.0, 1.05, 1.1, 1.2),
-        "heuristic_gains": (0.05, 0.1, 0.17, 0.25, 0.5),
-        "heuristic_turn_lever": 3.0,
-        "heuristic_reach": 2.0,
-        "heuristic_reach_ramp": 1.0,
-        "heuristic_keep_gaps": 1.0,
-    },
-}
+#: replaces), read from :data:`SETTINGS_FILE`, so that ``python docs/make_results.py
+#: --locomotion base legged`` regenerates both.
+SETTINGS_FILE = ROOT / "docs" / "results" / "table1_settings.json"
+
+
+def shipped_settings(path: Path = SETTINGS_FILE) -> dict[str, dict[str, object]]:
+    """Backend -> the :class:`Table1Config` fields of its shipped table (lists as tuples)."""
+    data = json.loads(Path(path).read_text())
+    return {loco: {k: tuple(v) if isinstance(v, list) else v for k, v in fields.items()}
+            for loco, fields in data.items() if not loco.startswith("_")}
+
+
+SHIPPED = shipped_settings()
 
 #: --quick: the whole pipeline on a few episodes and a coarse sweep.
 QUICK = {
@@ -106,7 +96,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-shipped", action="store_true",
                    help="start from Table1Config's defaults instead of the shipped tables' "
                         "settings (SHIPPED)")
-    p.add_argument("--pen-ratio", type=float, default=0.25, help="selection bar ρ (0.25)")
+    p.add_argument("--pen-ratio", type=float, default=BARS.pen_ratio,
+                   help=f"selection bar ρ ({BARS.pen_ratio:g})")
     p.add_argument("--models", default=str(ROOT / "models"), help="folder of the model dirs")
     p.add_argument("--out", default=str(ROOT / "docs" / "results"), help="output folder")
     p.add_argument("--cache-dir", default=str(ROOT / "runs"),
@@ -279,7 +270,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 print(f"== {cfg.locomotion} backend, robust profile -> {cfg.out}", flush=True)
                 cache = Path(a.cache_dir) / f"table2_{cfg.locomotion}.pkl"
                 jobs = Path(a.cache_dir) / f"table2_{cfg.locomotion}_jobs.pkl"
-                t2.run_table2(cfg, log=lambda s: print(s, flush=True), cache=cache,
+                make_table2(cfg, log=lambda s: print(s, flush=True), cache=cache,
                               job_cache=jobs, reuse=a.reuse)
             return 0
     cfgs, args = _configs(argv)
@@ -288,7 +279,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"== {cfg.locomotion} backend -> {cfg.out}", flush=True)
         cache = cache_dir / f"table1_{cfg.locomotion}.pkl"
         reuse = _known_columns(cfg, cache) if args.reuse else None
-        t1.run_table1(cfg, log=lambda s: print(s, flush=True), cache=cache, reuse=reuse)
+        make_table1(cfg, log=lambda s: print(s, flush=True), cache=cache, reuse=reuse)
     return 0
 
 
