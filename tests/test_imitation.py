@@ -352,6 +352,9 @@ def test_train_py_runs_the_warm_start_once(tmp_path):
     assert json.loads((out / "eval.json").read_text())[-1]["step"] == 0
     meta = json.loads((out / "config.json").read_text())["meta"]
     assert meta["imitation"]["teacher"] == "heuristic" and meta["imitation"]["steps"] == 100
+    first = (out / "train.log").read_text().splitlines()[0]
+    assert first == ("imitation warm start first (TrainConfig.imitation): teacher 'heuristic' "
+                     '{"gain": 0.5}, 100 teacher-labelled steps, 2 epochs'), first
     card = (out / "README.md").read_text()
     assert "Warm start: imitation of `heuristic`" in card
     assert "the last 7 steps before each fall weighted 4" in card

@@ -215,9 +215,9 @@ def _verify_rrd(path: Path) -> None:
 @pytest.mark.parametrize("env_id", ["DirectNav-v0", "RavenMeta-v0"])
 def test_train_py_end_to_end_and_resume(tmp_path, env_id):
     cfg = tmp_path / "cfg.json"
-    # No imitation warm start (the shipped RavenMeta config has one; tests/test_imitation.py
+    # No imitation warm start (the env's default config has none either; tests/test_imitation.py
     # covers it): this test is about the PPO run, its artifacts and --resume.
-    cfg.write_text(json.dumps({"env_id": env_id, **SMALL, "update_threads": 1, "imitation": {}}))
+    cfg.write_text(json.dumps({"env_id": env_id, **SMALL, "update_threads": 1}))
     out = tmp_path / "run"
     vec = ["--vec-env", "sharded", "--n-workers", "2"] if env_id == "RavenMeta-v0" else []
     common = ["--n-envs", "2", "--eval-episodes", "1", "--checkpoint-every", "256",
@@ -245,6 +245,10 @@ def test_train_py_end_to_end_and_resume(tmp_path, env_id):
     card = (out / "README.md").read_text()
     assert "--timesteps 512" in card and "| seed | 3 |" in card
     assert card.splitlines()[0] == f"# {out.name}: PPO on {env_id}"
+    log = (out / "train.log").read_text().splitlines()
+    assert log[0] == "PPO from the first step (no imitation warm start)", log[:2]
+    assert log[1] == f"PPO: env steps 0 -> 512 on {env_id}, 2 envs"
+    assert res.stdout.splitlines()[0] == log[0]
 
     res = _run_train(["--resume", str(out), "--timesteps", "1024"])
     assert res.returncode == 0, res.stderr[-3000:]
@@ -580,6 +584,22 @@ def test_actor_items_names_resolve_for_the_env_and_bad_ones_are_named():
     with pytest.raises(ValueError, match=r"policy_kwargs\.actor_items.*'goals'"):
         resolve_policy_kwargs(TrainConfig(env_id="RavenMeta-v0",
                                           policy_kwargs={"actor_items": "goals"}))
+
+
+def test_the_default_configs_run_ppo_from_the_first_step():
+    """``train.py --algo ppo`` without ``--config`` runs no imitation warm start on either env;
+    the shipped RAVEN recipe asks for one, and the run's first log line announces it."""
+    from raven_gym.training.runner import start_lines
+
+    for env_id in ("RavenMeta-v0", "DirectNav-v0"):
+        assert default_config(env_id).imitation == {}
+    recipe = shipped_config("RavenMeta-v0-reach-gaps-set")
+    first = start_lines(recipe, imitating=True)[0]
+    assert first.startswith("imitation warm start first") and "'heuristic'" in first
+    assert f"{recipe.imitation['steps']:,} teacher-labelled steps" in first
+    assert f"{recipe.imitation['dagger_rounds']} DAgger rounds" in first
+    assert start_lines(default_config("DirectNav-v0"), imitating=False, start_step=5) == [
+        "PPO: env steps 5 -> 5,000,000 on DirectNav-v0, 16 envs"]
 
 
 def test_shipped_init_from_configs_fit_the_shipped_models():

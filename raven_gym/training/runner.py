@@ -493,8 +493,12 @@ def train(
     init = None if resume or cfg.init_from is None else _check_init_from(cfg)
     venv = _open_venv(cfg, start_step, ckpt if state else init, init)
     writer = CurveWriter(out)
-    logger = Logger(folder=str(out), output_formats=[writer, HumanOutputFormat(
-        str(out / "train.log"))])
+    text_log = HumanOutputFormat(str(out / "train.log"))
+    logger = Logger(folder=str(out), output_formats=[writer, text_log])
+    for line in start_lines(cfg, imitating=imitating, start_step=start_step):
+        print(line, flush=True)
+        text_log.file.write(line + "\n")
+    text_log.file.flush()
     try:
         model = _open_model(cfg, venv, state, init, ckpt, out, meta)
         model.set_logger(logger)
@@ -529,6 +533,31 @@ def train(
     finally:
         logger.close()
         venv.close()
+
+
+def start_lines(cfg: TrainConfig, *, imitating: bool, start_step: int = 0) -> list[str]:
+    """What a run is about to do, for the first lines of its log: an imitation warm start
+    (teacher, its arguments and step counts) only when ``cfg.imitation`` asks for one, then
+    PPO (or the configured algorithm) from ``start_step`` to ``cfg.total_timesteps``."""
+    algo = cfg.algo.upper()
+    lines = []
+    if imitating:
+        spec = cfg.imitation
+        rounds = int(spec.get("dagger_rounds", 0))
+        dagger = (f" + {rounds} DAgger rounds of {int(spec['dagger_steps']):,} steps"
+                  if rounds else "")
+        lines.append(
+            f"imitation warm start first (TrainConfig.imitation): teacher {spec['teacher']!r} "
+            f"{json.dumps(spec.get('teacher_kwargs', {}))}, {int(spec['steps']):,} "
+            f"teacher-labelled steps{dagger}, {int(spec['epochs'])} epochs")
+    elif start_step == 0:
+        lines.append(f"{algo} from the first step (no imitation warm start)")
+    if cfg.total_timesteps > start_step:
+        lines.append(f"{algo}: env steps {start_step:,} -> {cfg.total_timesteps:,} on "
+                     f"{cfg.env_id}, {cfg.n_envs} envs")
+    else:
+        lines.append(f"no {algo} steps (total_timesteps {cfg.total_timesteps:,})")
+    return lines
 
 
 class _WallClock:
@@ -650,5 +679,6 @@ __all__ = [
     "env_objects",
     "read_state",
     "save_run",
+    "start_lines",
     "train",
 ]
