@@ -40,7 +40,6 @@ from __future__ import annotations
 
 import json
 import math
-import multiprocessing
 import pickle
 import shutil
 import time
@@ -48,6 +47,8 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+import gymnasium as gym
 
 from raven_gym._validation import require_int, require_non_negative, require_positive
 from raven_gym.baselines import format_radius
@@ -75,6 +76,7 @@ from raven_gym.results.jobs import (
     mpc_spec,
     progress_logger,
     run_jobs,
+    worker_pool,
 )
 
 #: First evaluation seed (episode i of every column is reset with EVAL_SEED + i).
@@ -371,98 +373,33 @@ def run_table1(
         known = episodes_by_job(reuse) if isinstance(reuse, Table1Result) else reuse
     reused: list[int] = []
     settings = cfg.settings()
-    noisy = settings["noise"]
-    tuning_seeds = episode_seeds(cfg.tuning_seed, cfg.tuning_episodes)
-    eval_seeds = episode_seeds(cfg.eval_seed, cfg.episodes)
+    _check_settings(cfg, settings)  # bad settings fail here, before any worker starts
+    with worker_pool(cfg.workers) as pool:
 
-    def progress(phase: str) -> Callable[[int, int], None]:
-        return progress_logger(phase, log, t0)
+        def run(jobs: Sequence[Job], phase: str) -> list[list[EpisodeResult]]:
+            return _run_or_reuse(jobs, known, reused, workers=cfg.workers, chunk=cfg.chunk,
+                                 pool=pool, progress=progress_logger(phase, log, t0))
 
-    import gymnasium as gym
-
-    for name, kwargs in settings.items():  # bad settings fail here, before any worker starts
-        try:
-            gym.make("RavenMeta-v0", **kwargs, delay=max(cfg.delays)).close()
-        except ValueError as exc:
-            raise ValueError(f"setting {name!r}: {exc}") from None
-    ctx = multiprocessing.get_context("spawn")
-    pool = ctx.Pool(cfg.workers) if cfg.workers > 1 else None
-    try:
         # 1. Tuning.
-        tune_kwargs = {**noisy, "delay": cfg.tuning_delay}
-        radius_specs = {r: mpc_spec(r) for r in cfg.sweep_radii}
-        shape = cfg.heuristic_shape()  # fixed while the gain is tuned
-        gain_specs = {k: heuristic_spec(k, **shape) for k in cfg.heuristic_gains}
-        jobs = [Job.make(s, tune_kwargs, tuning_seeds) for s in radius_specs.values()]
-        jobs += [Job.make(s, tune_kwargs, tuning_seeds) for s in gain_specs.values()]
-        log(f"tuning: {len(jobs)} candidates x {len(tuning_seeds)} episodes")
-        res = _run_or_reuse(jobs, known, reused, workers=cfg.workers, chunk=cfg.chunk,
-                            pool=pool, progress=progress("tuning"))
-        n_r = len(radius_specs)
-        tuning_radii = dict(zip(radius_specs, res[:n_r]))
-        tuning_gains = dict(zip(gain_specs, res[n_r:]))
-        ref = Summary.of(tuning_radii[1.0])
-        radius = select_best(
-            {r: Summary.of(v) for r, v in tuning_radii.items() if r != 1.0} or {1.0: ref},
-            ref,
-            pen_ratio=cfg.pen_ratio,
-        )
-        gain = select_best(
-            {k: Summary.of(v) for k, v in tuning_gains.items()}, ref, pen_ratio=cfg.pen_ratio
-        )
-        log(f"best fixed radius {radius.value:g} m ({radius.reason})")
-        log(f"heuristic gain {gain.value:g} ({gain.reason})")
-
+        tuning_radii, tuning_gains, radius, gain = _tune(cfg, settings["noise"], run, log)
         # 2. Evaluation and 3. the curve, in one batch (shared columns run once).
         methods = [
             mpc_spec(1.0, REFERENCE),
             mpc_spec(radius.value, f"Best fixed {format_radius(radius.value)} m"),
-            heuristic_spec(gain.value, f"Heuristic k={gain.value:g}", **shape),
+            heuristic_spec(gain.value, f"Heuristic k={gain.value:g}", **cfg.heuristic_shape()),
             *learned_specs(cfg.models, notes),
         ]
         for n in notes:
             log(f"note: {n}")
-        wanted: dict[Job, list[tuple[str, tuple[str, float], Any]]] = {}
-        runs: dict[Job, Job] = {}
-        for sname, skw in settings.items():
-            for d in cfg.delays:
-                for spec in methods:
-                    job = Job.make(spec, {**skw, "delay": d}, eval_seeds)
-                    runs.setdefault(job_id(job), job)
-                    wanted.setdefault(job_id(job), []).append(("table", (sname, d), spec.label))
-        curve_radii = sorted({*cfg.curve_radii, radius.value})
-        for d in cfg.curve_delays:
-            for r in curve_radii:
-                job = Job.make(mpc_spec(r), {**noisy, "delay": d}, eval_seeds)
-                runs.setdefault(job_id(job), job)
-                wanted.setdefault(job_id(job), []).append(("curve", ("noise", d), r))
+        wanted, runs = _evaluation_jobs(cfg, settings, methods, radius.value)
         job_list = list(wanted)  # label-free ids; runs[id] is a job to run for each
-        log(f"evaluation: {len(job_list)} columns x {len(eval_seeds)} episodes")
-        res = _run_or_reuse([runs[j] for j in job_list], known, reused, workers=cfg.workers,
-                            chunk=cfg.chunk, pool=pool, progress=progress("evaluation"))
+        log(f"evaluation: {len(job_list)} columns x {cfg.episodes} episodes")
+        res = run([runs[j] for j in job_list], "evaluation")
         if reuse is not None:
             notes.append(f"{sum(reused)} episodes taken from an earlier run (reuse); the "
                          f"other columns ran afresh")
             log(f"note: {notes[-1]}")
-    except BaseException:  # interrupted or failed: stop the workers now, not after their queue
-        if pool is not None:
-            pool.terminate()
-        raise
-    finally:
-        if pool is not None:
-            pool.close()
-            pool.join()
-    table: dict[tuple[str, float], dict[str, list[EpisodeResult]]] = {}
-    curves: dict[tuple[str, float], dict[float, list[EpisodeResult]]] = {}
-    for job, results in zip(job_list, res):
-        for kind, key, name in wanted[job]:
-            if kind == "table":
-                table.setdefault(key, {})[name] = results
-            else:
-                curves.setdefault(key, {})[name] = results
-    # Columns in method order.
-    order = [m.label for m in methods]
-    table = {k: {m: v[m] for m in order if m in v} for k, v in table.items()}
+    table, curves = _columns(job_list, res, wanted, methods)
     goals = check_goals(summaries(table), summaries(curves))
     result = Table1Result(
         cfg, tuning_radii, tuning_gains, radius, gain, methods, table, curves, notes, goals,
@@ -474,6 +411,88 @@ def run_table1(
         cache.write_bytes(pickle.dumps(result))
         log(f"results cached in {cache}")
     return result
+
+
+def _check_settings(cfg: Table1Config, settings: Mapping[str, Mapping[str, Any]]) -> None:
+    """Every setting makes an env (at the longest delay), or ``ValueError`` naming it."""
+    for name, kwargs in settings.items():
+        try:
+            gym.make("RavenMeta-v0", **kwargs, delay=max(cfg.delays)).close()
+        except ValueError as exc:
+            raise ValueError(f"setting {name!r}: {exc}") from None
+
+
+def _tune(cfg: Table1Config, noisy: Mapping[str, Any],
+          run: Callable[[Sequence[Job], str], list[list[EpisodeResult]]],
+          log: Callable[[str], None]) -> tuple[dict, dict, Selection, Selection]:
+    """The tuning sweeps (radii and heuristic gains at the tuning delay, with noise) and the
+    two selections against MPC 1.0 m on the same seeds."""
+    tuning_seeds = episode_seeds(cfg.tuning_seed, cfg.tuning_episodes)
+    tune_kwargs = {**noisy, "delay": cfg.tuning_delay}
+    radius_specs = {r: mpc_spec(r) for r in cfg.sweep_radii}
+    shape = cfg.heuristic_shape()  # fixed while the gain is tuned
+    gain_specs = {k: heuristic_spec(k, **shape) for k in cfg.heuristic_gains}
+    jobs = [Job.make(s, tune_kwargs, tuning_seeds) for s in radius_specs.values()]
+    jobs += [Job.make(s, tune_kwargs, tuning_seeds) for s in gain_specs.values()]
+    log(f"tuning: {len(jobs)} candidates x {len(tuning_seeds)} episodes")
+    res = run(jobs, "tuning")
+    n_r = len(radius_specs)
+    tuning_radii = dict(zip(radius_specs, res[:n_r]))
+    tuning_gains = dict(zip(gain_specs, res[n_r:]))
+    ref = Summary.of(tuning_radii[1.0])
+    radius = select_best(
+        {r: Summary.of(v) for r, v in tuning_radii.items() if r != 1.0} or {1.0: ref},
+        ref,
+        pen_ratio=cfg.pen_ratio,
+    )
+    gain = select_best(
+        {k: Summary.of(v) for k, v in tuning_gains.items()}, ref, pen_ratio=cfg.pen_ratio
+    )
+    log(f"best fixed radius {radius.value:g} m ({radius.reason})")
+    log(f"heuristic gain {gain.value:g} ({gain.reason})")
+    return tuning_radii, tuning_gains, radius, gain
+
+
+def _evaluation_jobs(cfg: Table1Config, settings: Mapping[str, Mapping[str, Any]],
+                     methods: Sequence[MethodSpec], radius: float
+                     ) -> tuple[dict[Job, list[tuple[str, tuple[str, float], Any]]],
+                                dict[Job, Job]]:
+    """The table's columns and the curve's, keyed by label-free job id (a column the table
+    and the curve share runs once): id -> [(kind, (setting, delay), label or radius)], and
+    id -> a job to run for it."""
+    eval_seeds = episode_seeds(cfg.eval_seed, cfg.episodes)
+    wanted: dict[Job, list[tuple[str, tuple[str, float], Any]]] = {}
+    runs: dict[Job, Job] = {}
+    for sname, skw in settings.items():
+        for d in cfg.delays:
+            for spec in methods:
+                job = Job.make(spec, {**skw, "delay": d}, eval_seeds)
+                runs.setdefault(job_id(job), job)
+                wanted.setdefault(job_id(job), []).append(("table", (sname, d), spec.label))
+    for d in cfg.curve_delays:
+        for r in sorted({*cfg.curve_radii, radius}):
+            job = Job.make(mpc_spec(r), {**settings["noise"], "delay": d}, eval_seeds)
+            runs.setdefault(job_id(job), job)
+            wanted.setdefault(job_id(job), []).append(("curve", ("noise", d), r))
+    return wanted, runs
+
+
+def _columns(job_list: Sequence[Job], res: Sequence[list[EpisodeResult]],
+             wanted: Mapping[Job, list[tuple[str, tuple[str, float], Any]]],
+             methods: Sequence[MethodSpec]) -> tuple[dict, dict]:
+    """The results put in place: the table (setting, delay) -> label -> episodes, in method
+    order, and the curves (setting, delay) -> radius -> episodes."""
+    table: dict[tuple[str, float], dict[str, list[EpisodeResult]]] = {}
+    curves: dict[tuple[str, float], dict[float, list[EpisodeResult]]] = {}
+    for job, results in zip(job_list, res):
+        for kind, key, name in wanted[job]:
+            if kind == "table":
+                table.setdefault(key, {})[name] = results
+            else:
+                curves.setdefault(key, {})[name] = results
+    order = [m.label for m in methods]
+    table = {k: {m: v[m] for m in order if m in v} for k, v in table.items()}
+    return table, curves
 
 
 def _run_or_reuse(jobs: Sequence[Job], known: Mapping[Job, list[EpisodeResult]],

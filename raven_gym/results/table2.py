@@ -46,6 +46,8 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
+
 from raven_gym._validation import require_int, require_non_negative, require_positive
 from raven_gym.baselines import format_radius
 from raven_gym.config import RobustProfile, profile_from
@@ -154,8 +156,6 @@ class RobustResult:
 def profile_draws(setting: Mapping[str, Any], seeds: Sequence[int]) -> dict[int, dict]:
     """``info["profile"]`` of every seed's episode in ``setting`` (a reset each; the draw comes
     first and does not depend on the method)."""
-    import gymnasium as gym
-
     env = gym.make("DirectNav-v0", **setting)
     try:
         return {int(s): env.reset(seed=int(s))[1]["profile"] for s in seeds}
@@ -195,103 +195,23 @@ def run_table2(config: RobustConfig, *, log: Callable[[str], None] = print,
     cfg = config
     notes: list[str] = []
     setting = cfg.setting()
-    tune_seeds = episode_seeds(cfg.tuning_seed, cfg.tuning_episodes)
     eval_seeds = episode_seeds(cfg.eval_seed, cfg.episodes)
-    shape = dict(cfg.heuristic_shape)
-
-    def progress(phase: str) -> Callable[[int, int], None]:
-        return progress_logger(phase, log, t0)
-
-    import gymnasium as gym
-
     gym.make("RavenMeta-v0", **setting).close()  # a bad setting fails before the workers
     with worker_pool(cfg.workers) as pool:
-        known: dict[Job, list[EpisodeResult]] = {}
-        if reuse and job_cache is not None and job_cache.is_file():
-            known = pickle.loads(job_cache.read_bytes())
-            log(f"reuse: {len(known)} columns in {job_cache}")
-
-        def run(jobs: list[Job], phase: str) -> list[list[EpisodeResult]]:
-            """Jobs equal up to their label run once; known ones are taken."""
-            unique: dict[Job, Job] = {}
-            for j in jobs:
-                unique.setdefault(job_id(j), j)
-            todo = [k for k in unique if k not in known]
-            if len(todo) < len(unique):
-                log(f"  {phase}: {len(unique) - len(todo)} of {len(unique)} columns reused")
-            if todo:
-                ran = run_jobs([unique[k] for k in todo], workers=cfg.workers, chunk=cfg.chunk,
-                               pool=pool, progress=progress(phase))
-                known.update(zip(todo, ran))
-                if job_cache is not None:
-                    job_cache.parent.mkdir(parents=True, exist_ok=True)
-                    job_cache.write_bytes(pickle.dumps(known))
-            return [known[job_id(j)] for j in jobs]
-
+        run = _ColumnRunner(cfg, pool, job_cache, reuse, log, t0)
         # 1. Tuning.
-        radii = {r: mpc_spec(r) for r in cfg.sweep_radii}
-        blind = {k: heuristic_spec(k, delay=cfg.heuristic_assumed_delay, **shape)
-                 for k in cfg.heuristic_gains}
-        oracle = {k: heuristic_spec(k, **shape) for k in cfg.heuristic_gains}
-        lead = {float(j): mpc_spec(1.0, lookahead=j) for j in cfg.lookaheads}
-        groups = {"radius": radii, "heuristic": blind, "oracle": oracle, "lead": lead}
-        specs = [s for g in groups.values() for s in g.values()]
-        log(f"tuning: {len(specs)} candidates x {len(tune_seeds)} episodes")
-        res = iter(run([Job.make(s, setting, tune_seeds) for s in specs], "tuning"))
-        tuned = {name: {k: next(res) for k in g} for name, g in groups.items()}
-        ref = tuned["radius"][1.0]
-        sel = {name: _select(c, ref, cfg.pen_ratio) for name, c in tuned.items()}
-        r_best = sel["radius"].value
-        if r_best == 1.0:
-            notes.append("the best fixed radius is the reference 1.0 m itself")
-        best_lead = {float(j): mpc_spec(r_best, lookahead=j) for j in cfg.lookaheads}
-        res2 = run([Job.make(s, setting, tune_seeds) for s in best_lead.values()], "tuning 2")
-        tuned["best_lead"] = dict(zip(best_lead, res2))
-        sel["best_lead"] = _select(tuned["best_lead"], ref, cfg.pen_ratio)
-        for name, s in sel.items():
-            log(f"{name}: {s.value:g} ({s.reason})")
-
+        tuned, sel = _tune(cfg, setting, run, notes, log)
         # 2. Evaluation and the curve.
-        rb = format_radius(r_best)
-        k_b, k_o = sel["heuristic"].value, sel["oracle"].value
-        j1, j2 = int(sel["lead"].value), int(sel["best_lead"].value)
-        d_assumed = cfg.heuristic_assumed_delay
-        oracle_label = f"Heuristic k={k_o:g}, true delay ({ORACLE})"
-        methods = [
-            mpc_spec(1.0, REFERENCE),
-            mpc_spec(r_best, f"Best fixed {rb} m"),
-            heuristic_spec(k_b, f"Heuristic k={k_b:g} (assumes {d_assumed:g} s)",
-                           delay=d_assumed, **shape),
-            heuristic_spec(k_o, oracle_label, **shape),
-            mpc_spec(1.0, f"MPC 1.0 m, lead {j1}", lookahead=j1),
-            mpc_spec(r_best, f"Best fixed {rb} m, lead {j2}", lookahead=j2),
-        ]
-        for spec in learned_specs(cfg.models, notes):
-            methods.append(MethodSpec(spec.kind, f"{spec.label} (shipped)", spec.params))
-        curve_specs = {r: radii[r] for r in cfg.sweep_radii}
+        methods, oracle_label = _methods(cfg, sel, notes)
+        curve_specs = {r: mpc_spec(r) for r in cfg.sweep_radii}
         jobs = [Job.make(s, setting, eval_seeds) for s in methods]
         jobs += [Job.make(s, setting, eval_seeds) for s in curve_specs.values()]
         log(f"evaluation: {len(jobs)} columns x {len(eval_seeds)} episodes")
         res = run(jobs, "evaluation")
         table = {m.label: r for m, r in zip(methods, res[: len(methods)])}
         curve = dict(zip(curve_specs, res[len(methods):]))
-
         # 4. Transfer.
-        transfer: dict[str, list[EpisodeResult]] = {}
-        transfer_draws: dict[int, dict[str, float]] = {}
-        if cfg.transfer_locomotion is not None:
-            tset = cfg.setting(cfg.transfer_locomotion)
-            tseeds = episode_seeds(cfg.eval_seed, cfg.transfer_episodes)
-            tmethods = [methods[0], methods[1], methods[2]]
-            for label, (kind, d) in cfg.transfer_models.items():
-                got = learned_specs({kind: d}, notes)
-                if got:
-                    tmethods.append(MethodSpec(kind, label, got[0].params))
-            log(f"transfer ({cfg.transfer_locomotion}): {len(tmethods)} columns x "
-                f"{len(tseeds)} episodes")
-            tres = run([Job.make(s, tset, tseeds) for s in tmethods], "transfer")
-            transfer = {m.label: r for m, r in zip(tmethods, tres)}
-            transfer_draws = profile_draws(tset, tseeds)
+        transfer, transfer_draws = _transfer(cfg, methods[:3], run, notes, log)
     draws = profile_draws(setting, eval_seeds)
     tuning = {name: _summaries(c) for name, c in tuned.items()}
     result = RobustResult(cfg, sel, tuning, table, oracle_label, curve, draws, transfer,
@@ -302,6 +222,116 @@ def run_table2(config: RobustConfig, *, log: Callable[[str], None] = print,
         cache.write_bytes(pickle.dumps(result))
         log(f"results cached in {cache}")
     return result
+
+
+class _ColumnRunner:
+    """``run(jobs, phase)``: the columns of ``jobs``, each job equal up to its label run once
+    in the pool; with ``reuse`` the columns already in ``job_cache`` are taken, and every new
+    one is added to it after each phase."""
+
+    def __init__(self, cfg: RobustConfig, pool: Any, job_cache: Path | None, reuse: bool,
+                 log: Callable[[str], None], t0: float) -> None:
+        self.cfg, self.pool, self.job_cache, self.log, self.t0 = cfg, pool, job_cache, log, t0
+        self.known: dict[Job, list[EpisodeResult]] = {}
+        if reuse and job_cache is not None and job_cache.is_file():
+            self.known = pickle.loads(job_cache.read_bytes())
+            log(f"reuse: {len(self.known)} columns in {job_cache}")
+
+    def __call__(self, jobs: list[Job], phase: str) -> list[list[EpisodeResult]]:
+        known = self.known
+        unique: dict[Job, Job] = {}
+        for j in jobs:
+            unique.setdefault(job_id(j), j)
+        todo = [k for k in unique if k not in known]
+        if len(todo) < len(unique):
+            self.log(f"  {phase}: {len(unique) - len(todo)} of {len(unique)} columns reused")
+        if todo:
+            ran = run_jobs([unique[k] for k in todo], workers=self.cfg.workers,
+                           chunk=self.cfg.chunk, pool=self.pool,
+                           progress=progress_logger(phase, self.log, self.t0))
+            known.update(zip(todo, ran))
+            if self.job_cache is not None:
+                self.job_cache.parent.mkdir(parents=True, exist_ok=True)
+                self.job_cache.write_bytes(pickle.dumps(known))
+        return [known[job_id(j)] for j in jobs]
+
+
+def _tune(cfg: RobustConfig, setting: Mapping[str, Any], run: _ColumnRunner,
+          notes: list[str], log: Callable[[str], None]
+          ) -> tuple[dict[str, dict[float, list[EpisodeResult]]], dict[str, Selection]]:
+    """Every tuning group under the profile (fixed radius, delay-blind and oracle heuristic,
+    the lead at 1.0 m, then the lead at the best radius) and its selection."""
+    tune_seeds = episode_seeds(cfg.tuning_seed, cfg.tuning_episodes)
+    shape = dict(cfg.heuristic_shape)
+    radii = {r: mpc_spec(r) for r in cfg.sweep_radii}
+    blind = {k: heuristic_spec(k, delay=cfg.heuristic_assumed_delay, **shape)
+             for k in cfg.heuristic_gains}
+    oracle = {k: heuristic_spec(k, **shape) for k in cfg.heuristic_gains}
+    lead = {float(j): mpc_spec(1.0, lookahead=j) for j in cfg.lookaheads}
+    groups = {"radius": radii, "heuristic": blind, "oracle": oracle, "lead": lead}
+    specs = [s for g in groups.values() for s in g.values()]
+    log(f"tuning: {len(specs)} candidates x {len(tune_seeds)} episodes")
+    res = iter(run([Job.make(s, setting, tune_seeds) for s in specs], "tuning"))
+    tuned = {name: {k: next(res) for k in g} for name, g in groups.items()}
+    ref = tuned["radius"][1.0]
+    sel = {name: _select(c, ref, cfg.pen_ratio) for name, c in tuned.items()}
+    r_best = sel["radius"].value
+    if r_best == 1.0:
+        notes.append("the best fixed radius is the reference 1.0 m itself")
+    best_lead = {float(j): mpc_spec(r_best, lookahead=j) for j in cfg.lookaheads}
+    res2 = run([Job.make(s, setting, tune_seeds) for s in best_lead.values()], "tuning 2")
+    tuned["best_lead"] = dict(zip(best_lead, res2))
+    sel["best_lead"] = _select(tuned["best_lead"], ref, cfg.pen_ratio)
+    for name, s in sel.items():
+        log(f"{name}: {s.value:g} ({s.reason})")
+    return tuned, sel
+
+
+def _methods(cfg: RobustConfig, sel: Mapping[str, Selection], notes: list[str]
+             ) -> tuple[list[MethodSpec], str]:
+    """Table II's columns from the selections (MPC 1.0 m first, then the best fixed radius
+    and the delay-blind heuristic: the three the transfer table keeps), and the oracle's
+    label."""
+    shape = dict(cfg.heuristic_shape)
+    r_best = sel["radius"].value
+    rb = format_radius(r_best)
+    k_b, k_o = sel["heuristic"].value, sel["oracle"].value
+    j1, j2 = int(sel["lead"].value), int(sel["best_lead"].value)
+    d_assumed = cfg.heuristic_assumed_delay
+    oracle_label = f"Heuristic k={k_o:g}, true delay ({ORACLE})"
+    methods = [
+        mpc_spec(1.0, REFERENCE),
+        mpc_spec(r_best, f"Best fixed {rb} m"),
+        heuristic_spec(k_b, f"Heuristic k={k_b:g} (assumes {d_assumed:g} s)",
+                       delay=d_assumed, **shape),
+        heuristic_spec(k_o, oracle_label, **shape),
+        mpc_spec(1.0, f"MPC 1.0 m, lead {j1}", lookahead=j1),
+        mpc_spec(r_best, f"Best fixed {rb} m, lead {j2}", lookahead=j2),
+    ]
+    for spec in learned_specs(cfg.models, notes):
+        methods.append(MethodSpec(spec.kind, f"{spec.label} (shipped)", spec.params))
+    return methods, oracle_label
+
+
+def _transfer(cfg: RobustConfig, classical: Sequence[MethodSpec], run: _ColumnRunner,
+              notes: list[str], log: Callable[[str], None]
+              ) -> tuple[dict[str, list[EpisodeResult]], dict[int, dict[str, float]]]:
+    """The ``classical`` columns (kept as tuned on this backend) and the learned models of
+    ``cfg.transfer_models`` on ``cfg.transfer_locomotion`` under the same profile (none
+    without a transfer backend), and the episodes' draws there."""
+    if cfg.transfer_locomotion is None:
+        return {}, {}
+    tset = cfg.setting(cfg.transfer_locomotion)
+    tseeds = episode_seeds(cfg.eval_seed, cfg.transfer_episodes)
+    tmethods = list(classical)
+    for label, (kind, d) in cfg.transfer_models.items():
+        got = learned_specs({kind: d}, notes)
+        if got:
+            tmethods.append(MethodSpec(kind, label, got[0].params))
+    log(f"transfer ({cfg.transfer_locomotion}): {len(tmethods)} columns x "
+        f"{len(tseeds)} episodes")
+    tres = run([Job.make(s, tset, tseeds) for s in tmethods], "transfer")
+    return {m.label: r for m, r in zip(tmethods, tres)}, profile_draws(tset, tseeds)
 
 
 def by_delay_bin(results: Sequence[EpisodeResult], draws: Mapping[int, Mapping[str, float]]
