@@ -259,8 +259,17 @@ def _reference_goals(result: Table1Result) -> list[GoalCheck]:
 
 
 def write_markdown(result: Table1Result, figures: Mapping[str, Path]) -> Path:
+    """``table1.md``: the header, the goals and the tuning, Table I per setting with its
+    paired differences, the fixed-radius curve and the figures."""
+    lines = [*_md_header(result), *_md_goals_and_tuning(result), *_md_tables(result),
+             *_md_curve(result, figures), *_md_figures(result, figures)]
+    path = result.config.out / "table1.md"
+    path.write_text("\n".join(lines).rstrip() + "\n")
+    return path
+
+
+def _md_header(result: Table1Result) -> list[str]:
     cfg = result.config
-    ref = Summary.of(result.tuning_radii[1.0])
     n, tn = cfg.episodes, cfg.tuning_episodes
     sig = cfg.noise
     lines = [
@@ -284,6 +293,14 @@ def write_markdown(result: Table1Result, figures: Mapping[str, Path]) -> Path:
         f"{cfg.pen_ratio:g}.",
         "",
     ]
+    return lines
+
+
+def _md_goals_and_tuning(result: Table1Result) -> list[str]:
+    cfg = result.config
+    ref = Summary.of(result.tuning_radii[1.0])
+    tn = cfg.tuning_episodes
+    lines: list[str] = []
     if result.notes:
         lines += [*(f"> {x}" for x in result.notes), ""]
     lines += [
@@ -327,6 +344,12 @@ def write_markdown(result: Table1Result, figures: Mapping[str, Path]) -> Path:
         _sweep_table(result.tuning_gains, ref, result.gain.value, result.gain.admissible, "gain k"),
         "",
     ]
+    return lines
+
+
+def _md_tables(result: Table1Result) -> list[str]:
+    cfg = result.config
+    lines: list[str] = []
     for setting in cfg.settings():
         cols: dict[str, list[EpisodeResult]] = {}
         refs: dict[str, str] = {}
@@ -346,6 +369,11 @@ def write_markdown(result: Table1Result, figures: Mapping[str, Path]) -> Path:
             format_paired_table(cols, refs, cfg.confidence),
             "",
         ]
+    return lines
+
+
+def _md_curve(result: Table1Result, figures: Mapping[str, Path]) -> list[str]:
+    lines: list[str] = []
     lines += ["## Fixed-radius curve (evaluation seeds, `curve.json`)", ""]
     for (setting, d), radii in result.curves.items():
         rows = [["radius (m)", "mean path (m)", "mean max pen. (m)", "success", "falls"]]
@@ -357,6 +385,12 @@ def write_markdown(result: Table1Result, figures: Mapping[str, Path]) -> Path:
         key = f"tradeoff {d:g}"
         if key in figures:
             lines += [f"![path length vs penetration, {d:g} s]({figures[key].name})", ""]
+    return lines
+
+
+def _md_figures(result: Table1Result, figures: Mapping[str, Path]) -> list[str]:
+    cfg = result.config
+    lines: list[str] = []
     lines += ["## Figures", ""]
     if "paper" in figures:
         lines += [
@@ -377,9 +411,7 @@ def write_markdown(result: Table1Result, figures: Mapping[str, Path]) -> Path:
             lines += [f"Learning curves, {label}:", "", f"![{label}]({figures[key].name})", ""]
         else:
             lines += [f"Learning curves, {label}: no `curves.png` in the model directory.", ""]
-    path = cfg.out / "table1.md"
-    path.write_text("\n".join(lines).rstrip() + "\n")
-    return path
+    return lines
 
 
 def write_all(result: Table1Result, *, log: Callable[[str], None] = print) -> list[Path]:
