@@ -130,8 +130,14 @@ class BaseLocomotion(SceneLocomotion):
 
     def __init__(self, config: LocomotionConfig, num_obstacles: int) -> None:
         super().__init__(config, num_obstacles, mount="planar")
+        self._setup_servos(config)
+        self._setup_limbs()
+        self._setup_gait(config)
+        self._init_state(config)
+
+    def _setup_servos(self, config: LocomotionConfig) -> None:
+        """This config's servo parameters, written into our private model copy."""
         m, ids = self.model, self.ids
-        # Write this config's servo parameters into our private model copy.
         for i, act in enumerate(ids.base_actuators):
             kv, fmax = float(config.kv[i]), float(config.force_max[i])
             m.actuator_dynprm[act, 0] = float(config.tau[i])
@@ -142,6 +148,10 @@ class BaseLocomotion(SceneLocomotion):
         self._dx, self._dy, self._dyaw = (int(a) for a in ids.base_dof)
         self._base_act = np.asarray(ids.base_actuators)
         self._base_act_slice = slice(int(ids.base_actuators[0]), int(ids.base_actuators[-1]) + 1)
+
+    def _setup_limbs(self) -> None:
+        """The limb animation's precomputed quaternion map."""
+        m, ids = self.model, self.ids
         # Limb animation: body_quat of the body moved by joint j is q0_j (x) r(axis_j, theta_j),
         # r = (cos(theta/2), sin(theta/2) e_axis), so q_j = L(q0_j)[:, (0, 1 + axis_j)] @
         # (cos(theta_j/2), sin(theta_j/2)) with L the left-multiplication matrix of q0_j.
@@ -174,6 +184,11 @@ class BaseLocomotion(SceneLocomotion):
             int(m.actuator_actadr[ids.base_actuators[-1]]) + 1,
         )
 
+
+    def _setup_gait(self, config: LocomotionConfig) -> None:
+        """Velocity noise, the lateral sway and the gait's affine map to the joint angles."""
+        ids = self.ids
+        n_limb = len(ids.joint_bodies)
         h = self.ctrl_dt
         self._noise_std = np.asarray(config.velocity_noise, dtype=np.float64)
         self._noise_on = bool(np.any(self._noise_std > 0.0))
@@ -203,6 +218,10 @@ class BaseLocomotion(SceneLocomotion):
         affine[1::2, 7] = 0.5 * home - 0.5 * math.pi
         self._angle_map = affine
 
+
+    def _init_state(self, config: LocomotionConfig) -> None:
+        """Per-episode state, MjData views, contact gating; then a reset and the integrator."""
+        m, ids = self.model, self.ids
         # Randomised response (set_dynamics; off until it is called): per-axis tracking gains
         # on the slewed command and a yaw-rate bias while walking.
         self._dyn_on = False
