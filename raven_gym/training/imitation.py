@@ -422,39 +422,20 @@ def warm_start(model: Any, venv: Any, data: TeacherData, spec: Mapping[str, Any]
     policy = model.policy
     if normalize:
         update_normalizer(venv, data, gamma)
-    obs = {k: v.copy() for k, v in data.obs.items()}
     norm_obs = getattr(venv, "norm_obs", False)
-    if norm_obs and symmetry is None:
-        obs = venv.normalize_obs(obs)
-    rewards = data.rewards
-    if getattr(venv, "norm_reward", False):
-        rewards = np.clip(rewards / np.sqrt(venv.ret_rms.var + venv.epsilon),
-                          -venv.clip_reward, venv.clip_reward)
-    returns = discounted(np.asarray(rewards, dtype=np.float64), data.starts, gamma,
-                         forward=False)
+    obs, returns = _regression_data(venv, data, gamma, normalized=norm_obs and symmetry is None)
 
     # 3. regression of the deterministic action and the value.
-    def tensor(x: np.ndarray) -> th.Tensor:
-        return th.as_tensor(np.asarray(x, dtype=np.float32))
-
-    obs_t = {k: tensor(v) for k, v in obs.items()}
-    act_t = tensor(data.actions)
-    ret_t = tensor(returns)
-    w_t = tensor(data.weights)
+    obs_t = {k: _tensor(v) for k, v in obs.items()}
+    act_t, ret_t, w_t = _tensor(data.actions), _tensor(returns), _tensor(data.weights)
     # all-ones weights take the plain mean, so unweighted fits stay bit for bit as before
     weighted = bool(np.any(data.weights != 1.0))
     n = len(act_t)
     params = [p for name, p in policy.named_parameters() if name != "log_std"]
     optim = th.optim.Adam(params, lr=float(spec["learning_rate"]))
     gen = th.Generator().manual_seed(int(seed))
-    noise_std = None
-    if input_noise:
-        noise_std = th.zeros(obs_t["actor"].shape[1])
-        for i, std in input_noise.items():
-            noise_std[int(i)] = float(std)
-        if norm_obs and symmetry is None and "actor" in venv.obs_rms:
-            noise_std = noise_std / th.as_tensor(
-                np.sqrt(venv.obs_rms["actor"].var + venv.epsilon), dtype=th.float32)
+    noise_std = _noise_std(venv, input_noise, obs_t["actor"].shape[1],
+                           normalized=norm_obs and symmetry is None)
     policy.set_training_mode(True)
     history: list[tuple[float, float]] = []
     for _ in range(int(spec["epochs"])):
@@ -462,32 +443,10 @@ def warm_start(model: Any, venv: Any, data: TeacherData, spec: Mapping[str, Any]
         sums = [0.0, 0.0]
         for lo in range(0, n, int(spec["batch_size"])):
             idx = perm[lo : lo + int(spec["batch_size"])]
-            batch = {k: v[idx] for k, v in obs_t.items()}
-            target = act_t[idx]
-            if symmetry is not None:
-                g = symmetry.sample(len(idx), gen)
-                batch = {k: symmetry.apply_obs(v, g) for k, v in batch.items()}
-                if noise_std is not None:
-                    batch["actor"] = add_input_noise(batch["actor"], noise_std, gen)
-                if norm_obs:
-                    batch = {k: tensor(v) for k, v in venv.normalize_obs(
-                        {k: v.numpy() for k, v in batch.items()}).items()}
-                target = symmetry.apply_action(target, g)
-            elif noise_std is not None:
-                batch["actor"] = add_input_noise(batch["actor"], noise_std, gen)
-            dist = policy.get_distribution(batch)
-            loss_name = spec.get("loss", "mse")
-            if loss_name == "nll":
-                per_sample = -dist.log_prob(target)
-            elif loss_name == "l1":
-                per_sample = (dist.mode() - target).abs().sum(dim=1)
-            else:
-                per_sample = ((dist.mode() - target) ** 2).sum(dim=1)
-            if weighted:
-                w = w_t[idx]
-                actor_loss = (w * per_sample).sum() / w.sum()
-            else:
-                actor_loss = per_sample.mean()
+            batch, target = _minibatch(venv, obs_t, act_t[idx], idx, gen, symmetry, noise_std,
+                                       norm_obs)
+            actor_loss = _actor_loss(policy.get_distribution(batch), target,
+                                     spec.get("loss", "mse"), w_t[idx] if weighted else None)
             value_loss = ((policy.predict_values(batch).flatten() - ret_t[idx]) ** 2).mean()
             loss = actor_loss + float(spec["value_coef"]) * value_loss
             optim.zero_grad()
@@ -506,6 +465,75 @@ def warm_start(model: Any, venv: Any, data: TeacherData, spec: Mapping[str, Any]
         "value_mse_last": history[-1][1],
         "return_var": float(np.var(returns)),
     }
+
+
+def _tensor(x: np.ndarray) -> th.Tensor:
+    return th.as_tensor(np.asarray(x, dtype=np.float32))
+
+
+def _regression_data(venv: Any, data: TeacherData, gamma: float, *, normalized: bool
+                     ) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """The observations (normalised when ``normalized``) and the discounted returns of the
+    normalised rewards (what PPO's critic regresses on)."""
+    obs = {k: v.copy() for k, v in data.obs.items()}
+    if normalized:
+        obs = venv.normalize_obs(obs)
+    rewards = data.rewards
+    if getattr(venv, "norm_reward", False):
+        rewards = np.clip(rewards / np.sqrt(venv.ret_rms.var + venv.epsilon),
+                          -venv.clip_reward, venv.clip_reward)
+    returns = discounted(np.asarray(rewards, dtype=np.float64), data.starts, gamma,
+                         forward=False)
+    return obs, returns
+
+
+def _noise_std(venv: Any, input_noise: Mapping[int, float] | None, dim: int, *,
+               normalized: bool) -> th.Tensor | None:
+    """Per-entry std of the input noise on the actor observation (``None``: none), scaled by
+    the normaliser's std when the fit sees normalised observations."""
+    if not input_noise:
+        return None
+    noise_std = th.zeros(dim)
+    for i, std in input_noise.items():
+        noise_std[int(i)] = float(std)
+    if normalized and "actor" in venv.obs_rms:
+        noise_std = noise_std / th.as_tensor(
+            np.sqrt(venv.obs_rms["actor"].var + venv.epsilon), dtype=th.float32)
+    return noise_std
+
+
+def _minibatch(venv: Any, obs_t: Mapping[str, th.Tensor], target: th.Tensor, idx: th.Tensor,
+               gen: th.Generator, symmetry: Any, noise_std: th.Tensor | None,
+               norm_obs: bool) -> tuple[dict[str, th.Tensor], th.Tensor]:
+    """One minibatch: with ``symmetry`` a fresh random symmetry of every raw sample (then the
+    noise, then the normaliser), else the noise on the already normalised observations."""
+    batch = {k: v[idx] for k, v in obs_t.items()}
+    if symmetry is not None:
+        g = symmetry.sample(len(idx), gen)
+        batch = {k: symmetry.apply_obs(v, g) for k, v in batch.items()}
+        if noise_std is not None:
+            batch["actor"] = add_input_noise(batch["actor"], noise_std, gen)
+        if norm_obs:
+            batch = {k: _tensor(v) for k, v in venv.normalize_obs(
+                {k: v.numpy() for k, v in batch.items()}).items()}
+        target = symmetry.apply_action(target, g)
+    elif noise_std is not None:
+        batch["actor"] = add_input_noise(batch["actor"], noise_std, gen)
+    return batch, target
+
+
+def _actor_loss(dist: Any, target: th.Tensor, loss_name: str,
+                weights: th.Tensor | None) -> th.Tensor:
+    """The actor term (:data:`ACTOR_LOSSES`), a weighted mean with ``weights``."""
+    if loss_name == "nll":
+        per_sample = -dist.log_prob(target)
+    elif loss_name == "l1":
+        per_sample = (dist.mode() - target).abs().sum(dim=1)
+    else:
+        per_sample = ((dist.mode() - target) ** 2).sum(dim=1)
+    if weights is not None:
+        return (weights * per_sample).sum() / weights.sum()
+    return per_sample.mean()
 
 
 def _normalizer_state(venv: Any) -> dict[str, Any]:
@@ -557,6 +585,39 @@ def read_state(path: str | Path) -> dict[str, Any]:
     return state
 
 
+def _symmetry(env_id: str, env_kwargs: Mapping[str, Any]) -> TaskSymmetry:
+    """The task's symmetries, read from a probe env."""
+    probe = gym.make(env_id, **dict(env_kwargs))
+    try:
+        return TaskSymmetry.for_env(probe)
+    finally:
+        probe.close()
+
+
+def _resume_state(path: Path, key: Mapping[str, Any], n_rounds: int, model: Any, venv: Any
+                  ) -> tuple[TeacherData, dict, dict, list, float]:
+    """A saved warm start of this run (``key``) restored into ``model`` and ``venv``: its
+    dataset, teacher statistics, last fit, rounds and wall time; ``ValueError`` for another
+    run's state or one with more rounds than ``n_rounds``."""
+    saved = read_state(path)
+    theirs = _comparable(saved["key"])
+    if theirs != key:
+        diff = sorted(k for k in key if theirs.get(k) != key[k])
+        raise ValueError(
+            f"imitation state {str(path)!r} belongs to another run: {', '.join(diff)} differ"
+        )
+    rounds = saved["rounds"]
+    if len(rounds) > n_rounds:
+        raise ValueError(
+            f"imitation state {str(path)!r} holds {len(rounds)} DAgger rounds, more than "
+            f"dagger_rounds = {n_rounds}; continue it with dagger_rounds >= {len(rounds)}"
+        )
+    model.policy.load_state_dict(saved["policy"])
+    _restore_normalizer(venv, saved["normalizer"])
+    return (saved["data"], saved["teacher"], saved["stats"], rounds,
+            float(saved["wall_time"]))
+
+
 def run_imitation(model: Any, venv: Any, env_id: str, env_kwargs: Mapping[str, Any],
                   spec: Mapping[str, Any], gamma: float, seed: int,
                   progress: Callable[[str], None] | None = None,
@@ -574,34 +635,11 @@ def run_imitation(model: Any, venv: Any, env_id: str, env_kwargs: Mapping[str, A
     t0 = time.perf_counter()
     path = None if state_path is None else Path(state_path)
     key = _state_key(env_id, env_kwargs, spec, gamma, seed)
-    symmetry = None
-    if spec.get("augment"):
-
-        probe = gym.make(env_id, **dict(env_kwargs))
-        try:
-            symmetry = TaskSymmetry.for_env(probe)
-        finally:
-            probe.close()
+    symmetry = _symmetry(env_id, env_kwargs) if spec.get("augment") else None
     noise = actor_noise(env_id, env_kwargs, spec)
     n_rounds = int(spec["dagger_rounds"])
     if path is not None and path.exists():
-        saved = read_state(path)
-        theirs = _comparable(saved["key"])
-        if theirs != key:
-            diff = sorted(k for k in key if theirs.get(k) != key[k])
-            raise ValueError(
-                f"imitation state {str(path)!r} belongs to another run: {', '.join(diff)} differ"
-            )
-        data, teacher, stats, rounds = (saved["data"], saved["teacher"], saved["stats"],
-                                        saved["rounds"])
-        if len(rounds) > n_rounds:
-            raise ValueError(
-                f"imitation state {str(path)!r} holds {len(rounds)} DAgger rounds, more than "
-                f"dagger_rounds = {n_rounds}; continue it with dagger_rounds >= {len(rounds)}"
-            )
-        model.policy.load_state_dict(saved["policy"])
-        _restore_normalizer(venv, saved["normalizer"])
-        wall0 = float(saved["wall_time"])
+        data, teacher, stats, rounds, wall0 = _resume_state(path, key, n_rounds, model, venv)
         say(f"imitation: resumed after {len(rounds)}/{n_rounds} DAgger rounds "
             f"({len(data.actions)} steps, {wall0:.0f} s so far)")
     else:
