@@ -19,6 +19,7 @@ the transitions of the edge states are enumerated), which is why the planner bou
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -34,7 +35,6 @@ from raven_gym.planning.geometry import (
 )
 
 __all__ = ["MAX_POLYGON_SIDES", "PolygonSolver"]
-
 
 
 @dataclass
@@ -164,80 +164,17 @@ class PolygonSolver:
         S, G = s[:2], g[:2]
         if K == 0:
             return _direct_solution(s, g, True, np.array([[S, G]]))
-        verts = regular_polygon(c, r, self.sides).reshape(-1, 2)
-        nodes = np.concatenate((S[None], G[None], verts))
-        N = nodes.shape[0]
-        offsets = c @ self.normals.T + r[:, None]  # (K, n)
-        iu, ju = np.triu_indices(N, k=1)
-        blocked = segments_enter_polygons_shared_normals(
-            nodes[iu], nodes[ju], self.normals, offsets
-        ).any(axis=1)
-        iu, ju = iu[~blocked], ju[~blocked]
-        edges = np.stack((nodes[iu], nodes[ju]), axis=1)
-        # Directed edges, none into the start nor out of the goal.
-        src = np.concatenate((iu, ju))
-        dst = np.concatenate((ju, iu))
-        keep = (dst != 0) & (src != 1)
-        src, dst = src[keep], dst[keep]
-        vec = nodes[dst] - nodes[src]
-        length = np.hypot(vec[:, 0], vec[:, 1])
-        head = np.arctan2(vec[:, 1], vec[:, 0])
-        is_direct = (src == 0) & (dst == 1)
-        if np.any(is_direct):
-            # A zero-length direct edge (start == goal) has no heading of its own.
-            head = np.where(is_direct & (length < GEOM_TOL), s[2], head)
-
-        # Transitions e1 -> e2 where head(e1) = tail(e2), no immediate U-turn.
-        order = np.argsort(src, kind="stable")
-        src_sorted = src[order]
-        ptr = np.searchsorted(src_sorted, np.arange(N + 1))
-        out_count = ptr[dst + 1] - ptr[dst]  # (E,) out-degree of each edge's head
-        t_from = np.repeat(np.arange(src.shape[0]), out_count)
-        starts = np.repeat(ptr[dst], out_count)
-        offs = np.arange(t_from.shape[0]) - np.repeat(np.cumsum(out_count) - out_count, out_count)
-        t_to = order[starts + offs]
-        keep = dst[t_to] != src[t_from]
-        t_from, t_to = t_from[keep], t_to[keep]
-        t_cost = length[t_to] + w * np.abs(wrap_angle(head[t_to] - head[t_from]))
-        # Group transitions by target state for a segmented min (np.minimum.reduceat).
-        order_t = np.argsort(t_to, kind="stable")
-        t_from, t_to, t_cost = t_from[order_t], t_to[order_t], t_cost[order_t]
-        group_start = np.flatnonzero(np.r_[True, t_to[1:] != t_to[:-1]]) if t_to.size else t_to
-        group_target = t_to[group_start]
-
-        inf = np.inf
-        from_start = src == 0
-        d0 = np.where(from_start, length + w * np.abs(wrap_angle(head - s[2])), inf)
-        dist = d0
-        for _ in range(src.shape[0] + 1):
-            if t_to.size == 0:
-                break
-            cand = dist[t_from] + t_cost
-            new = d0.copy()
-            new[group_target] = np.minimum(new[group_target],
-                                           np.minimum.reduceat(cand, group_start))
-            if np.array_equal(new, dist):
-                break
-            dist = new
-
-        into_goal = dst == 1
-        final = np.where(into_goal, dist + w * np.abs(wrap_angle(g[2] - head)), inf)
+        nodes, edges, src, dst, length, head, is_direct = self._edges(s, g, c, r)
+        tr = _transitions(src, dst, length, head, nodes.shape[0], w)
+        d0 = np.where(src == 0, length + w * np.abs(wrap_angle(head - s[2])), np.inf)
+        dist = _relax(d0, tr, src.shape[0] + 1)
+        final = np.where(dst == 1, dist + w * np.abs(wrap_angle(g[2] - head)), np.inf)
         if np.any(is_direct & (length < GEOM_TOL)):
             final = np.where(is_direct & (length < GEOM_TOL), dist, final)
         e = int(np.argmin(final))
         if not np.isfinite(final[e]):
             return _direct_solution(s, g, False, edges)
-        # Backtrack along the transitions that realise dist[e].
-        chain = [e]
-        for _ in range(src.shape[0] + 1):
-            if src[e] == 0:
-                break
-            lo = np.searchsorted(t_to, e, side="left")
-            hi = np.searchsorted(t_to, e, side="right")
-            k = lo + int(np.argmin(dist[t_from[lo:hi]] + t_cost[lo:hi]))
-            e = int(t_from[k])
-            chain.append(e)
-        chain.reverse()
+        chain = _backtrack(e, src, dist, tr)
         segments: list[Segment] = []
         heading = float(np.abs(wrap_angle(head[chain[0]] - s[2])))
         for k, e in enumerate(chain):
@@ -250,3 +187,95 @@ class PolygonSolver:
         else:
             heading = float(np.abs(wrap_angle(g[2] - s[2])))
         return _Solution(True, segments, heading, edges)
+
+    def _edges(self, s: np.ndarray, g: np.ndarray, c: np.ndarray, r: np.ndarray
+               ) -> tuple[np.ndarray, ...]:
+        """Nodes (0 = start, 1 = goal, then the ``K·n`` vertices), the visible undirected
+        edges, and the directed ones (none into the start nor out of the goal): source,
+        destination, length, heading and whether it is the direct start-goal edge."""
+        S, G = s[:2], g[:2]
+        verts = regular_polygon(c, r, self.sides).reshape(-1, 2)
+        nodes = np.concatenate((S[None], G[None], verts))
+        N = nodes.shape[0]
+        offsets = c @ self.normals.T + r[:, None]  # (K, n)
+        iu, ju = np.triu_indices(N, k=1)
+        blocked = segments_enter_polygons_shared_normals(
+            nodes[iu], nodes[ju], self.normals, offsets
+        ).any(axis=1)
+        iu, ju = iu[~blocked], ju[~blocked]
+        edges = np.stack((nodes[iu], nodes[ju]), axis=1)
+        src = np.concatenate((iu, ju))
+        dst = np.concatenate((ju, iu))
+        keep = (dst != 0) & (src != 1)
+        src, dst = src[keep], dst[keep]
+        vec = nodes[dst] - nodes[src]
+        length = np.hypot(vec[:, 0], vec[:, 1])
+        head = np.arctan2(vec[:, 1], vec[:, 0])
+        is_direct = (src == 0) & (dst == 1)
+        if np.any(is_direct):
+            # A zero-length direct edge (start == goal) has no heading of its own.
+            head = np.where(is_direct & (length < GEOM_TOL), s[2], head)
+        return nodes, edges, src, dst, length, head, is_direct
+
+
+class _Transitions(NamedTuple):
+    """Transitions e1 -> e2 between directed edges (head(e1) = tail(e2), no immediate U-turn),
+    sorted and grouped by target for a segmented min (``np.minimum.reduceat``)."""
+
+    t_from: np.ndarray
+    t_to: np.ndarray
+    t_cost: np.ndarray
+    group_start: np.ndarray
+    group_target: np.ndarray
+
+
+def _transitions(src: np.ndarray, dst: np.ndarray, length: np.ndarray, head: np.ndarray,
+                 n_nodes: int, w: float) -> _Transitions:
+    """Every transition and its cost ``|e2| + w · |wrap(h2 - h1)|``."""
+    order = np.argsort(src, kind="stable")
+    src_sorted = src[order]
+    ptr = np.searchsorted(src_sorted, np.arange(n_nodes + 1))
+    out_count = ptr[dst + 1] - ptr[dst]  # (E,) out-degree of each edge's head
+    t_from = np.repeat(np.arange(src.shape[0]), out_count)
+    starts = np.repeat(ptr[dst], out_count)
+    offs = np.arange(t_from.shape[0]) - np.repeat(np.cumsum(out_count) - out_count, out_count)
+    t_to = order[starts + offs]
+    keep = dst[t_to] != src[t_from]
+    t_from, t_to = t_from[keep], t_to[keep]
+    t_cost = length[t_to] + w * np.abs(wrap_angle(head[t_to] - head[t_from]))
+    order_t = np.argsort(t_to, kind="stable")
+    t_from, t_to, t_cost = t_from[order_t], t_to[order_t], t_cost[order_t]
+    group_start = np.flatnonzero(np.r_[True, t_to[1:] != t_to[:-1]]) if t_to.size else t_to
+    return _Transitions(t_from, t_to, t_cost, group_start, t_to[group_start])
+
+
+def _relax(d0: np.ndarray, tr: _Transitions, max_sweeps: int) -> np.ndarray:
+    """Bellman-Ford over the edge states from the start costs ``d0`` until nothing changes."""
+    dist = d0
+    for _ in range(max_sweeps):
+        if tr.t_to.size == 0:
+            break
+        cand = dist[tr.t_from] + tr.t_cost
+        new = d0.copy()
+        new[tr.group_target] = np.minimum(new[tr.group_target],
+                                          np.minimum.reduceat(cand, tr.group_start))
+        if np.array_equal(new, dist):
+            break
+        dist = new
+    return dist
+
+
+def _backtrack(e: int, src: np.ndarray, dist: np.ndarray, tr: _Transitions) -> list[int]:
+    """The edge chain from the start to edge ``e`` along the transitions that realise
+    ``dist[e]``."""
+    chain = [e]
+    for _ in range(src.shape[0] + 1):
+        if src[e] == 0:
+            break
+        lo = np.searchsorted(tr.t_to, e, side="left")
+        hi = np.searchsorted(tr.t_to, e, side="right")
+        k = lo + int(np.argmin(dist[tr.t_from[lo:hi]] + tr.t_cost[lo:hi]))
+        e = int(tr.t_from[k])
+        chain.append(e)
+    chain.reverse()
+    return chain
