@@ -42,10 +42,20 @@ def fill_tick(x0, ref, centers, radii, u_prev_raw, box, reach, qx_mult, qu_mult,
         ``(u_prev, rot, normals, offsets, floor, q_x, q_u, u_lo, u_hi)`` as in ``TickData``.
     """
     n_h = ref.shape[0] - 1
-    n_k = centers.shape[0]
-    dt, w_lo, w_hi, inv_acc, acc = params[0], params[1], params[2], params[3], params[4]
+    dt = params[0]
     psi0 = x0[2]
     shift = _TWO_PI * np.rint((psi0 - ref[0, 2]) / _TWO_PI)  # same branch as the state
+    u_prev, u_lo, u_hi = _input_bounds(u_prev_raw, box, reach, n_h)
+    rot = _nominal_rotations(ref, psi0, shift, u_prev[2], params, n_h)
+    normals, offsets = _half_planes(x0, ref, centers, radii, n_h)
+    floor = _slack_floor(normals, offsets, rot, u_lo, u_hi, dt, min(n_h, floor_steps))
+    q_x, q_u = _feed_forward(x0, ref, rot, box, shift, u_prev, qx_mult, qu_mult, qu0_mult, dt)
+    return u_prev, rot, normals, offsets, floor, q_x, q_u, u_lo, u_hi
+
+
+@njit(cache=True)
+def _input_bounds(u_prev_raw, box, reach, n_h):  # pragma: no cover - compiled
+    """The previous command clipped to the box, and the reachable input box of every step."""
     u_prev = np.empty(3)
     for c in range(3):
         u_prev[c] = min(max(u_prev_raw[c], box[0, c]), box[1, c])
@@ -55,9 +65,14 @@ def fill_tick(x0, ref, centers, radii, u_prev_raw, box, reach, qx_mult, qu_mult,
         for c in range(3):
             u_lo[k, c] = max(u_prev[c] - reach[k, c], box[0, c])
             u_hi[k, c] = min(u_prev[c] + reach[k, c], box[1, c])
+    return u_prev, u_lo, u_hi
 
-    # Nominal headings: the reference heading clipped into the reachable turn envelope.
-    w0 = u_prev[2]
+
+@njit(cache=True)
+def _nominal_rotations(ref, psi0, shift, w0, params, n_h):  # pragma: no cover - compiled
+    """Nominal headings: the reference heading clipped into the reachable turn envelope, as
+    the rotations ``exp(-i psi_bar_k)``."""
+    dt, w_lo, w_hi, inv_acc, acc = params[0], params[1], params[2], params[3], params[4]
     ramp_hi = max((w_hi - w0) * inv_acc, 0.0)
     ramp_lo = max((w0 - w_lo) * inv_acc, 0.0)
     rot = np.empty(n_h, dtype=np.complex128)
@@ -72,10 +87,16 @@ def fill_tick(x0, ref, centers, radii, u_prev_raw, box, reach, qx_mult, qu_mult,
             rel += shift
         psi_bar = min(max(rel, lo_turn), hi_turn) + psi0
         rot[k] = complex(math.cos(psi_bar), -math.sin(psi_bar))
+    return rot
 
+
+@njit(cache=True)
+def _half_planes(x0, ref, centers, radii, n_h):  # pragma: no cover - compiled
+    """The linearised collision half-planes: unit normals (centre -> reference point) and
+    offsets relative to the robot, per step and obstacle."""
+    n_k = centers.shape[0]
     normals = np.empty((n_h, n_k), dtype=np.complex128)
     offsets = np.empty((n_h, n_k))
-    floor = np.zeros(n_k)
     p0 = complex(x0[0], x0[1])
     for j in range(n_k):
         cc = complex(centers[j, 0], centers[j, 1])
@@ -92,9 +113,15 @@ def fill_tick(x0, ref, centers, radii, u_prev_raw, box, reach, qx_mult, qu_mult,
                 offsets[k, j] = -_NO_BOUND  # R_j = 0: obstacle j switched off
             else:
                 offsets[k, j] = (nrm.real * co.real + nrm.imag * co.imag) + radii[j]
+    return normals, offsets
 
-    # Slack floor: max over the first F steps of the violation no admissible input avoids.
-    n_f = min(n_h, floor_steps)
+
+@njit(cache=True)
+def _slack_floor(normals, offsets, rot, u_lo, u_hi, dt, n_f):  # pragma: no cover - compiled
+    """Slack floor: max over the first ``n_f`` steps of the violation no admissible input
+    avoids."""
+    n_k = normals.shape[1]
+    floor = np.zeros(n_k)
     for j in range(n_k):
         best = 0.0
         for k in range(n_f):
@@ -108,8 +135,15 @@ def fill_tick(x0, ref, centers, radii, u_prev_raw, box, reach, qx_mult, qu_mult,
                          + abs(g.imag) * ((hi_y - lo_y) * (0.5 * dt)))
             best = max(best, offsets[k, j] - gain)
         floor[j] = best
+    return floor
 
-    # Feed-forward: the reference step in the body frame, clipped to the box (displacement).
+
+@njit(cache=True)
+def _feed_forward(x0, ref, rot, box, shift, u_prev, qx_mult, qu_mult, qu0_mult,
+                  dt):  # pragma: no cover - compiled
+    """The linear cost terms: the reference step in the body frame, clipped to the box
+    (displacement), and the state tracking term."""
+    n_h = rot.shape[0]
     q_u = np.empty((n_h, 3))
     q_x = np.empty((n_h, 3))
     for k in range(n_h):
@@ -123,7 +157,7 @@ def fill_tick(x0, ref, centers, radii, u_prev_raw, box, reach, qx_mult, qu_mult,
             q_x[k, c] = rel * qx_mult[k, c]
     for c in range(3):
         q_u[0, c] -= qu0_mult[c] * u_prev[c]
-    return u_prev, rot, normals, offsets, floor, q_x, q_u, u_lo, u_hi
+    return q_x, q_u
 
 
 @njit(cache=True)
