@@ -128,35 +128,8 @@ class AnchoredPPO(PPO):
         for _ in range(self.n_epochs):
             approx_kl_divs = []
             for batch in self.rollout_buffer.get(self.batch_size):
-                actions = batch.actions
-                if isinstance(self.action_space, spaces.Discrete):
-                    actions = actions.long().flatten()
-                values, log_prob, entropy = self.policy.evaluate_actions(batch.observations,
-                                                                         actions)
-                values = values.flatten()
-                adv = batch.advantages
-                if self.normalize_advantage and len(adv) > 1:
-                    adv = (adv - adv.mean()) / (adv.std() + 1e-8)
-                ratio = th.exp(log_prob - batch.old_log_prob)
-                policy_loss = -th.min(adv * ratio,
-                                      adv * th.clamp(ratio, 1 - clip_range, 1 + clip_range)).mean()
-                logs["policy_gradient_loss"].append(policy_loss.item())
-                logs["clip_fraction"].append(
-                    th.mean((th.abs(ratio - 1) > clip_range).float()).item())
-                if clip_range_vf is None:
-                    values_pred = values
-                else:
-                    values_pred = batch.old_values + th.clamp(values - batch.old_values,
-                                                              -clip_range_vf, clip_range_vf)
-                value_loss = F.mse_loss(batch.returns, values_pred)
-                logs["value_loss"].append(value_loss.item())
-                entropy_loss = -th.mean(-log_prob) if entropy is None else -th.mean(entropy)
-                logs["entropy_loss"].append(entropy_loss.item())
-                loss = policy_loss + self.ent_coef * entropy_loss + self.vf_coef * value_loss
-                if anchored:
-                    kl = self._anchor_kl(batch.observations)
-                    logs["anchor_kl"].append(kl.item())
-                    loss = loss + self.anchor_coef * kl
+                loss, log_prob = self._minibatch_loss(batch, clip_range, clip_range_vf, logs,
+                                                      anchored)
                 with th.no_grad():
                     log_ratio = log_prob - batch.old_log_prob
                     approx_kl = th.mean((th.exp(log_ratio) - 1) - log_ratio).cpu().numpy()
@@ -172,6 +145,46 @@ class AnchoredPPO(PPO):
             if stop:
                 break
 
+        self._record(logs, approx_kl_divs, loss, clip_range, clip_range_vf, anchored)
+
+    def _minibatch_loss(self, batch: Any, clip_range: float, clip_range_vf: float | None,
+                        logs: dict[str, list[float]], anchored: bool
+                        ) -> tuple[th.Tensor, th.Tensor]:
+        """SB3's PPO loss of one minibatch (plus the anchor term), its parts logged; returns
+        the loss and the new log-probabilities."""
+        actions = batch.actions
+        if isinstance(self.action_space, spaces.Discrete):
+            actions = actions.long().flatten()
+        values, log_prob, entropy = self.policy.evaluate_actions(batch.observations, actions)
+        values = values.flatten()
+        adv = batch.advantages
+        if self.normalize_advantage and len(adv) > 1:
+            adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+        ratio = th.exp(log_prob - batch.old_log_prob)
+        policy_loss = -th.min(adv * ratio,
+                              adv * th.clamp(ratio, 1 - clip_range, 1 + clip_range)).mean()
+        logs["policy_gradient_loss"].append(policy_loss.item())
+        logs["clip_fraction"].append(th.mean((th.abs(ratio - 1) > clip_range).float()).item())
+        if clip_range_vf is None:
+            values_pred = values
+        else:
+            values_pred = batch.old_values + th.clamp(values - batch.old_values,
+                                                      -clip_range_vf, clip_range_vf)
+        value_loss = F.mse_loss(batch.returns, values_pred)
+        logs["value_loss"].append(value_loss.item())
+        entropy_loss = -th.mean(-log_prob) if entropy is None else -th.mean(entropy)
+        logs["entropy_loss"].append(entropy_loss.item())
+        loss = policy_loss + self.ent_coef * entropy_loss + self.vf_coef * value_loss
+        if anchored:
+            kl = self._anchor_kl(batch.observations)
+            logs["anchor_kl"].append(kl.item())
+            loss = loss + self.anchor_coef * kl
+        return loss, log_prob
+
+    def _record(self, logs: dict[str, list[float]], approx_kl_divs: list[float],
+                loss: th.Tensor, clip_range: float, clip_range_vf: float | None,
+                anchored: bool) -> None:
+        """The update's statistics, under SB3's names."""
         rb = self.rollout_buffer
         for name in ("entropy_loss", "policy_gradient_loss", "value_loss", "clip_fraction"):
             self.logger.record(f"train/{name}", np.mean(logs[name]))
