@@ -365,6 +365,55 @@ def _items(value: Any, dim: int, exclude: tuple[int, ...], arch: tuple[int, ...]
     return groups
 
 
+def _check_spaces(observation_space: gym.spaces.Space, action_space: gym.spaces.Space,
+                  activation: str, action_dist: str, policy_obs_key: str, value_obs_key: str,
+                  mixture_components: Any) -> None:
+    """The policy's arguments against the spaces; ``ValueError`` naming the argument."""
+    if activation not in ACTIVATIONS:
+        raise ValueError(f"activation must be one of {sorted(ACTIVATIONS)}, got {activation!r}")
+    if action_dist not in ACTION_DISTS:
+        raise ValueError(f"action_dist must be one of {ACTION_DISTS}, got {action_dist!r}")
+    if not isinstance(observation_space, gym.spaces.Dict):
+        raise ValueError(
+            "AsymmetricActorCriticPolicy needs a Dict observation space (the env's "
+            f"privileged_obs=True), got {observation_space!r}"
+        )
+    for name, key in (("policy_obs_key", policy_obs_key), ("value_obs_key", value_obs_key)):
+        if key not in observation_space.spaces:
+            raise ValueError(
+                f"{name} {key!r} is not an observation key; keys: "
+                f"{sorted(observation_space.spaces)}"
+            )
+        if len(observation_space[key].shape) != 1:
+            raise ValueError(f"{name} {key!r} must be a flat Box, got {observation_space[key]}")
+    if not isinstance(action_space, gym.spaces.Box):
+        raise ValueError(f"action space must be a Box, got {action_space!r}")
+    if action_dist == "squashed" and not (
+        np.all(action_space.low == -1.0) and np.all(action_space.high == 1.0)
+    ):
+        raise ValueError(
+            f"action_dist='squashed' needs the action space [-1, 1], got {action_space!r}"
+        )
+    if (isinstance(mixture_components, bool) or not isinstance(mixture_components, int)
+            or mixture_components < 1):
+        raise ValueError(
+            f"mixture_components must be a positive int, got {mixture_components!r}")
+
+
+def _actor_exclude(actor_exclude: Any, dim: int) -> tuple[int, ...]:
+    """``actor_exclude`` as sorted unique indices into the actor vector, leaving one."""
+    try:
+        exclude = tuple(sorted({int(i) for i in actor_exclude}))
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"actor_exclude must be a list of indices, got {actor_exclude!r}") from None
+    if any(i < 0 or i >= dim for i in exclude) or len(exclude) >= dim:
+        raise ValueError(
+            f"actor_exclude must be indices in [0, {dim}) leaving at least one, got "
+            f"{list(actor_exclude)!r}")
+    return exclude
+
+
 class AsymmetricActorCriticPolicy(ActorCriticPolicy):
     """SB3 actor-critic whose actor sees only ``obs[policy_obs_key]`` and whose critic sees only
     ``obs[value_obs_key]``.
@@ -416,45 +465,10 @@ class AsymmetricActorCriticPolicy(ActorCriticPolicy):
     ) -> None:
         self.actor_arch = _arch("actor_arch", actor_arch)
         self.critic_arch = _arch("critic_arch", critic_arch)
-        if activation not in ACTIVATIONS:
-            raise ValueError(f"activation must be one of {sorted(ACTIVATIONS)}, got {activation!r}")
-        if action_dist not in ACTION_DISTS:
-            raise ValueError(f"action_dist must be one of {ACTION_DISTS}, got {action_dist!r}")
-        if not isinstance(observation_space, gym.spaces.Dict):
-            raise ValueError(
-                "AsymmetricActorCriticPolicy needs a Dict observation space (the env's "
-                f"privileged_obs=True), got {observation_space!r}"
-            )
-        for name, key in (("policy_obs_key", policy_obs_key), ("value_obs_key", value_obs_key)):
-            if key not in observation_space.spaces:
-                raise ValueError(
-                    f"{name} {key!r} is not an observation key; keys: "
-                    f"{sorted(observation_space.spaces)}"
-                )
-            if len(observation_space[key].shape) != 1:
-                raise ValueError(f"{name} {key!r} must be a flat Box, got {observation_space[key]}")
-        if not isinstance(action_space, gym.spaces.Box):
-            raise ValueError(f"action space must be a Box, got {action_space!r}")
-        if action_dist == "squashed" and not (
-            np.all(action_space.low == -1.0) and np.all(action_space.high == 1.0)
-        ):
-            raise ValueError(
-                f"action_dist='squashed' needs the action space [-1, 1], got {action_space!r}"
-            )
-        if (isinstance(mixture_components, bool) or not isinstance(mixture_components, int)
-                or mixture_components < 1):
-            raise ValueError(
-                f"mixture_components must be a positive int, got {mixture_components!r}")
+        _check_spaces(observation_space, action_space, activation, action_dist,
+                      policy_obs_key, value_obs_key, mixture_components)
         dim = int(observation_space[policy_obs_key].shape[0])
-        try:
-            exclude = tuple(sorted({int(i) for i in actor_exclude}))
-        except (TypeError, ValueError):
-            raise ValueError(
-                f"actor_exclude must be a list of indices, got {actor_exclude!r}") from None
-        if any(i < 0 or i >= dim for i in exclude) or len(exclude) >= dim:
-            raise ValueError(
-                f"actor_exclude must be indices in [0, {dim}) leaving at least one, got "
-                f"{list(actor_exclude)!r}")
+        exclude = _actor_exclude(actor_exclude, dim)
         if actor_items_mode not in ACTOR_ITEMS_MODES:
             raise ValueError(f"actor_items_mode must be one of {ACTOR_ITEMS_MODES}, got "
                              f"{actor_items_mode!r}")
