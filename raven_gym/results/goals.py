@@ -188,9 +188,7 @@ def check_goals(
     missing from a setting is ``"not evaluated"``.
     """
     out: list[GoalCheck] = []
-
-    def name(key: tuple[str, float]) -> str:
-        return f"{key[0]}, {key[1]:g} s"
+    name = _setting
 
     def rates(goal: str, label: str, s_min: float, f_max: float) -> None:
         for key, cols in table.items():
@@ -205,6 +203,22 @@ def check_goals(
     b = bars
     rates(f"RAVEN success >= {_pct0(b.success)}, falls <= {_pct0(b.fall)}", raven, b.success,
           b.fall)
+    out += _pen_path_goals(table, raven, reference, goal_delays, b)
+    out += _curve_goals(table, curves, raven)
+    rates(f"RL success >= {_pct0(b.rl_success)}, falls <= {_pct0(b.rl_fall)}", rl,
+          b.rl_success, b.rl_fall)
+    return out
+
+
+def _setting(key: tuple[str, float]) -> str:
+    return f"{key[0]}, {key[1]:g} s"
+
+
+def _pen_path_goals(table: Mapping[tuple[str, float], Mapping[str, Summary]], raven: str,
+                    reference: str, goal_delays: Sequence[float], b: Bars) -> list[GoalCheck]:
+    """RAVEN's penetration and path against MPC 1.0 m at ``goal_delays``."""
+    out: list[GoalCheck] = []
+    name = _setting
     goal = (f"RAVEN penetration <= {_pct0(b.pen_ratio)} of MPC 1.0 m, "
             f"path <= +{_pct0(b.path_ratio)}")
     for key, cols in table.items():
@@ -225,6 +239,15 @@ def check_goals(
             f"L {s.path_length:.3f} m = {100 * dl:+.2f} % vs {ref.path_length:.3f} m"
         )
         out.append(GoalCheck(goal, name(key), "met" if ok else "missed", detail))
+    return out
+
+
+def _curve_goals(table: Mapping[tuple[str, float], Mapping[str, Summary]],
+                 curves: Mapping[tuple[str, float], Mapping[float, Summary]],
+                 raven: str) -> list[GoalCheck]:
+    """RAVEN strictly below the fixed-radius curve of every setting."""
+    out: list[GoalCheck] = []
+    name = _setting
     goal = "RAVEN strictly below the fixed-radius curve"
     for key, curve in curves.items():
         s = table.get(key, {}).get(raven)
@@ -245,8 +268,6 @@ def check_goals(
             f"{s.max_penetration:.4f} m"
         )
         out.append(GoalCheck(goal, name(key), "met" if ok else "missed", detail))
-    rates(f"RL success >= {_pct0(b.rl_success)}, falls <= {_pct0(b.rl_fall)}", rl,
-          b.rl_success, b.rl_fall)
     return out
 
 
