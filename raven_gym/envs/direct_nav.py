@@ -9,7 +9,8 @@ import gymnasium as gym
 import numpy as np
 
 from raven_gym.config import DirectNavActionConfig, DirectNavRewardConfig, resolve_config
-from raven_gym.envs.core import COMMON_ARGUMENTS, NavigationEnv
+from raven_gym.envs.arguments import COMMON_ARGUMENTS
+from raven_gym.envs.core import NavigationEnv
 from raven_gym.envs.rewards import direct_nav_reward
 
 

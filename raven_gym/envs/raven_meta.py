@@ -15,7 +15,8 @@ from raven_gym.config import (
     ReferenceConfig,
     resolve_config,
 )
-from raven_gym.envs.core import COMMON_ARGUMENTS, NavigationEnv
+from raven_gym.envs.arguments import COMMON_ARGUMENTS
+from raven_gym.envs.core import NavigationEnv
 from raven_gym.envs.rewards import raven_reward
 from raven_gym.planning.cfmpc import CfMpc
 from raven_gym.planning.controller import DavgCfMpcController
