@@ -97,13 +97,8 @@ def confidence(text: str) -> float:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from raven_gym.baselines import InflationHeuristic
     from raven_gym.config import PROFILE_NAMES
     from raven_gym.envs.scenarios import NAMED_SCENARIOS
-
-    # The heuristic's defaults are its dataclass's (None, "off", is 0 on the command line).
-    h = {f.name: f.default for f in dataclasses.fields(InflationHeuristic)}
-    h0 = {k: 0.0 if v is None else v for k, v in h.items()}
 
     p = argparse.ArgumentParser(
         prog="eval.py",
@@ -124,6 +119,52 @@ def build_parser() -> argparse.ArgumentParser:
         "models/raven_meta_<backend>, backend from --locomotion, base if not given); with "
         "both methods use rl=DIR raven=DIR",
     )
+    _heuristic_and_mpc_arguments(g)
+    g = p.add_argument_group("episodes")
+    g.add_argument("--episodes", type=_integer(1), default=10, help="episodes per column")
+    g.add_argument("--seed", type=_integer(0), default=0, help="episode i uses seed + i")
+    g.add_argument(
+        "--delay", nargs="+", type=non_negative, default=None,
+        help="command delays [s] (default 0 0.06)"
+    )
+    g.add_argument("--sigma-pos", type=non_negative, default=None,
+                   help="position noise std [m] (0)")
+    g.add_argument("--sigma-psi", type=non_negative, default=None,
+                   help="heading noise std [rad] (0)")
+    g.add_argument("--sigma-obs", type=non_negative, default=None,
+                   help="obstacle noise std [m] (0)")
+    g.add_argument(
+        "--profile", default="paper", choices=PROFILE_NAMES,
+        help="robust: delay, noise, locomotion response and scenario kind drawn per episode "
+        "(RobustProfile; then --delay and --sigma-* are not allowed); paper (default): the "
+        "fixed --delay and noise"
+    )
+    g.add_argument(
+        "--scenario", default="random", choices=("random", *NAMED_SCENARIOS), help="scenario"
+    )
+    g.add_argument(
+        "--locomotion", default=None, help="locomotion backend (env argument; default: env's)"
+    )
+    g = p.add_argument_group("outputs")
+    g.add_argument("--render", default="none", choices=("none", "rerun"), help="recording")
+    g.add_argument(
+        "--out", default=None, help="rerun recording .rrd (implies --render rerun) "
+        "[default with --render rerun: runs/eval.rrd]"
+    )  # fmt: skip
+    g.add_argument("--png", default=None, help="top-down trajectory figure (.png)")
+    g.add_argument("--record", type=_integer(0), default=2, help="recorded episodes per column")
+    g.add_argument("--json", default=None, help="raw per-episode results (.json)")
+    g.add_argument("--confidence", type=confidence, default=0.95, help="interval confidence")
+    return p
+
+
+def _heuristic_and_mpc_arguments(g: Any) -> None:
+    """The ``--heuristic-*`` options (their defaults are :class:`InflationHeuristic`'s; ``None``,
+    "off", is 0 on the command line) and the MPC variants' options."""
+    from raven_gym.baselines import InflationHeuristic
+
+    h = {f.name: f.default for f in dataclasses.fields(InflationHeuristic)}
+    h0 = {k: 0.0 if v is None else v for k, v in h.items()}
     g.add_argument("--heuristic-base", type=positive, default=h["r_base"],
                    help="heuristic r_base [m]")
     g.add_argument("--heuristic-gain", type=non_negative, default=h["gain"],
@@ -164,42 +205,6 @@ def build_parser() -> argparse.ArgumentParser:
         help="method the paired differences are taken against (default: the first --method; "
         "for mpc its first --radius)",
     )
-    g = p.add_argument_group("episodes")
-    g.add_argument("--episodes", type=_integer(1), default=10, help="episodes per column")
-    g.add_argument("--seed", type=_integer(0), default=0, help="episode i uses seed + i")
-    g.add_argument(
-        "--delay", nargs="+", type=non_negative, default=None,
-        help="command delays [s] (default 0 0.06)"
-    )
-    g.add_argument("--sigma-pos", type=non_negative, default=None,
-                   help="position noise std [m] (0)")
-    g.add_argument("--sigma-psi", type=non_negative, default=None,
-                   help="heading noise std [rad] (0)")
-    g.add_argument("--sigma-obs", type=non_negative, default=None,
-                   help="obstacle noise std [m] (0)")
-    g.add_argument(
-        "--profile", default="paper", choices=PROFILE_NAMES,
-        help="robust: delay, noise, locomotion response and scenario kind drawn per episode "
-        "(RobustProfile; then --delay and --sigma-* are not allowed); paper (default): the "
-        "fixed --delay and noise"
-    )
-    g.add_argument(
-        "--scenario", default="random", choices=("random", *NAMED_SCENARIOS), help="scenario"
-    )
-    g.add_argument(
-        "--locomotion", default=None, help="locomotion backend (env argument; default: env's)"
-    )
-    g = p.add_argument_group("outputs")
-    g.add_argument("--render", default="none", choices=("none", "rerun"), help="recording")
-    g.add_argument(
-        "--out", default=None, help="rerun recording .rrd (implies --render rerun) "
-        "[default with --render rerun: runs/eval.rrd]"
-    )  # fmt: skip
-    g.add_argument("--png", default=None, help="top-down trajectory figure (.png)")
-    g.add_argument("--record", type=_integer(0), default=2, help="recorded episodes per column")
-    g.add_argument("--json", default=None, help="raw per-episode results (.json)")
-    g.add_argument("--confidence", type=confidence, default=0.95, help="interval confidence")
-    return p
 
 
 def _check_output(parser: argparse.ArgumentParser, option: str, path: str, suffix: str) -> Path:
@@ -466,11 +471,38 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _main(argv: Sequence[str] | None, stop: StopFlag) -> int:
     a, parser = parse_args(argv)
-    from raven_gym.evaluation.formatting import format_ci_table, format_paired_table
-    from raven_gym.evaluation.runner import Evaluation, TraceObserver, setting_env_kwargs
-
     named = make_methods(parser, a)
-    methods = [m for _, m in named]
+    ev = _evaluation(parser, a, [m for _, m in named])
+    ref_name = a.reference or a.method[0]
+    ref_method = next(m for n, m in named if n == ref_name)
+    refs = _reference_labels(ev, ref_method)
+    tracer, hard_stop = _run(a, ev, stop)
+    signum = stop.signum if stop.signum is not None else signal.SIGINT
+    status = "complete"
+    if ev.interrupted:
+        status = f"interrupted by {signal.Signals(signum).name}"
+    _print_tables(a, ev, refs, ref_method.name, status, hard_stop)
+    if a.json is not None:
+        write_json(Path(a.json), a, ev, refs, status)
+        print(
+            f"\nresults: {a.json} ({plural(ev.finished_episodes, 'episode')}, seeds, settings "
+            "and method parameters)"
+        )
+    if a.record_rrd:
+        print(f"rerun recording: {a.out}  (open with: rerun {a.out})")
+    if tracer is not None:
+        if write_png(Path(a.png), a, ev, tracer.traces):
+            print(f"trajectory figure: {a.png}")
+        else:
+            print(f"trajectory figure: not written ({a.png}): no episode finished")
+    return 128 + int(signum) if ev.interrupted else 0
+
+
+def _evaluation(parser: argparse.ArgumentParser, a: argparse.Namespace, methods: list) -> Any:
+    """The evaluation of ``methods`` with every column's env made now (a bad setting is a
+    usage error before the first episode)."""
+    from raven_gym.evaluation.runner import Evaluation, setting_env_kwargs
+
     extra = {} if a.locomotion is None else {"locomotion": a.locomotion}
     try:
         if a.profile == "paper":
@@ -482,9 +514,14 @@ def _main(argv: Sequence[str] | None, stop: StopFlag) -> int:
         ev.make_envs()
     except ValueError as exc:
         parser.error(f"invalid environment setting: {exc}")
-    ref_name = a.reference or a.method[0]
-    ref_method = next(m for n, m in named if n == ref_name)
-    refs = _reference_labels(ev, ref_method)
+    return ev
+
+
+def _run(a: argparse.Namespace, ev: Any, stop: StopFlag) -> tuple[Any, bool]:
+    """Every episode, with the trace observer (``--png``), the recording (``--render``) and
+    a progress bar; returns the tracer and whether a second signal stopped it at once. The
+    recording is closed and the envs are closed whatever happens."""
+    from raven_gym.evaluation.runner import TraceObserver
 
     observers: list[Any] = []
     tracer = None
@@ -518,10 +555,13 @@ def _main(argv: Sequence[str] | None, stop: StopFlag) -> int:
         if recorder is not None:
             recorder.close()
         ev.close()
-    signum = stop.signum if stop.signum is not None else signal.SIGINT
-    status = "complete"
-    if ev.interrupted:
-        status = f"interrupted by {signal.Signals(signum).name}"
+    return tracer, hard_stop
+
+
+def _print_tables(a: argparse.Namespace, ev: Any, refs: dict[str, str], ref_name: str,
+                  status: str, hard_stop: bool) -> None:
+    """The settings line, the interruption note, the table and the paired differences."""
+    from raven_gym.evaluation.formatting import format_ci_table, format_paired_table
 
     noise = "no noise"
     if a.profile != "paper":
@@ -541,30 +581,16 @@ def _main(argv: Sequence[str] | None, stop: StopFlag) -> int:
             "tables show the finished episodes"
         )
     done = {c.label: c.results for c in ev.columns if c.results}
-    if done:
-        print("\n" + format_ci_table(done, a.confidence))
-        paired = format_paired_table(
-            done, {k: v for k, v in refs.items() if k in done and v in done}, a.confidence
-        )
-        if paired:
-            print(f"\nPaired differences against {ref_method.name} (same seeds and delay):\n")
-            print(paired)
-    else:
+    if not done:
         print("\nNo episode finished.")
-    if a.json is not None:
-        write_json(Path(a.json), a, ev, refs, status)
-        print(
-            f"\nresults: {a.json} ({plural(ev.finished_episodes, 'episode')}, seeds, settings "
-            "and method parameters)"
-        )
-    if a.record_rrd:
-        print(f"rerun recording: {a.out}  (open with: rerun {a.out})")
-    if tracer is not None:
-        if write_png(Path(a.png), a, ev, tracer.traces):
-            print(f"trajectory figure: {a.png}")
-        else:
-            print(f"trajectory figure: not written ({a.png}): no episode finished")
-    return 128 + int(signum) if ev.interrupted else 0
+        return
+    print("\n" + format_ci_table(done, a.confidence))
+    paired = format_paired_table(
+        done, {k: v for k, v in refs.items() if k in done and v in done}, a.confidence
+    )
+    if paired:
+        print(f"\nPaired differences against {ref_name} (same seeds and delay):\n")
+        print(paired)
 
 
 if __name__ == "__main__":
