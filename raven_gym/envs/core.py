@@ -34,6 +34,7 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 
 from raven_gym._angles import wrap_scalar
@@ -589,8 +590,6 @@ class NavigationEnv(gym.Env):
         ``osmesa``, before the first ``import mujoco``)."""
         if self.render_mode != "rgb_array":
             return None
-        import mujoco
-
         if self._renderer is None:
             vis = self.robot.model.vis.global_
             vis.offwidth = max(vis.offwidth, self.render_width)

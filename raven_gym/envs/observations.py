@@ -32,6 +32,7 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 
 from raven_gym._angles import wrap_scalar
@@ -96,8 +97,6 @@ def env_actor_fields(env_id: str, env_kwargs: Mapping[str, Any]) -> dict[str, sl
     """:func:`actor_fields` of ``gym.make(env_id, **env_kwargs)``: its obstacle count and pose
     history are read from a probe env (closed again), and ``RavenMeta`` ids have the meta
     layout."""
-    import gymnasium as gym
-
     probe = gym.make(env_id, **dict(env_kwargs))
     try:
         u = probe.unwrapped

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 import torch as th
+from stable_baselines3 import PPO
 from torch import nn
 
 from raven_gym.training.policy import MIXTURE_LOG_STD_BOUNDS
@@ -181,8 +182,6 @@ def load_normalizer(model_dir: str | Path) -> Any:
 
 def load_policy(model_dir: str | Path) -> ActorPolicy:
     """The deployable actor of a training output directory (``model.zip`` + normaliser)."""
-    from stable_baselines3 import PPO
-
     p = _resolve(model_dir)
     model = PPO.load(p / MODEL_FILE, device="cpu")
     return ActorPolicy.from_model(model, load_normalizer(p))

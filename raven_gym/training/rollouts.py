@@ -5,8 +5,10 @@ way. The fit itself is :mod:`raven_gym.training.imitation`."""
 
 from __future__ import annotations
 
+import concurrent.futures
 import copy
 import itertools
+import multiprocessing
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -133,9 +135,6 @@ def _episodes(env_id: str, env_kwargs: Mapping[str, Any], spec: Mapping[str, Any
         finally:
             env.close()
         return
-    import concurrent.futures
-    import multiprocessing
-
     pool = concurrent.futures.ProcessPoolExecutor(
         workers, mp_context=multiprocessing.get_context("spawn"), initializer=_worker_init,
         initargs=(env_id, dict(env_kwargs), dict(spec), actor))

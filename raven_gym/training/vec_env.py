@@ -12,6 +12,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+import torch
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 from stable_baselines3.common.vec_env.base_vec_env import CloudpickleWrapper
@@ -32,12 +33,7 @@ def make_env_fn(env_id: str, env_kwargs: dict[str, Any], torch_threads: int = 1)
 
 
 def _limit_threads(n: int) -> None:
-    try:
-        import torch
-
-        torch.set_num_threads(n)
-    except ImportError:  # pragma: no cover - torch is a training dependency
-        pass
+    torch.set_num_threads(n)
 
 
 def _shard_worker(remote: Any, parent_remote: Any, fns: CloudpickleWrapper) -> None:
