@@ -74,8 +74,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=int, default=None, help="episodes per column (200)")
     p.add_argument("--tuning-episodes", type=int, default=None,
                    help="per candidate (the shipped tables: base 100, legged 50)")
-    p.add_argument("--eval-seed", type=int, default=t1.EVAL_SEED)
-    p.add_argument("--tuning-seed", type=int, default=t1.TUNING_SEED)
+    p.add_argument("--eval-seed", type=int, default=None,
+                   help=f"first evaluation seed ({t1.EVAL_SEED}; robust {t2.ROBUST_EVAL_SEED})")
+    p.add_argument("--tuning-seed", type=int, default=None,
+                   help=f"first tuning seed ({t1.TUNING_SEED}; robust {t2.ROBUST_TUNING_SEED})")
     p.add_argument("--delays", type=float, nargs="+", default=None, help="[s] (0 0.06 0.12)")
     p.add_argument("--sweep-radii", type=float, nargs="+", default=None,
                    help="[m] (base 0.9..1.4, legged 1.0..1.2)")
@@ -96,7 +98,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-shipped", action="store_true",
                    help="start from Table1Config's defaults instead of the shipped tables' "
                         "settings (SHIPPED)")
-    p.add_argument("--pen-ratio", type=float, default=BARS.pen_ratio,
+    p.add_argument("--pen-ratio", type=float, default=None,
                    help=f"selection bar ρ ({BARS.pen_ratio:g})")
     p.add_argument("--models", default=str(ROOT / "models"), help="folder of the model dirs")
     p.add_argument("--out", default=str(ROOT / "docs" / "results"), help="output folder")
@@ -110,7 +112,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "fingerprint, settings and seeds; only the rest runs; with --profile "
                         "robust: the columns of --cache-dir/table2_<backend>_jobs.pkl, which "
                         "every run extends after each phase)")
-    p.add_argument("--workers", type=int, default=2, help="worker processes (2)")
+    p.add_argument("--workers", type=int, default=None,
+                   help=f"worker processes ({t1.Table1Config.workers})")
     p.add_argument("--chunk", type=int, default=None, help="episodes per task (10)")
     p.add_argument("--quick", action="store_true", help="a few episodes: a smoke test")
     g = p.add_argument_group("the robust profile (Table II and transfer)")
@@ -136,7 +139,8 @@ def _configs(argv: Sequence[str] | None) -> tuple[list[t1.Table1Config], argpars
     a = p.parse_args(argv)
     given: dict[str, object] = {}
     for name in ("episodes", "tuning_episodes", "delays", "sweep_radii", "curve_radii",
-                 "curve_delays", "heuristic_gains", "heuristic_turn_lever", "chunk"):  # fmt: skip
+                 "curve_delays", "heuristic_gains", "heuristic_turn_lever", "chunk",
+                 "eval_seed", "tuning_seed", "pen_ratio", "workers"):  # fmt: skip
         v = getattr(a, name)
         if v is not None:
             given[name] = tuple(v) if isinstance(v, list) else v
@@ -169,11 +173,7 @@ def _configs(argv: Sequence[str] | None) -> tuple[list[t1.Table1Config], argpars
             cfg = t1.Table1Config(
                 locomotion=loco,
                 out=Path(a.out) / loco,
-                eval_seed=a.eval_seed,
-                tuning_seed=a.tuning_seed,
-                pen_ratio=a.pen_ratio,
                 models=models,
-                workers=a.workers,
                 command=command,
                 **base,
             )
@@ -233,7 +233,8 @@ def robust_configs(argv: Sequence[str] | None = None) -> list[t2.RobustConfig]:
     out = []
     for i, loco in enumerate(a.locomotion):
         base: dict[str, object] = dict(QUICK_ROBUST) if a.quick else {}
-        for name in ("episodes", "tuning_episodes", "chunk", "transfer_episodes"):
+        for name in ("episodes", "tuning_episodes", "chunk", "transfer_episodes", "eval_seed",
+                     "tuning_seed", "pen_ratio", "workers"):
             if getattr(a, name) is not None:
                 base[name] = getattr(a, name)
         if a.sweep_radii is not None:
@@ -250,10 +251,10 @@ def robust_configs(argv: Sequence[str] | None = None) -> list[t2.RobustConfig]:
                     tmodels[f"{label} ({src}-trained)"] = (kind, models / f"{stem}_{src}")
         try:
             cfg = t2.RobustConfig(
-                locomotion=loco, out=Path(a.out) / loco / "robust", pen_ratio=a.pen_ratio,
+                locomotion=loco, out=Path(a.out) / loco / "robust",
                 models={"rl": models / f"direct_nav_{loco}",
                         "raven": models / f"raven_meta_{loco}"},
-                transfer_locomotion=transfer, transfer_models=tmodels, workers=a.workers,
+                transfer_locomotion=transfer, transfer_models=tmodels,
                 command=command, **base)
         except ValueError as exc:
             p.error(str(exc))
