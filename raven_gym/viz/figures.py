@@ -26,7 +26,8 @@ from raven_gym.evaluation.runner import EpisodeResult, EpisodeTrace
 from raven_gym.evaluation.stats import t_interval
 from raven_gym.metrics import EpisodeMetrics
 
-_PALETTE = ("tab:blue", "tab:orange", "tab:purple", "tab:brown", "tab:olive", "tab:cyan")
+_PALETTE = ("tab:blue", "tab:orange", "tab:purple", "tab:brown", "tab:olive", "tab:cyan",
+            "tab:pink", "black", "darkgoldenrod", "navy")
 
 
 def method_colors(labels: Sequence[str]) -> dict[str, str]:
@@ -251,7 +252,7 @@ def plot_tradeoff(
                 xytext=(4, 4), fontsize=7, color="0.3",
             )  # fmt: skip
     colors = method_colors(list(points))
-    markers = ("o", "D", "^", "v", "P", "X")
+    markers = ("o", "D", "^", "v", "P", "X", "s", "*", "h", "p")
     means = {lab: _point(items) for lab, items in points.items()}
     box = _view_box(
         [(p.estimate, length.estimate) for p, length in stats] if sweep else [],
