@@ -49,7 +49,7 @@ _default_mujoco_gl()
 
 from gymnasium.envs.registration import register, registry  # noqa: E402
 
-__version__ = "0.1.0"
+from raven_gym._versions import __version__  # noqa: E402
 
 for _env_id, _entry in (
     ("RavenMeta-v0", "raven_gym.envs.raven_meta:RavenMetaEnv"),

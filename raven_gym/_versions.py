@@ -8,6 +8,9 @@ from __future__ import annotations
 import sys
 from importlib import metadata
 
+#: This package's version (``raven_gym.__version__``).
+__version__ = "0.1.0"
+
 #: Distributions recorded by :func:`package_versions`, in this order.
 RECORDED_PACKAGES = (
     "raven_gym", "numpy", "scipy", "numba", "mujoco", "osqp", "daqp", "qpsolvers",

@@ -33,7 +33,6 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-import raven_gym  # noqa: F401  (registers the environments)
 from raven_gym._validation import require_int, require_non_negative
 from raven_gym.baselines import Method
 from raven_gym.metrics import EpisodeMetrics

@@ -23,8 +23,7 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-import raven_gym
-from raven_gym._versions import package_versions
+from raven_gym._versions import __version__, package_versions
 from raven_gym.evaluation.formatting import format_ci_table, format_paired_table, markdown
 from raven_gym.evaluation.records import dump_json
 from raven_gym.evaluation.runner import Column, EpisodeResult, TraceObserver, run_column
@@ -75,7 +74,7 @@ def _column_record(
 def _header(result: Table1Result) -> dict[str, Any]:
     cfg = result.config
     return {
-        "raven_gym_version": raven_gym.__version__,
+        "raven_gym_version": __version__,
         "versions": package_versions(),
         "command": cfg.command,
         "locomotion": cfg.locomotion,

@@ -20,20 +20,23 @@ from stable_baselines3.common.vec_env.base_vec_env import CloudpickleWrapper
 VEC_ENV_KINDS = ("dummy", "subproc", "sharded")
 
 
+class EnvFactory:
+    """A picklable factory of ``Monitor(gym.make(env_id, **env_kwargs))`` that sets the
+    process's torch threads first. Pickled by reference to this class, so unpickling it in a
+    fresh worker process imports ``raven_gym`` (which registers the ids) before it is called."""
+
+    def __init__(self, env_id: str, env_kwargs: dict[str, Any], torch_threads: int = 1) -> None:
+        self.env_id, self.env_kwargs, self.torch_threads = env_id, env_kwargs, torch_threads
+
+    def __call__(self) -> gym.Env:
+        torch.set_num_threads(self.torch_threads)
+        return Monitor(gym.make(self.env_id, **self.env_kwargs))
+
+
 def make_env_fn(env_id: str, env_kwargs: dict[str, Any], torch_threads: int = 1) -> Callable:
-    """A picklable factory of ``Monitor(gym.make(env_id, **env_kwargs))``."""
-
-    def _make() -> gym.Env:
-        import raven_gym  # noqa: F401  (registers the ids in a fresh worker process)
-
-        _limit_threads(torch_threads)
-        return Monitor(gym.make(env_id, **env_kwargs))
-
-    return _make
-
-
-def _limit_threads(n: int) -> None:
-    torch.set_num_threads(n)
+    """A picklable factory of ``Monitor(gym.make(env_id, **env_kwargs))``
+    (:class:`EnvFactory`)."""
+    return EnvFactory(env_id, env_kwargs, torch_threads)
 
 
 def _shard_worker(remote: Any, parent_remote: Any, fns: CloudpickleWrapper) -> None:
@@ -227,4 +230,4 @@ def make_vec_env(
     return venv
 
 
-__all__ = ["VEC_ENV_KINDS", "ShardedVecEnv", "make_env_fn", "make_vec_env"]
+__all__ = ["VEC_ENV_KINDS", "EnvFactory", "ShardedVecEnv", "make_env_fn", "make_vec_env"]
