@@ -634,3 +634,36 @@ def test_shipped_init_from_configs_fit_the_shipped_models():
             assert torch.equal(v, theirs[k]), (name, k)
         checked += 1
     assert checked >= 1
+
+
+def test_critic_warmup_fits_only_the_critic_then_everything():
+    """``critic_warmup``: the updates within the first N env steps leave every actor parameter
+    (and the log-std) as it was, bit for bit, while the critic moves; the next update moves
+    the actor too. A negative or non-integer count is refused by name."""
+    import torch
+    from stable_baselines3.common.callbacks import CallbackList
+
+    from raven_gym.training.runner import CriticWarmupCallback, build_venv
+
+    cfg = _small("DirectNav-v0", critic_warmup=128)  # one update: 2 envs x 64 steps
+    venv = build_venv(cfg, seed=0)
+    try:
+        model = build_model(cfg, venv)
+        before = {k: v.detach().clone() for k, v in model.policy.named_parameters()}
+        cb = CriticWarmupCallback(cfg.critic_warmup)
+        model.learn(total_timesteps=128, callback=CallbackList([cb]))
+        after = {k: v.detach().clone() for k, v in model.policy.named_parameters()}
+        critic = [k for k in before if k.startswith(CriticWarmupCallback.CRITIC_PREFIXES)]
+        actor = [k for k in before if k not in critic]
+        assert critic and actor and "log_std" in actor
+        assert all(torch.equal(before[k], after[k]) for k in actor)
+        assert any(not torch.equal(before[k], after[k]) for k in critic)
+        model.learn(total_timesteps=128, callback=CallbackList([cb]), reset_num_timesteps=False)
+        moved = {k for k in actor
+                 if not torch.equal(after[k], model.policy.state_dict()[k])}
+        assert moved, "the actor must learn after the warm-up"
+    finally:
+        venv.close()
+    for bad in (-1, 1.5, True):
+        with pytest.raises(ValueError, match="critic_warmup must be an int >= 0"):
+            _small("DirectNav-v0", critic_warmup=bad)

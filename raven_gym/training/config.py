@@ -212,6 +212,10 @@ class TrainConfig:
             rounds from an existing student, e.g. when its aggregated dataset is gone: its
             rollouts, not a random network's, are labelled from round 1 on; the normaliser's
             statistics go on from the source's). ``None``: a random network.
+        critic_warmup: env steps of PPO at the start of the run (after any warm start) during
+            which only the critic learns: the actor's parameters (and its log-std) are frozen,
+            so the value function is fitted on the returns of the policy PPO starts from before
+            the first actor update uses its advantages. 0: none.
     """
 
     env_id: str = "RavenMeta-v0"
@@ -239,6 +243,7 @@ class TrainConfig:
     curriculum: list[dict[str, Any]] = field(default_factory=list)
     imitation: dict[str, Any] = field(default_factory=dict)
     init_from: str | None = None
+    critic_warmup: int = 0
 
     def __post_init__(self) -> None:
         for name in (
@@ -268,6 +273,9 @@ class TrainConfig:
             raise ValueError("normalize_obs_slots needs normalize_obs true (there are no "
                              "statistics to share without it)")
         _check_curriculum(self.curriculum)
+        if not _non_negative_int(self.critic_warmup):
+            raise ValueError(f"critic_warmup must be an int >= 0 (env steps), got "
+                             f"{self.critic_warmup!r}")
         object.__setattr__(self, "imitation", check_imitation(self.imitation))
         if self.init_from is not None:
             if isinstance(self.init_from, os.PathLike):

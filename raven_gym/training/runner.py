@@ -279,6 +279,31 @@ def build_raw_venv(cfg: TrainConfig, seed: int, step: int = 0) -> VecEnv:
     return raw
 
 
+class CriticWarmupCallback(BaseCallback):
+    """While the step count is at most ``steps``, every policy parameter outside the critic
+    (``mlp_extractor.value_net`` and ``value_net``) is frozen before each update, so PPO's
+    updates fit only the value function; from then on all of them learn. Logged as
+    ``train/critic_warmup`` (1 while frozen)."""
+
+    CRITIC_PREFIXES = ("mlp_extractor.value_net.", "value_net.")
+
+    def __init__(self, steps: int) -> None:
+        super().__init__()
+        self.steps = int(steps)
+
+    def _on_rollout_end(self) -> None:
+        if self.steps <= 0:
+            return
+        frozen = int(self.model.num_timesteps) <= self.steps
+        for name, p in self.model.policy.named_parameters():
+            if not name.startswith(self.CRITIC_PREFIXES):
+                p.requires_grad_(not frozen)
+        self.logger.record("train/critic_warmup", int(frozen))
+
+    def _on_step(self) -> bool:
+        return True
+
+
 class CurriculumCallback(BaseCallback):
     """Swaps the training envs under the normaliser when the step count enters the next
     curriculum stage (checked before each rollout). The new envs are seeded
@@ -647,6 +672,7 @@ def _learn(cfg: TrainConfig, model: Any, venv: VecEnv, out: Path, start_step: in
     evaluator = EvalCallback(out / "eval.json", cfg.env_id, env_objects(cfg.env_kwargs), seeds,
                              cfg.eval_every, venv)
     callbacks = CallbackList([
+        CriticWarmupCallback(cfg.critic_warmup),
         TorchThreadsCallback(cfg.torch_threads, cfg.update_threads),
         EpisodeMetricsCallback(),
         evaluator,
@@ -671,6 +697,7 @@ def _learn(cfg: TrainConfig, model: Any, venv: VecEnv, out: Path, start_step: in
 __all__ = [
     "IMITATION_KEPT_FILE",
     "IMITATION_STATE_FILE",
+    "CriticWarmupCallback",
     "CurriculumCallback",
     "VecRewardScale",
     "build_model",
