@@ -667,3 +667,30 @@ def test_critic_warmup_fits_only_the_critic_then_everything():
     for bad in (-1, 1.5, True):
         with pytest.raises(ValueError, match="critic_warmup must be an int >= 0"):
             _small("DirectNav-v0", critic_warmup=bad)
+
+
+def test_slot_shared_statistics_leave_the_profile_draw_of_the_critic_its_own():
+    """Under a profile the critic is [actor, clean actor, draw]: the obstacle slots share their
+    statistics in both halves, and the draw's entries keep per-entry statistics (each entry's
+    own mean after the normaliser has seen data)."""
+    from raven_gym.training.normalizer import SlotSharedRunningMeanStd
+    from raven_gym.training.runner import build_venv
+
+    cfg = _small("RavenMeta-v0", env_kwargs={**SHORT_ENV, "profile": "robust"},
+                 normalize_obs_slots=True)
+    venv = build_venv(cfg, seed=0)
+    try:
+        d = venv.observation_space["actor"].shape[0]
+        c = venv.observation_space["critic"].shape[0]
+        assert c > 2 * d
+        rms = venv.obs_rms["critic"]
+        assert isinstance(rms, SlotSharedRunningMeanStd) and rms.slots.max() < 2 * d
+        venv.reset()
+        for _ in range(20):
+            venv.step(np.stack([venv.action_space.sample() for _ in range(venv.num_envs)]))
+        draw = rms.mean[2 * d:]
+        assert len(np.unique(np.round(draw, 12))) == len(draw)  # not pooled together
+        for g in rms.slots.T:  # every column of the slots: one shared value
+            assert np.all(rms.mean[g] == rms.mean[g[0]])
+    finally:
+        venv.close()

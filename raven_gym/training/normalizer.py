@@ -71,7 +71,8 @@ def check_slots(slots: Any, dim: int) -> np.ndarray:
 def observation_slots(actor_slots: Sequence[Sequence[int]], actor_dim: int,
                       key: str) -> list[list[int]]:
     """The slot groups of observation ``key``: the actor's own, and for the critic
-    (``[actor, clean actor]``) slot i's noisy entries followed by its clean ones."""
+    (``[actor, clean actor]``, then a profile's draw if any, which no slot holds) slot i's noisy
+    entries followed by its clean ones."""
     if key == "actor":
         return [list(g) for g in actor_slots]
     if key == "critic":
@@ -86,8 +87,9 @@ def share_slot_statistics(venv: Any, actor_slots: Sequence[Sequence[int]]) -> No
     if not getattr(venv, "norm_obs", False):
         return
     dims = {k: int(np.prod(venv.observation_space[k].shape)) for k in ("actor", "critic")}
-    if dims["critic"] != 2 * dims["actor"]:
-        raise ValueError(f"the critic observation must be [actor, clean actor], got dims {dims}")
+    if dims["critic"] < 2 * dims["actor"]:  # a profile's draw may follow: its own statistics
+        raise ValueError("the critic observation must be [actor, clean actor, (profile draw)], "
+                         f"got dims {dims}")
     for key in ("actor", "critic"):
         old = venv.obs_rms[key]
         slots = observation_slots(actor_slots, dims["actor"], key)
