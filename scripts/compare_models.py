@@ -1,0 +1,84 @@
+"""Two model directories of the same env on the same seeded episodes, paired.
+
+    python scripts/compare_models.py runs/rr_start runs/rr_ppo --profile robust --episodes 200
+    python scripts/compare_models.py models/raven_meta_base/start models/raven_meta_base \\
+        --delay 0.06 --sigma 0.02 --json runs/compare.json
+
+Prints the paper's table with 95 % intervals for both and the paired differences (B − A) on
+the same seeds, with a verdict per metric (significantly better / worse / not resolved at
+95 %), and writes every episode with ``--json``. The question the issue asks of a model that
+PPO improved from a starting point: neither mean path nor mean max penetration significantly
+worse, at least one significantly better.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from raven_gym.config import PROFILE_NAMES  # noqa: E402
+from raven_gym.evaluation import Evaluation, LearnedPolicy, paired_difference  # noqa: E402
+from raven_gym.evaluation.formatting import format_ci_table  # noqa: E402
+from raven_gym.evaluation.records import jsonable  # noqa: E402
+from raven_gym.evaluation.runner import setting_env_kwargs  # noqa: E402
+
+#: Metric -> (EpisodeMetrics field, whether smaller is better).
+METRICS = {"path length [m]": ("path_length", True),
+           "max penetration [m]": ("max_penetration", True),
+           "success": ("success", False),
+           "fall": ("fell", True)}
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("a", help="model directory A (e.g. the starting point)")
+    p.add_argument("b", help="model directory B (e.g. after PPO)")
+    p.add_argument("--env", default="RavenMeta-v0", choices=("RavenMeta-v0", "DirectNav-v0"))
+    p.add_argument("--profile", default=None, choices=PROFILE_NAMES)
+    p.add_argument("--delay", type=float, default=0.06, help="[s] without a profile")
+    p.add_argument("--sigma", type=float, default=0.02, help="all three σ without a profile")
+    p.add_argument("--episodes", type=int, default=200)
+    p.add_argument("--seed", type=int, default=500_000)
+    p.add_argument("--locomotion", default=None)
+    p.add_argument("--json", default=None)
+    a = p.parse_args(argv)
+    extra = {} if a.locomotion is None else {"locomotion": a.locomotion}
+    if a.profile not in (None, "paper"):
+        delays: list = [a.profile]
+        shared = {"scenario": "random", **extra}
+    else:
+        delays = [a.delay]
+        shared = setting_env_kwargs("random", (a.sigma,) * 3, **extra)
+    methods = [LearnedPolicy(a.a, a.env, name="A"), LearnedPolicy(a.b, a.env, name="B")]
+    ev = Evaluation(methods, delays, episodes=a.episodes, seed=a.seed, env_kwargs=shared)
+    ev.run()
+    cols = {c.label: c.results for c in ev.columns}
+    print(f"A = {a.a}\nB = {a.b}\n")
+    print(format_ci_table(cols))
+    (la, ra), (lb, rb) = list(cols.items())
+    print(f"\nPaired differences {lb} − {la} ({len(ra)} seeds):")
+    out = {"a": a.a, "b": a.b, "seeds": [r.seed for r in ra], "settings": vars(a),
+           "differences": {}, "episodes": {la: [r.metrics.as_dict() for r in ra],
+                                           lb: [r.metrics.as_dict() for r in rb]}}
+    for name, (field, smaller) in METRICS.items():
+        x = [float(getattr(r.metrics, field)) for r in rb]
+        y = [float(getattr(r.metrics, field)) for r in ra]
+        iv = paired_difference(x, y)
+        better = (iv.high < 0) if smaller else (iv.low > 0)
+        worse = (iv.low > 0) if smaller else (iv.high < 0)
+        verdict = "better" if better else "worse" if worse else "not resolved"
+        print(f"  {name}: {iv.estimate:+.4f} [{iv.low:+.4f}, {iv.high:+.4f}] -> B {verdict}")
+        out["differences"][name] = {"mean": iv.estimate, "low": iv.low, "high": iv.high,
+                                    "verdict": verdict}
+    if a.json:
+        Path(a.json).write_text(json.dumps(jsonable(out), indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
