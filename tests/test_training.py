@@ -600,6 +600,10 @@ def test_the_default_configs_run_ppo_from_the_first_step():
     assert f"{recipe.imitation['dagger_rounds']} DAgger rounds" in first
     assert start_lines(default_config("DirectNav-v0"), imitating=False, start_step=5) == [
         "PPO: env steps 5 -> 5,000,000 on DirectNav-v0, 16 envs"]
+    init = default_config("DirectNav-v0").replace(init_from="models/direct_nav_base")
+    assert start_lines(init, imitating=False)[0] == (
+        "PPO from the first step, starting from the policy and normaliser of "
+        "models/direct_nav_base (init_from; no imitation warm start)")
 
 
 def test_shipped_init_from_configs_fit_the_shipped_models():

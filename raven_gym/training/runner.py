@@ -575,6 +575,9 @@ def start_lines(cfg: TrainConfig, *, imitating: bool, start_step: int = 0) -> li
             f"imitation warm start first (TrainConfig.imitation): teacher {spec['teacher']!r} "
             f"{json.dumps(spec.get('teacher_kwargs', {}))}, {int(spec['steps']):,} "
             f"teacher-labelled steps{dagger}, {int(spec['epochs'])} epochs")
+    elif start_step == 0 and cfg.init_from is not None:
+        lines.append(f"{algo} from the first step, starting from the policy and normaliser of "
+                     f"{cfg.init_from} (init_from; no imitation warm start)")
     elif start_step == 0:
         lines.append(f"{algo} from the first step (no imitation warm start)")
     if cfg.total_timesteps > start_step:
