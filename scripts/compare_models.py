@@ -14,7 +14,9 @@ worse, at least one significantly better.
 from __future__ import annotations
 
 import argparse
+import concurrent.futures
 import json
+import multiprocessing
 import sys
 from pathlib import Path
 
@@ -32,6 +34,16 @@ METRICS = {"path length [m]": ("path_length", True),
            "max penetration [m]": ("max_penetration", True),
            "success": ("success", False),
            "fall": ("fell", True)}
+
+
+def _column(job: tuple) -> tuple[str, list]:
+    """One model's column (run in its own process)."""
+    model_dir, name, env_id, delays, episodes, seed, shared = job
+    ev = Evaluation([LearnedPolicy(model_dir, env_id, name=name)], delays, episodes=episodes,
+                    seed=seed, env_kwargs=shared)
+    ev.run()
+    (column,) = ev.columns
+    return column.label, column.results
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -54,10 +66,11 @@ def main(argv: list[str] | None = None) -> int:
     else:
         delays = [a.delay]
         shared = setting_env_kwargs("random", (a.sigma,) * 3, **extra)
-    methods = [LearnedPolicy(a.a, a.env, name="A"), LearnedPolicy(a.b, a.env, name="B")]
-    ev = Evaluation(methods, delays, episodes=a.episodes, seed=a.seed, env_kwargs=shared)
-    ev.run()
-    cols = {c.label: c.results for c in ev.columns}
+    jobs = [(d, name, a.env, delays, a.episodes, a.seed, shared)
+            for d, name in ((a.a, "A"), (a.b, "B"))]
+    with concurrent.futures.ProcessPoolExecutor(
+            2, mp_context=multiprocessing.get_context("spawn")) as pool:
+        cols = dict(pool.map(_column, jobs))  # one process per model, the same seeds
     print(f"A = {a.a}\nB = {a.b}\n")
     print(format_ci_table(cols))
     (la, ra), (lb, rb) = list(cols.items())
