@@ -330,17 +330,18 @@ def test_reuse_reruns_only_the_columns_that_changed(tmp_path, monkeypatch):
     evaluation column but no tuning candidate. What ran is counted at ``run_jobs``."""
     import shutil
 
+    from raven_gym.results import jobs
     from raven_gym.results import table1 as t1
     from raven_gym.results.table1_report import make_table1
 
     ran: list[int] = []
-    real = t1.run_jobs
+    real = jobs.run_jobs
 
     def counting(jobs, **kwargs):
         ran.append(sum(len(j.seeds) for j in jobs))
         return real(jobs, **kwargs)
 
-    monkeypatch.setattr(t1, "run_jobs", counting)
+    monkeypatch.setattr(jobs, "run_jobs", counting)  # what run_or_reuse runs
     a, b = tmp_path / "a", tmp_path / "b"
     shutil.copytree(ROOT / "models" / "direct_nav_base", a, ignore=shutil.ignore_patterns(
         "checkpoint", "*.rrd"))

@@ -141,12 +141,7 @@ class CommandDelay(DelayInfo):
         """Replace this episode's delay by ``ticks`` control ticks (>= 0) and clear the FIFO
         to zeros: for a delay drawn elsewhere (a robustness profile). Call it right after
         :meth:`reset`, before the first :meth:`step`; the next :meth:`reset` samples again."""
-        ticks = int(ticks)
-        if ticks < 0:
-            raise ValueError(f"ticks must be >= 0, got {ticks!r}")
-        d = self._delay
-        d.ticks = ticks
-        d.seconds_sampled = ticks * d.ctrl_dt
+        self._delay.set_ticks(ticks)
         self._reset_fifo()
 
     def set_command(self, command: np.ndarray) -> None:

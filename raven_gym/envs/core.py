@@ -545,7 +545,7 @@ class NavigationEnv(gym.Env):
             clean += pose_history_features(tuple(self._pose.tolist()), self._history_true)
         clean += commands
         if self._critic_extra:
-            clean += self._profile_draw.vector()
+            clean += self._profile_draw.vector
         critic = np.array(actor + clean, dtype=np.float32)
         return {"actor": critic[: self.obs_dim].copy(), "critic": critic}
 

@@ -92,6 +92,16 @@ class DelaySampler:
         self.ticks = delay_to_ticks(self.seconds_sampled, self.ctrl_dt)
         return self.ticks
 
+    def set_ticks(self, ticks: int) -> int:
+        """Fix this episode's delay at ``ticks`` (>= 0) control ticks instead of a sample (a delay
+        drawn elsewhere, e.g. by a robustness profile); the next :meth:`sample` draws again."""
+        ticks = int(ticks)
+        if ticks < 0:
+            raise ValueError(f"ticks must be >= 0, got {ticks!r}")
+        self.ticks = ticks
+        self.seconds_sampled = ticks * self.ctrl_dt
+        return ticks
+
     @property
     def seconds(self) -> float:
         """The effective (quantised) delay ``ticks * ctrl_dt`` [s]."""

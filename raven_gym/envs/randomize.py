@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -59,9 +60,8 @@ class ProfileDraw:
         """The command delay [s] (``delay_ticks * ctrl_dt``)."""
         return self.delay_ticks * self.ctrl_dt
 
-    def as_info(self) -> dict[str, float]:
-        """``info["profile"]``: a flat dict of floats, :meth:`RobustProfile.draw_names` order
-        (``scenario_gaps`` is 1.0 for a gaps scenario, else 0.0)."""
+    @cached_property
+    def _info(self) -> dict[str, float]:
         out = {
             "command_delay": self.delay,
             "sigma_pos": self.sigma_pos,
@@ -72,9 +72,17 @@ class ProfileDraw:
         out.update(self.dynamics)
         return out
 
-    def vector(self) -> list[float]:
-        """The draw as the critic's extra entries (:meth:`as_info`'s values, in order)."""
-        return list(self.as_info().values())
+    def as_info(self) -> dict[str, float]:
+        """``info["profile"]``: a flat dict of floats, :meth:`RobustProfile.draw_names` order
+        (``scenario_gaps`` is 1.0 for a gaps scenario, else 0.0); a fresh copy per call, built
+        once per draw."""
+        return dict(self._info)
+
+    @cached_property
+    def vector(self) -> tuple[float, ...]:
+        """The draw as the critic's extra entries (:meth:`as_info`'s values, in order), built
+        once per draw (the observation appends it every step)."""
+        return tuple(self._info.values())
 
 
 def delay_tick_range(profile: RobustProfile, ctrl_dt: float) -> tuple[int, int]:

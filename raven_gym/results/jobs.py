@@ -222,6 +222,23 @@ def job_id(job: Job) -> Job:
     return Job(MethodSpec(job.spec.kind, "", params), job.env_kwargs, job.seeds)
 
 
+def run_or_reuse(jobs: Sequence[Job], known: dict[Job, list[EpisodeResult]], **kwargs: Any
+                 ) -> tuple[list[list[EpisodeResult]], int, int]:
+    """The columns of ``jobs``: those whose :func:`job_id` is in ``known`` are taken, the others
+    run once each (jobs equal up to their label run once) through :func:`run_jobs` (``kwargs``)
+    and are added to ``known``. Returns the columns in job order, and how many distinct columns
+    and how many episodes were taken from ``known``."""
+    unique: dict[Job, Job] = {}
+    for j in jobs:
+        unique.setdefault(job_id(j), j)
+    taken = [k for k in unique if k in known]
+    todo = [k for k in unique if k not in known]
+    n_taken = sum(len(known[k]) for k in taken)
+    if todo:
+        known.update(zip(todo, run_jobs([unique[k] for k in todo], **kwargs)))
+    return [known[job_id(j)] for j in jobs], len(taken), n_taken
+
+
 __all__ = [
     "MODEL_FILES",
     "Job",
@@ -232,5 +249,6 @@ __all__ = [
     "mpc_spec",
     "progress_logger",
     "run_jobs",
+    "run_or_reuse",
     "worker_pool",
 ]

@@ -75,7 +75,7 @@ from raven_gym.results.jobs import (
     model_fingerprint,
     mpc_spec,
     progress_logger,
-    run_jobs,
+    run_or_reuse,
     worker_pool,
 )
 
@@ -368,17 +368,19 @@ def run_table1(
     cfg = config
     notes: list[str] = []
     if reuse is None:
-        known: Mapping[Job, list[EpisodeResult]] = {}
-    else:
-        known = episodes_by_job(reuse) if isinstance(reuse, Table1Result) else reuse
+        known: dict[Job, list[EpisodeResult]] = {}
+    else:  # a copy: the columns this run adds do not go into the caller's mapping
+        known = dict(episodes_by_job(reuse) if isinstance(reuse, Table1Result) else reuse)
     reused: list[int] = []
     settings = cfg.settings()
     _check_settings(cfg, settings)  # bad settings fail here, before any worker starts
     with worker_pool(cfg.workers) as pool:
 
         def run(jobs: Sequence[Job], phase: str) -> list[list[EpisodeResult]]:
-            return _run_or_reuse(jobs, known, reused, workers=cfg.workers, chunk=cfg.chunk,
-                                 pool=pool, progress=progress_logger(phase, log, t0))
+            res, _, n_taken = run_or_reuse(jobs, known, workers=cfg.workers, chunk=cfg.chunk,
+                                           pool=pool, progress=progress_logger(phase, log, t0))
+            reused.append(n_taken)
+            return res
 
         # 1. Tuning.
         tuning_radii, tuning_gains, radius, gain = _tune(cfg, settings["noise"], run, log)
@@ -493,18 +495,6 @@ def _columns(job_list: Sequence[Job], res: Sequence[list[EpisodeResult]],
     order = [m.label for m in methods]
     table = {k: {m: v[m] for m in order if m in v} for k, v in table.items()}
     return table, curves
-
-
-def _run_or_reuse(jobs: Sequence[Job], known: Mapping[Job, list[EpisodeResult]],
-                  reused: list[int], **kwargs: Any) -> list[list[EpisodeResult]]:
-    """:func:`run_jobs` for the jobs not in ``known`` (by :func:`job_id`); the others are
-    taken from it. Appends the number of episodes taken to ``reused``."""
-    ids = [job_id(j) for j in jobs]
-    todo = [j for j, i in zip(jobs, ids) if i not in known]
-    ran = iter(run_jobs(todo, **kwargs) if todo else [])
-    out = [known[i] if i in known else next(ran) for i in ids]
-    reused.append(sum(len(known[i]) for i in ids if i in known))
-    return out
 
 
 def copy_learning_curves(models: Mapping[str, Path | None], out: Path) -> dict[str, Path]:

@@ -57,10 +57,9 @@ from raven_gym.results.jobs import (
     Job,
     MethodSpec,
     heuristic_spec,
-    job_id,
     mpc_spec,
     progress_logger,
-    run_jobs,
+    run_or_reuse,
     worker_pool,
 )
 from raven_gym.results.table1 import learned_specs
@@ -238,22 +237,17 @@ class _ColumnRunner:
             log(f"reuse: {len(self.known)} columns in {job_cache}")
 
     def __call__(self, jobs: list[Job], phase: str) -> list[list[EpisodeResult]]:
-        known = self.known
-        unique: dict[Job, Job] = {}
-        for j in jobs:
-            unique.setdefault(job_id(j), j)
-        todo = [k for k in unique if k not in known]
-        if len(todo) < len(unique):
-            self.log(f"  {phase}: {len(unique) - len(todo)} of {len(unique)} columns reused")
-        if todo:
-            ran = run_jobs([unique[k] for k in todo], workers=self.cfg.workers,
-                           chunk=self.cfg.chunk, pool=self.pool,
-                           progress=progress_logger(phase, self.log, self.t0))
-            known.update(zip(todo, ran))
-            if self.job_cache is not None:
-                self.job_cache.parent.mkdir(parents=True, exist_ok=True)
-                self.job_cache.write_bytes(pickle.dumps(known))
-        return [known[job_id(j)] for j in jobs]
+        before = len(self.known)
+        res, n_taken, _ = run_or_reuse(jobs, self.known, workers=self.cfg.workers,
+                                       chunk=self.cfg.chunk, pool=self.pool,
+                                       progress=progress_logger(phase, self.log, self.t0))
+        n_cols = n_taken + len(self.known) - before
+        if n_taken:
+            self.log(f"  {phase}: {n_taken} of {n_cols} columns reused")
+        if len(self.known) > before and self.job_cache is not None:
+            self.job_cache.parent.mkdir(parents=True, exist_ok=True)
+            self.job_cache.write_bytes(pickle.dumps(self.known))
+        return res
 
 
 def _tune(cfg: RobustConfig, setting: Mapping[str, Any], run: _ColumnRunner,

@@ -69,7 +69,7 @@ import mujoco
 import numpy as np
 
 from raven_gym._validation import require_array
-from raven_gym.config import LocomotionConfig
+from raven_gym.config import PROFILE_DYNAMICS, LocomotionConfig
 from raven_gym.robot import constants as c
 from raven_gym.robot.locomotion import SceneLocomotion, wrap_angle
 
@@ -194,12 +194,8 @@ class BaseLocomotion(SceneLocomotion):
         self._noise_on = bool(np.any(self._noise_std > 0.0))
         self._freq = float(config.gait_frequency)
         self._phase_step = self._freq * h  # gait cycles per tick
-        omega = 2.0 * math.pi * self._freq
-        tau_y = float(config.tau[1])
         self._sway_on = config.sway_amplitude > 0.0 and self._freq > 0.0
-        # Pre-compensate the lag's gain and phase at the gait frequency (module docstring).
-        self._sway_gain = config.sway_amplitude * omega * math.sqrt(1.0 + (omega * tau_y) ** 2)
-        self._sway_lead = math.atan(omega * tau_y)
+        self._set_sway(float(config.tau[1]))
         basis = _gait_basis()
         home = c.home_joint_pose()
         # Interval bound of theta - home = B k over k in [K_LO, K_HI] (lifts are >= 0).
@@ -261,7 +257,7 @@ class BaseLocomotion(SceneLocomotion):
     #: tracking gains ``gain_vx``, ``gain_vy``, ``gain_wz`` (lag input = gain × slewed command
     #: per axis, so the steady-state velocity is gain × command) and ``yaw_bias`` [rad/s]
     #: (added to the yaw-rate lag input while walking).
-    dynamics_names = ("lag_scale", "gain_vx", "gain_vy", "gain_wz", "yaw_bias")
+    dynamics_names = PROFILE_DYNAMICS["base"]  # what the profile draws for it
 
     def set_dynamics(self, params: Mapping[str, float]) -> None:
         """Set the lag scale, tracking gains and yaw bias (:attr:`dynamics_names`) for the
@@ -277,9 +273,14 @@ class BaseLocomotion(SceneLocomotion):
                       float(params["gain_wz"]))
         self._yaw_bias = float(params["yaw_bias"])
         self._dyn_on = True
+        self._set_sway(float(cfg.tau[1]) * scale)
+
+    def _set_sway(self, tau_y: float) -> None:
+        """Pre-compensate the lateral lag ``tau_y`` [s]'s gain and phase at the gait frequency
+        (module docstring)."""
         omega = 2.0 * math.pi * self._freq
-        tau_y = float(cfg.tau[1]) * scale
-        self._sway_gain = cfg.sway_amplitude * omega * math.sqrt(1.0 + (omega * tau_y) ** 2)
+        self._sway_gain = (self.config.sway_amplitude * omega
+                           * math.sqrt(1.0 + (omega * tau_y) ** 2))
         self._sway_lead = math.atan(omega * tau_y)
 
     def reset(self, pose: np.ndarray, rng: np.random.Generator) -> None:

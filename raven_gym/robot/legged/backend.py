@@ -37,7 +37,7 @@ import mujoco
 import numpy as np
 
 from raven_gym._validation import require_array
-from raven_gym.config import LocomotionConfig
+from raven_gym.config import PROFILE_DYNAMICS, LocomotionConfig
 from raven_gym.robot import constants as c
 from raven_gym.robot.legged import interface as jf
 from raven_gym.robot.legged.policy import Policy, load_policy
@@ -123,7 +123,7 @@ class LeggedLocomotion(SceneLocomotion):
     #: to the Trunk [kg], its inertia scaled with it), ``push_speed`` [m/s] and
     #: ``push_interval`` [s] (every interval, the Trunk's horizontal velocity changes by
     #: push_speed in a direction uniform in [-pi, pi) drawn from the reset generator).
-    dynamics_names = ("friction", "kp_scale", "trunk_mass", "push_speed", "push_interval")
+    dynamics_names = PROFILE_DYNAMICS["legged"]  # what the profile draws for it
 
     def set_dynamics(self, params: Mapping[str, float]) -> None:
         """Write the floor friction, servo stiffness and trunk mass into this backend's private
