@@ -474,7 +474,8 @@ def test_curriculum_switches_the_training_envs(tmp_path):
     Episode lengths come from the envs' Monitor, independent of the curriculum code."""
     from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 
-    from raven_gym.training.runner import CurriculumCallback, build_venv
+    from raven_gym.training.curriculum import CurriculumCallback, CurriculumState
+    from raven_gym.training.runner import build_raw_venv, build_venv
 
     cfg = _small("DirectNav-v0", env_kwargs={"max_episode_seconds": 1.0},
                  curriculum=[{"until": 256, "env_kwargs": {"max_episode_seconds": 0.5}}])
@@ -489,13 +490,17 @@ def test_curriculum_switches_the_training_envs(tmp_path):
 
     venv = build_venv(cfg, cfg.seed)
     model = build_model(cfg, venv)
-    model.learn(640, callback=CallbackList([CurriculumCallback(cfg, venv, 0), Lengths()]))
+    curriculum = CurriculumCallback(cfg, venv, CurriculumState.start(cfg, 0, None),
+                                    lambda stage, seed: build_raw_venv(cfg, seed, stage))
+    model.learn(640, callback=CallbackList([curriculum, Lengths()]))
     before = [n for t, n in lengths if t <= 256]
     after = [n for t, n in lengths if t > 256]
     assert before and max(before) == 25, lengths
     assert after.count(50) >= 2 and max(after) == 50, lengths
     # Resuming inside the full task builds the full-task envs directly.
-    resumed = build_venv(cfg, cfg.seed, step=300)
+    assert curriculum.state.stage == 1 and curriculum.state.advances == [
+        {"stage": 1, "step": 256, "reason": "until"}]
+    resumed = build_venv(cfg, cfg.seed, stage=cfg.stage_at(300))
     assert [t.max_episode_seconds for t in resumed.get_attr("task")] == [1.0, 1.0]
     resumed.close()
     venv.close()

@@ -195,11 +195,17 @@ class TrainConfig:
         eval_seed: first evaluation seed.
         checkpoint_every: environment steps between checkpoints (0: only at the end).
         curriculum: training stages before the full task, a list of
-            ``{"until": N, "env_kwargs": {...}}`` with strictly increasing ``N``: while the step
-            count is below a stage's ``N`` (and above the previous one's), the training envs use
-            ``env_kwargs`` updated by the stage's (dict values such as ``scenario_config`` or
-            ``reward_weights`` updated key by key); from the last ``N`` on, ``env_kwargs`` as
-            given. Evaluations always use the full ``env_kwargs``. Empty: no curriculum.
+            ``{"until": N, "env_kwargs": {...}}`` and/or ``{"advance": {...}, "env_kwargs":
+            {...}}``: a stage's training envs use ``env_kwargs`` updated by the stage's (dict
+            values such as ``scenario_config`` or ``reward_weights`` updated key by key). A
+            stage ends at env step ``until`` (strictly increasing over the stages that have
+            one) or, with ``advance`` (a success gate: ``{"success": s, "falls": f,
+            "episodes": W, "min_steps": m}``; ``falls`` 1, ``episodes`` 200, ``min_steps`` 0
+            unless given), as soon as the last ``W`` training episodes of the stage succeeded
+            at a rate >= ``s`` with falls <= ``f`` (checked before each rollout, after at least
+            ``m`` steps in the stage), whichever comes first; after the last stage, the full
+            ``env_kwargs``. Evaluations always use the full ``env_kwargs``. Empty: no
+            curriculum.
         imitation: warm start of a fresh run by imitation of a teacher before the first PPO
             update (:mod:`raven_gym.training.imitation`): ``{"teacher": "heuristic" | "mpc",
             "teacher_kwargs": {...}, "steps": N, "epochs": E, "batch_size": B,
@@ -272,7 +278,7 @@ class TrainConfig:
         if self.normalize_obs_slots and not self.normalize_obs:
             raise ValueError("normalize_obs_slots needs normalize_obs true (there are no "
                              "statistics to share without it)")
-        _check_curriculum(self.curriculum)
+        object.__setattr__(self, "curriculum", _check_curriculum(self.curriculum))
         if not _non_negative_int(self.critic_warmup):
             raise ValueError(f"critic_warmup must be an int >= 0 (env steps), got "
                              f"{self.critic_warmup!r}")
@@ -290,18 +296,28 @@ class TrainConfig:
                 "init_from), got 0"
             )
 
-    def env_kwargs_at(self, step: int) -> dict[str, Any]:
-        """The training envs' ``gymnasium.make`` keywords at env step ``step`` (curriculum)."""
-        for stage in self.curriculum:
-            if step < stage["until"]:
-                return _update(self.env_kwargs, stage["env_kwargs"])
+    def env_kwargs_of(self, stage: int) -> dict[str, Any]:
+        """The training envs' ``gymnasium.make`` keywords in curriculum stage ``stage``
+        (``len(curriculum)``: the full task)."""
+        if stage < len(self.curriculum):
+            return _update(self.env_kwargs, self.curriculum[stage]["env_kwargs"])
         return dict(self.env_kwargs)
 
-    def stage_at(self, step: int) -> int:
-        """Index of the curriculum stage at ``step``; ``len(curriculum)`` for the full task."""
-        return next(
-            (i for i, st in enumerate(self.curriculum) if step < st["until"]), len(self.curriculum)
-        )
+    def env_kwargs_at(self, step: int) -> dict[str, Any]:
+        """The training envs' keywords at env step ``step`` by the steps alone (``until``)."""
+        return self.env_kwargs_of(self.stage_at(step))
+
+    def stage_at(self, step: int, stage: int = 0) -> int:
+        """The curriculum stage at env step ``step`` by the steps alone, from stage ``stage``
+        on: the first whose ``until`` is above ``step`` or that has none (a success-gated
+        stage ends on the training episodes' outcomes, see :class:`CurriculumCallback
+        <raven_gym.training.curriculum.CurriculumCallback>`); ``len(curriculum)`` for the
+        full task."""
+        for i in range(stage, len(self.curriculum)):
+            until = self.curriculum[i].get("until")
+            if until is None or step < until:
+                return i
+        return len(self.curriculum)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -325,24 +341,60 @@ def _update(base: dict[str, Any], changes: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _check_curriculum(stages: Any) -> None:
+#: A success gate's keys (``advance``) and their defaults; ``success`` has none.
+GATE_DEFAULTS = {"falls": 1.0, "episodes": 200, "min_steps": 0}
+
+
+def _check_curriculum(stages: Any) -> list[dict[str, Any]]:
+    """The stages, checked, with the success gates' defaults filled in (new dicts)."""
     if not isinstance(stages, list):
         raise ValueError(f"curriculum must be a list of stages, got {stages!r}")
-    last = 0
+    last, out = 0, []
     for i, st in enumerate(stages):
-        if not isinstance(st, dict) or set(st) != {"until", "env_kwargs"}:
+        if (not isinstance(st, dict) or "env_kwargs" not in st
+                or not set(st) - {"env_kwargs"} or not set(st) <= {"until", "advance",
+                                                                   "env_kwargs"}):
             raise ValueError(
-                f"curriculum[{i}] must be {{'until': N, 'env_kwargs': {{...}}}}, got {st!r}"
+                f"curriculum[{i}] must be {{'until': N, 'env_kwargs': {{...}}}} and/or "
+                f"{{'advance': {{'success': s, ...}}, 'env_kwargs': {{...}}}}, got {st!r}"
             )
+        if not isinstance(st["env_kwargs"], dict):
+            raise ValueError(f"curriculum[{i}]['env_kwargs'] must be a dict, got {st!r}")
+        out.append({**st, **({"advance": _check_gate(i, st["advance"])}
+                              if "advance" in st else {})})
+        if "until" not in st:
+            continue
         until = st["until"]
         if not isinstance(until, int) or isinstance(until, bool) or until <= last:
             raise ValueError(
                 f"curriculum[{i}]['until'] must be an int > {last} (strictly increasing), "
                 f"got {until!r}"
             )
-        if not isinstance(st["env_kwargs"], dict):
-            raise ValueError(f"curriculum[{i}]['env_kwargs'] must be a dict, got {st!r}")
         last = until
+    return out
+
+
+def _check_gate(i: int, gate: Any) -> dict[str, Any]:
+    """A stage's success gate with its defaults filled in; ``ValueError`` naming the field."""
+    where = f"curriculum[{i}]['advance']"
+    if not isinstance(gate, dict) or "success" not in gate:
+        raise ValueError(f"{where} must be a dict with 'success' (and optionally "
+                         f"{sorted(GATE_DEFAULTS)}), got {gate!r}")
+    unknown = set(gate) - {"success", *GATE_DEFAULTS}
+    if unknown:
+        raise ValueError(f"{where}: unknown keys {sorted(unknown)}; allowed: 'success', "
+                         f"{', '.join(repr(k) for k in GATE_DEFAULTS)}")
+    out = {**GATE_DEFAULTS, **gate}
+    for key in ("success", "falls"):
+        v = out[key]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0.0 <= v <= 1.0:
+            raise ValueError(f"{where}['{key}'] must be a rate in [0, 1], got {v!r}")
+        out[key] = float(v)
+    if not _non_negative_int(out["episodes"]) or out["episodes"] < 1:
+        raise ValueError(f"{where}['episodes'] must be an int >= 1, got {out['episodes']!r}")
+    if not _non_negative_int(out["min_steps"]):
+        raise ValueError(f"{where}['min_steps'] must be an int >= 0, got {out['min_steps']!r}")
+    return out
 
 
 def shipped_configs() -> list[str]:

@@ -50,6 +50,7 @@ from raven_gym.training.callbacks import (
     TorchThreadsCallback,
 )
 from raven_gym.training.config import TrainConfig
+from raven_gym.training.curriculum import CurriculumCallback, CurriculumState, describe_advances
 from raven_gym.training.deploy import MODEL_FILE, NORMALIZER_FILE
 from raven_gym.training.imitation import read_state as read_imitation_state
 from raven_gym.training.imitation import run_imitation
@@ -113,10 +114,11 @@ def _set_rng_state(state: dict[str, Any]) -> None:
     th.set_rng_state(state["torch"])
 
 
-def save_run(model: Any, venv: VecNormalize, target: Path, wall_time: float) -> None:
-    """model.zip, vecnormalize.pkl and state.pkl (RNG states, step count, wall time) into
-    ``target``, written to a temporary folder first so that a crash never leaves half a
-    checkpoint."""
+def save_run(model: Any, venv: VecNormalize, target: Path, wall_time: float,
+             curriculum: CurriculumState | None = None) -> None:
+    """model.zip, vecnormalize.pkl and state.pkl (RNG states, step count, wall time, the
+    curriculum's state) into ``target``, written to a temporary folder first so that a crash
+    never leaves half a checkpoint."""
     tmp = target.with_name(target.name + ".tmp")
     if tmp.exists():
         shutil.rmtree(tmp)
@@ -124,6 +126,8 @@ def save_run(model: Any, venv: VecNormalize, target: Path, wall_time: float) -> 
     model.save(tmp / MODEL_FILE)
     venv.save(str(tmp / NORMALIZER_FILE))
     state = {"num_timesteps": int(model.num_timesteps), "wall_time": wall_time, **_rng_state()}
+    if curriculum is not None:
+        state["curriculum"] = curriculum.to_dict()
     with (tmp / STATE_FILE).open("wb") as f:
         pickle.dump(state, f)
     if target.exists():
@@ -252,6 +256,7 @@ def _model_card(out: Path, cfg: TrainConfig, meta: dict[str, Any], steps: int, w
             f"{int(init['steps']):,} steps there); {then}.",
             "",
         ]
+    lines += describe_advances(cfg, meta.get("curriculum", []))
     if final_eval is not None:
         lines += _card_evaluation(cfg, final_eval)
     lines += [
@@ -267,11 +272,11 @@ def _model_card(out: Path, cfg: TrainConfig, meta: dict[str, Any], steps: int, w
     return "\n".join(lines)
 
 
-def build_raw_venv(cfg: TrainConfig, seed: int, step: int = 0) -> VecEnv:
-    """The ``n_envs`` seeded training envs of ``cfg`` at env step ``step`` (its curriculum
-    stage), with the optional reward scale; no normaliser."""
+def build_raw_venv(cfg: TrainConfig, seed: int, stage: int = 0) -> VecEnv:
+    """The ``n_envs`` seeded training envs of ``cfg`` in curriculum stage ``stage``, with the
+    optional reward scale; no normaliser."""
     raw = make_vec_env(
-        cfg.env_id, env_objects(cfg.env_kwargs_at(step)), cfg.n_envs, cfg.vec_env,
+        cfg.env_id, env_objects(cfg.env_kwargs_of(stage)), cfg.n_envs, cfg.vec_env,
         cfg.n_workers, seed=seed,
     )
     if cfg.reward_scale != 1.0:
@@ -304,40 +309,13 @@ class CriticWarmupCallback(BaseCallback):
         return True
 
 
-class CurriculumCallback(BaseCallback):
-    """Swaps the training envs under the normaliser when the step count enters the next
-    curriculum stage (checked before each rollout). The new envs are seeded
-    ``seed + step`` and start fresh episodes; the normaliser keeps its statistics (its
-    discounted-return accumulator restarts with the episodes)."""
-
-    def __init__(self, cfg: TrainConfig, venv: VecNormalize, step: int) -> None:
-        super().__init__()
-        self.cfg, self.venv, self.stage = cfg, venv, cfg.stage_at(step)
-
-    def _on_rollout_start(self) -> None:
-        step = int(self.model.num_timesteps)
-        stage = self.cfg.stage_at(step)
-        if stage == self.stage:
-            return
-        old = self.venv.venv
-        self.venv.venv = build_raw_venv(self.cfg, self.cfg.seed + step, step)
-        old.close()
-        self.stage = stage
-        self.model._last_obs = self.venv.reset()
-        self.model._last_episode_starts = np.ones((self.venv.num_envs,), dtype=bool)
-        self.logger.record("train/curriculum_stage", stage)
-
-    def _on_step(self) -> bool:
-        return True
-
-
 def build_venv(
-    cfg: TrainConfig, seed: int, normalizer: Path | None = None, step: int = 0
+    cfg: TrainConfig, seed: int, normalizer: Path | None = None, stage: int = 0
 ) -> VecNormalize:
-    """The training VecEnv of ``cfg`` at env step ``step``: ``n_envs`` seeded envs of that
-    curriculum stage, optional reward scale, and the VecNormalize (new, or loaded from
-    ``normalizer`` to continue its statistics)."""
-    raw = build_raw_venv(cfg, seed, step)
+    """The training VecEnv of ``cfg`` in curriculum stage ``stage``: ``n_envs`` seeded envs,
+    optional reward scale, and the VecNormalize (new, or loaded from ``normalizer`` to
+    continue its statistics)."""
+    raw = build_raw_venv(cfg, seed, stage)
     if normalizer is not None:
         venv = VecNormalize.load(str(normalizer), raw)
         venv.training = True
@@ -516,7 +494,8 @@ def train(
     th.set_num_threads(cfg.torch_threads)
     start_step = int(state["num_timesteps"]) if state else 0
     init = None if resume or cfg.init_from is None else _check_init_from(cfg)
-    venv = _open_venv(cfg, start_step, ckpt if state else init, init)
+    curriculum = CurriculumState.start(cfg, start_step, (state or {}).get("curriculum"))
+    venv = _open_venv(cfg, curriculum.stage, start_step, ckpt if state else init, init)
     writer = CurveWriter(out)
     text_log = HumanOutputFormat(str(out / "train.log"))
     logger = Logger(folder=str(out), output_formats=[writer, text_log])
@@ -530,7 +509,7 @@ def train(
         clock = _WallClock(float(state["wall_time"]) if state else 0.0)
 
         def checkpoint() -> None:
-            save_run(model, venv, ckpt, clock())
+            save_run(model, venv, ckpt, clock(), curriculum)
             plot_curves(writer.curves_path, out / "curves.png", f"{cfg.algo} {cfg.env_id}")
 
         if imitating:
@@ -543,14 +522,15 @@ def train(
                 imitation_state.replace(out / IMITATION_KEPT_FILE)
             else:
                 imitation_state.unlink(missing_ok=True)
-        final = _learn(cfg, model, venv, out, start_step, resumed=bool(state),
+        final = _learn(cfg, model, venv, out, curriculum, resumed=bool(state),
                        progress_bar=progress_bar, checkpoint=checkpoint)
         logger.dump(int(model.num_timesteps))
         model.save(out / MODEL_FILE)
         venv.save(str(out / NORMALIZER_FILE))
         total_wall = clock()
-        save_run(model, venv, ckpt, total_wall)
+        save_run(model, venv, ckpt, total_wall, curriculum)
         plot_curves(writer.curves_path, out / "curves.png", f"{cfg.algo} {cfg.env_id}")
+        meta["curriculum"] = curriculum.advances
         (out / "README.md").write_text(
             _model_card(out, cfg, meta, int(model.num_timesteps), total_wall, final)
         )
@@ -637,13 +617,14 @@ def _open_run(out: Path, cfg: TrainConfig, *, resume: bool, imitating: bool, com
     return state, meta
 
 
-def _open_venv(cfg: TrainConfig, start_step: int, normalizer_dir: Path | None,
+def _open_venv(cfg: TrainConfig, stage: int, start_step: int, normalizer_dir: Path | None,
                init: Path | None) -> VecEnv:
-    """The training envs (resumed segments start new episodes with seeds that continue after
-    the earlier ones), normalised with the statistics saved in ``normalizer_dir`` if any."""
+    """The training envs of curriculum stage ``stage`` (resumed segments start new episodes
+    with seeds that continue after the earlier ones), normalised with the statistics saved in
+    ``normalizer_dir`` if any."""
     normalizer = None if normalizer_dir is None else normalizer_dir / NORMALIZER_FILE
     try:
-        return build_venv(cfg, cfg.seed + start_step, normalizer, start_step)
+        return build_venv(cfg, cfg.seed + start_step, normalizer, stage)
     except AssertionError as exc:  # SB3's space check of a loaded VecNormalize
         if init is None:
             raise
@@ -667,7 +648,8 @@ def _open_model(cfg: TrainConfig, venv: VecEnv, state: dict[str, Any] | None,
     return model
 
 
-def _learn(cfg: TrainConfig, model: Any, venv: VecEnv, out: Path, start_step: int, *,
+def _learn(cfg: TrainConfig, model: Any, venv: VecEnv, out: Path,
+           curriculum: CurriculumState, *,
            resumed: bool, progress_bar: bool, checkpoint: Any) -> dict[str, Any]:
     """PPO up to ``cfg.total_timesteps`` with the run's callbacks; returns the final
     evaluation."""
@@ -679,7 +661,8 @@ def _learn(cfg: TrainConfig, model: Any, venv: VecEnv, out: Path, start_step: in
         TorchThreadsCallback(cfg.torch_threads, cfg.update_threads),
         EpisodeMetricsCallback(),
         evaluator,
-        CurriculumCallback(cfg, venv, start_step),
+        CurriculumCallback(cfg, venv, curriculum,
+                           lambda stage, seed: build_raw_venv(cfg, seed, stage)),
         CheckpointCallback(cfg.checkpoint_every, checkpoint),
     ])
     remaining = cfg.total_timesteps - int(model.num_timesteps)
