@@ -25,6 +25,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from raven_gym.cluster import connect
 from raven_gym.training import ALGOS, ENV_IDS, TrainConfig, default_config, load_config, merge
 from raven_gym.training.imitation import make_teacher
 from raven_gym.training.runner import CONFIG_FILE, train
@@ -43,11 +44,16 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--vec-env", choices=VEC_ENV_KINDS, default=None, help="vectorisation")
     p.add_argument("--n-workers", type=int, default=None, help="worker processes (sharded)")
     p.add_argument("--seed", type=int, default=None, help="seed (algorithm and envs)")
+    p.add_argument("--ray-address", default=None, metavar="HOST:PORT",
+                   help="with --vec-env ray: the Ray cluster to join (default: RAY_ADDRESS, "
+                        "else a local Ray); allowed with --resume")
     p.add_argument("--config", default=None, help="JSON file overriding the shipped config")
     p.add_argument("--out", default=None,
                    help="output directory (default runs/<env>_<algo>_s<seed>)")
     p.add_argument("--resume", default=None, metavar="DIR",
-                   help="continue the run in DIR (optionally with a larger --timesteps)")
+                   help="continue the run in DIR (optionally with a larger --timesteps); "
+                        "other flags may repeat the saved run's values, and a flag that "
+                        "would change one is refused, naming the field")
     p.add_argument("--init-from", default=None, metavar="DIR",
                    help="start a fresh run from the policy and normaliser saved in DIR "
                         "(e.g. the same env on another backend)")
@@ -126,8 +132,58 @@ def env_overrides(args: argparse.Namespace) -> dict[str, Any]:
     return kw
 
 
-def build_config(args: argparse.Namespace) -> TrainConfig:
-    if args.config is not None:
+def check_resume_flags(args: argparse.Namespace, saved: TrainConfig, run: Path) -> None:
+    """Flags given with ``--resume`` must describe the saved run: each is applied to the saved
+    config (``--config`` is loaded as for a fresh run) and the result must equal it, apart from
+    ``--timesteps`` and ``--imitation-workers``. ValueError listing every field a flag would
+    change, with both values."""
+    if args.out is not None and Path(args.out).resolve() != run.resolve():
+        raise ValueError(f"--out {args.out!r} contradicts --resume {str(run)!r} (the run "
+                         f"continues in its own directory)")
+    for flag, value in (("--imitation-from", args.imitation_from),
+                        ("--keep-imitation-state", args.keep_imitation_state)):
+        if value:
+            raise ValueError(f"{flag} starts a warm start; it cannot be given with --resume")
+    wanted = build_config(args, base=None if args.config is not None else saved)
+    ignore = {"total_timesteps"}  # --ray-address is not in the config: free as well
+    theirs = {k: v for k, v in _plain(saved.to_dict()).items() if k not in ignore}
+    ours = {k: v for k, v in _plain(wanted.to_dict()).items() if k not in ignore}
+    for spec in (theirs, ours):
+        if spec.get("imitation"):
+            spec["imitation"] = {k: v for k, v in spec["imitation"].items() if k != "workers"}
+    changes = _differences(theirs, ours)
+    if changes:
+        raise ValueError(
+            f"--resume {str(run)!r} continues the saved config; the flags given would change "
+            f"{'; '.join(changes)} (only --timesteps and --imitation-workers may differ; "
+            f"start a new run with --out to change the others)")
+
+
+def _plain(value: Any) -> Any:
+    """JSON round trip: tuples become lists, so that saved and given values compare."""
+    return json.loads(json.dumps(value))
+
+
+def _differences(a: Any, b: Any, path: str = "") -> list[str]:
+    """``"field: saved -> given"`` for every leaf where two plain configs differ."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        out: list[str] = []
+        for key in sorted(set(a) | set(b), key=str):
+            sub = f"{path}.{key}" if path else str(key)
+            out += _differences(a.get(key), b.get(key), sub)
+        return out
+    return [] if a == b else [f"{path}: {json.dumps(a)} -> {json.dumps(b)}"]
+
+
+def build_config(args: argparse.Namespace, base: TrainConfig | None = None) -> TrainConfig:
+    """The run's config from the command line: ``--config`` (or the shipped default of
+    ``--env``) with the other flags applied; ``base`` instead of either (``--resume``: the
+    saved config the flags must agree with)."""
+    if base is not None:
+        cfg = base
+        if args.env is not None and cfg.env_id != args.env:
+            cfg = cfg.replace(env_id=args.env)
+    elif args.config is not None:
         cfg = load_config(args.config, None if args.env is None else default_config(args.env))
         if args.env is not None and cfg.env_id != args.env:
             raise ValueError(f"--env {args.env} contradicts env_id {cfg.env_id!r} in --config")
@@ -201,16 +257,11 @@ def main(argv: list[str] | None = None) -> None:
             raise SystemExit(f"--resume {args.resume!r}: {cfg_path} does not exist")
         saved = json.loads(cfg_path.read_text())
         saved.pop("meta", None)
-        allowed = {"resume", "timesteps", "no_progress", "imitation_workers"}
-        given = sorted(
-            k for k, v in vars(args).items() if k not in allowed and v not in (None, False)
-        )
-        if given:
-            raise SystemExit(
-                f"--resume continues the saved config; only --timesteps and "
-                f"--imitation-workers may change, got {given}"
-            )
         cfg = TrainConfig.from_dict(saved, source=str(cfg_path))
+        try:
+            check_resume_flags(args, cfg, run)
+        except ValueError as exc:
+            raise SystemExit(f"train.py: {exc}") from None
         if args.timesteps is not None:
             cfg = cfg.replace(total_timesteps=args.timesteps)
         try:
@@ -224,6 +275,11 @@ def main(argv: list[str] | None = None) -> None:
         except ValueError as exc:
             raise SystemExit(f"train.py: {exc}") from None
         out = Path(args.out or f"runs/{cfg.env_id}_{cfg.algo}_s{cfg.seed}")
+    if cfg.vec_env == "ray" or args.ray_address:
+        try:
+            connect(args.ray_address, feature="--vec-env ray")
+        except (ImportError, ValueError) as exc:
+            raise SystemExit(f"train.py: {exc}") from None
     train(cfg, out, resume=args.resume is not None, command=command,
           progress_bar=not args.no_progress, imitation_from=args.imitation_from,
           keep_imitation_state=args.keep_imitation_state)

@@ -12,8 +12,8 @@ import pytest
 pytest.importorskip("torch")
 pytest.importorskip("stable_baselines3")
 
-from raven_gym.training import TrainConfig, default_config, train  # noqa: E402
-from raven_gym.training.curriculum import (  # noqa: E402
+from raven_gym.training import TrainConfig, default_config, train
+from raven_gym.training.curriculum import (
     CurriculumState,
     describe_advances,
     gate_rates,

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import os
 import pickle
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -250,7 +251,7 @@ def test_train_py_end_to_end_and_resume(tmp_path, env_id):
     assert log[1] == f"PPO: env steps 0 -> 512 on {env_id}, 2 envs"
     assert res.stdout.splitlines()[0] == log[0]
 
-    res = _run_train(["--resume", str(out), "--timesteps", "1024"])
+    res = _run_train(["--algo", "ppo", "--resume", str(out), "--timesteps", "1024"])
     assert res.returncode == 0, res.stderr[-3000:]
     assert read_state(out)["num_timesteps"] == 1024
     assert PPO.load(out / "model.zip", device="cpu").num_timesteps == 1024
@@ -261,7 +262,7 @@ def test_train_py_end_to_end_and_resume(tmp_path, env_id):
     _verify_rrd(out / "train.rrd")
     # Changing the saved config on resume is refused.
     res = _run_train(["--resume", str(out), "--seed", "4"])
-    assert res.returncode != 0 and "only --timesteps" in res.stderr
+    assert res.returncode != 0 and "seed: 3 -> 4" in res.stderr and "only --timesteps" in res.stderr
 
     # The trained directory is what eval.py loads (in a fresh process, as a user would).
     method = "rl" if env_id == "DirectNav-v0" else "raven"
@@ -308,6 +309,39 @@ def test_train_py_imitation_flags_set_only_their_key(train_cli, flag, key, value
         cli.build_config(cli.parse_args(["--config", config, flag, bad]))
     with pytest.raises(ValueError, match=f"{flag} needs a config with an imitation"):
         cli.build_config(cli.parse_args(["--env", "DirectNav-v0", flag, "2"]))
+
+
+def test_train_py_resume_accepts_the_saved_flags_and_names_real_changes(train_cli, tmp_path):
+    """A resumed run may repeat the flags it was started with (as a user re-running the
+    command would); each flag that would change the saved config is named with both values."""
+    cli = train_cli
+    first = ["--env", "DirectNav-v0", "--algo", "ppo", "--n-envs", "4", "--seed", "3",
+             "--delay", "0.02", "0.1", "--env-kwargs", '{"decimation": 5}']
+    saved = cli.build_config(cli.parse_args(first))
+    run = tmp_path / "run"
+    again = [*first, "--resume", str(run), "--timesteps", str(saved.total_timesteps * 2)]
+    cli.check_resume_flags(cli.parse_args(again), saved, run)  # the same flags: accepted
+    cli.check_resume_flags(cli.parse_args(["--resume", str(run)]), saved, run)
+    cli.check_resume_flags(cli.parse_args(["--resume", str(run), "--out", str(run)]), saved, run)
+    for flags, named in (
+        (["--seed", "4"], "seed: 3 -> 4"),
+        (["--algo", "ppo", "--n-envs", "8"], "n_envs: 4 -> 8"),
+        (["--delay", "0.05"], "env_kwargs.delay: [0.02, 0.1] -> 0.05"),
+        (["--env-kwargs", '{"decimation": 4}'], "env_kwargs.decimation: 5 -> 4"),
+        (["--env", "RavenMeta-v0"], 'env_id: "DirectNav-v0" -> "RavenMeta-v0"'),
+        (["--out", str(tmp_path / "other")], "contradicts --resume"),
+    ):
+        with pytest.raises(ValueError, match=re.escape(named)):
+            cli.check_resume_flags(cli.parse_args(["--resume", str(run), *flags]), saved, run)
+    # --config: the file is read as for a fresh run and compared whole
+    config = tmp_path / "c.json"
+    config.write_text(json.dumps(saved.to_dict()))
+    cli.check_resume_flags(cli.parse_args(["--resume", str(run), "--config", str(config)]),
+                           saved, run)
+    config.write_text(json.dumps({**saved.to_dict(), "n_envs": 2}))
+    with pytest.raises(ValueError, match="n_envs: 4 -> 2"):
+        cli.check_resume_flags(cli.parse_args(["--resume", str(run), "--config", str(config)]),
+                               saved, run)
 
 
 def test_train_py_teacher_kwargs_merges_into_the_teacher_only(train_cli):

@@ -52,6 +52,31 @@ class EpisodeMetricsCallback(BaseCallback):
             rec("rollout/time_to_goal", _mean(ttg))
 
 
+class WorkerRestartCallback(BaseCallback):
+    """Says in the run's log when the training VecEnv replaced a lost worker (``vec_env="ray"``:
+    :attr:`RayVecEnv.restarts <raven_gym.training.ray_vec_env.RayVecEnv.restarts>`): a line
+    per replacement in ``train.log`` and ``train/worker_restarts`` (the count so far)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.seen = 0
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_rollout_end(self) -> None:
+        restarts = getattr(self.training_env.unwrapped, "restarts", None)
+        if restarts is None:
+            return
+        for r in restarts[self.seen:]:
+            self.logger.log(
+                f"worker lost: shard {r['shard']} (envs {r['envs'][0]}-{r['envs'][-1]}) "
+                f"died ({r['error']}) at VecEnv step {r['step_count']}; replaced, its envs "
+                f"re-seeded from {r['seed']} (their episodes ended as truncated)")
+        self.seen = len(restarts)
+        self.logger.record("train/worker_restarts", self.seen)
+
+
 class TorchThreadsCallback(BaseCallback):
     """``rollout_threads`` torch threads while collecting (the env workers need the cores),
     ``update_threads`` during the gradient updates (the workers are idle then). Does nothing

@@ -48,6 +48,7 @@ from raven_gym.training.callbacks import (
     EpisodeMetricsCallback,
     EvalCallback,
     TorchThreadsCallback,
+    WorkerRestartCallback,
 )
 from raven_gym.training.config import TrainConfig
 from raven_gym.training.curriculum import CurriculumCallback, CurriculumState, describe_advances
@@ -660,6 +661,7 @@ def _learn(cfg: TrainConfig, model: Any, venv: VecEnv, out: Path,
         CriticWarmupCallback(cfg.critic_warmup),
         TorchThreadsCallback(cfg.torch_threads, cfg.update_threads),
         EpisodeMetricsCallback(),
+        WorkerRestartCallback(),
         evaluator,
         CurriculumCallback(cfg, venv, curriculum,
                            lambda stage, seed: build_raw_venv(cfg, seed, stage)),
@@ -686,6 +688,7 @@ __all__ = [
     "CriticWarmupCallback",
     "CurriculumCallback",
     "VecRewardScale",
+    "WorkerRestartCallback",
     "build_model",
     "build_raw_venv",
     "build_venv",

@@ -1,7 +1,8 @@
 """Vectorised environments for training: ``dummy`` (one process), ``subproc`` (SB3's
-``SubprocVecEnv``, one process per env) and ``sharded`` (``n_workers`` processes each stepping
+``SubprocVecEnv``, one process per env), ``sharded`` (``n_workers`` processes each stepping
 several envs in a ``DummyVecEnv``, which amortises the inter-process round trip over the envs
-of a worker)."""
+of a worker) and ``ray`` (the same shards as Ray actors, on this machine or a cluster:
+:mod:`raven_gym.training.ray_vec_env`)."""
 
 from __future__ import annotations
 
@@ -17,7 +18,9 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 from stable_baselines3.common.vec_env.base_vec_env import CloudpickleWrapper
 
-VEC_ENV_KINDS = ("dummy", "subproc", "sharded")
+from raven_gym.training.ray_vec_env import RayVecEnv
+
+VEC_ENV_KINDS = ("dummy", "subproc", "sharded", "ray")
 
 
 class EnvFactory:
@@ -213,7 +216,9 @@ def make_vec_env(
     n_workers: int = 2,
     seed: int | None = None,
 ) -> VecEnv:
-    """``n_envs`` copies of ``env_id`` (each in a ``Monitor``), seeded ``seed + i``."""
+    """``n_envs`` copies of ``env_id`` (each in a ``Monitor``), seeded ``seed + i``. ``ray``
+    joins the Ray that :func:`raven_gym.cluster.connect` gives (the running one, else
+    ``RAY_ADDRESS``, else a local instance)."""
     if kind not in VEC_ENV_KINDS:
         raise ValueError(f"vec_env must be one of {VEC_ENV_KINDS}, got {kind!r}")
     if not isinstance(n_envs, int) or n_envs < 1:
@@ -223,6 +228,8 @@ def make_vec_env(
         venv: VecEnv = DummyVecEnv(fns)
     elif kind == "subproc":
         venv = SubprocVecEnv(fns, start_method="spawn")
+    elif kind == "ray":
+        venv = RayVecEnv(fns, min(n_workers, n_envs))
     else:
         venv = ShardedVecEnv(fns, min(n_workers, n_envs))
     if seed is not None:
