@@ -30,6 +30,7 @@ tables, the recording and the files then hold the finished episodes, and the exi
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import importlib.util
 import json
@@ -155,6 +156,15 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--record", type=_integer(0), default=2, help="recorded episodes per column")
     g.add_argument("--json", default=None, help="raw per-episode results (.json)")
     g.add_argument("--confidence", type=confidence, default=0.95, help="interval confidence")
+    g = p.add_argument_group("parallel (optional extra: pip install -e \".[ray]\")")
+    g.add_argument("--ray", action="store_true",
+                   help="episodes as Ray tasks (chunks of 10 seeds), on a local Ray or the "
+                   "cluster of --ray-address / RAY_ADDRESS; results in seed order, equal to "
+                   "a serial run; the recorded episodes (--record) run here")
+    g.add_argument("--ray-address", default=None, metavar="HOST:PORT",
+                   help="the Ray cluster to join (implies --ray)")
+    g.add_argument("--workers", type=_integer(1), default=None,
+                   help="Ray pool processes (default: one per CPU of the cluster)")
     return p
 
 
@@ -543,7 +553,10 @@ def _run(a: argparse.Namespace, ev: Any, stop: StopFlag) -> tuple[Any, bool]:
         except ImportError:
             bar = None
         try:
-            ev.run(observers=observers, stop=stop, progress=bar)
+            if a.ray or a.ray_address:
+                _run_on_ray(a, ev, observers, stop, bar)
+            else:
+                ev.run(observers=observers, stop=stop, progress=bar)
         except KeyboardInterrupt:
             ev.interrupted = hard_stop = True
         finally:
@@ -556,6 +569,22 @@ def _run(a: argparse.Namespace, ev: Any, stop: StopFlag) -> tuple[Any, bool]:
             recorder.close()
         ev.close()
     return tracer, hard_stop
+
+
+def _run_on_ray(a: argparse.Namespace, ev: Any, observers: list, stop: StopFlag, bar: Any
+                ) -> None:
+    """Every column's episodes on a Ray pool, the recorded ones (``--record``, when a
+    recording or figure asks for them) here with the observers."""
+    from raven_gym.evaluation.distributed import ray_pool, run_evaluation
+
+    local = a.record if observers else 0
+    with contextlib.ExitStack() as stack:
+        try:
+            pool = stack.enter_context(ray_pool(a.ray_address, a.workers))
+        except (ImportError, ValueError) as exc:
+            raise SystemExit(f"eval.py: {exc}") from None
+        run_evaluation(ev, pool, observers=observers, local_episodes=local, progress=bar,
+                       stop=stop)
 
 
 def _print_tables(a: argparse.Namespace, ev: Any, refs: dict[str, str], ref_name: str,

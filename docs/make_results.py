@@ -20,6 +20,7 @@ with the training-default noise, runs the fixed-radius curve, checks the goals a
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import pickle
 import shlex
@@ -115,6 +116,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=None,
                    help=f"worker processes ({t1.Table1Config.workers})")
     p.add_argument("--chunk", type=int, default=None, help="episodes per task (10)")
+    p.add_argument("--ray", action="store_true",
+                   help="run every phase's episodes on a Ray pool (the optional extra), local "
+                        "or the cluster of --ray-address / RAY_ADDRESS, with --workers "
+                        "processes (default: one per cluster CPU); results equal the local "
+                        "pool's bit for bit")
+    p.add_argument("--ray-address", default=None, metavar="HOST:PORT",
+                   help="the Ray cluster to join (implies --ray)")
     p.add_argument("--quick", action="store_true", help="a few episodes: a smoke test")
     g = p.add_argument_group("the robust profile (Table II and transfer)")
     g.add_argument("--profile", default="paper", choices=("paper", "robust"),
@@ -264,6 +272,22 @@ def robust_configs(argv: Sequence[str] | None = None) -> list[t2.RobustConfig]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, _terminate)
+    a = build_parser().parse_args(argv)
+    if not (a.ray or a.ray_address):
+        return _main(argv)
+    from raven_gym.evaluation.distributed import ray_pool
+    from raven_gym.results.jobs import shared_pool
+
+    with contextlib.ExitStack() as stack:
+        try:
+            pool = stack.enter_context(ray_pool(a.ray_address, a.workers))
+        except (ImportError, ValueError) as exc:
+            raise SystemExit(f"make_results.py: {exc}") from None
+        stack.enter_context(shared_pool(pool))
+        return _main(argv)
+
+
+def _main(argv: Sequence[str] | None) -> int:
     if "robust" in (argv if argv is not None else sys.argv[1:]):
         a = build_parser().parse_args(argv)
         if a.profile == "robust":

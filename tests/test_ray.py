@@ -194,3 +194,99 @@ def test_vec_env_ray_without_the_extra_says_how_to_install(monkeypatch):
     monkeypatch.setitem(sys.modules, "ray", None)  # import ray -> ImportError
     with pytest.raises(ImportError, match=r"vec_env='ray' needs Ray.*pip install -e \"\.\[ray\]\""):
         make_vec_env("DirectNav-v0", ENV_KW, 2, "ray", 2)
+
+
+def _node_of(_):
+    import ray
+
+    return ray.get_runtime_context().get_node_id()
+
+
+@pytest.mark.ray
+def test_evaluation_pool_spans_both_nodes_and_equals_serial(cluster, tmp_path):
+    import ray
+
+    from raven_gym.evaluation.distributed import ray_pool, run_evaluation
+    from raven_gym.evaluation.runner import Evaluation, setting_env_kwargs
+    from raven_gym.results.jobs import Job, mpc_spec, run_jobs, shared_pool, worker_pool
+
+    ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])  # _node_of, by value
+    with ray_pool(workers=2) as pool:
+        assert len(set(pool.map(_node_of, range(8)))) == 2  # one pool process per node
+        # eval.py's path: Method objects pickled to the pool, the first episode run here
+        methods = [mpc_spec(1.0).build(), mpc_spec(1.2).build()]
+        ev = Evaluation(methods, [0.06], episodes=6, seed=300, env_kwargs=setting_env_kwargs())
+        assert run_evaluation(ev, pool, local_episodes=1, chunk=2)
+        # make_results' path: jobs on the shared pool
+        jobs = [Job.make(mpc_spec(1.0), ev.columns[0].env_kwargs, range(300, 306))]
+        with shared_pool(pool), worker_pool(2) as p:
+            assert p is pool
+            pooled = run_jobs(jobs, workers=2, chunk=2, pool=p)
+    serial = Evaluation([mpc_spec(1.0).build(), mpc_spec(1.2).build()], [0.06], episodes=6,
+                        seed=300, env_kwargs=setting_env_kwargs())
+    serial.run()
+    for a, b in zip(ev.columns, serial.columns):
+        assert a.seeds == b.seeds == list(range(300, 306))
+        assert [r.metrics.as_dict() for r in a.results] == [r.metrics.as_dict()
+                                                             for r in b.results]
+    assert [r.metrics.as_dict() for r in pooled[0]] == [r.metrics.as_dict()
+                                                        for r in serial.columns[0].results]
+
+
+@pytest.mark.ray
+def test_eval_py_with_ray_address_equals_the_serial_run(cluster, tmp_path):
+    """As a user would: eval.py --ray-address (the two-node cluster) against plain eval.py."""
+    import json
+
+    args = ["eval.py", "--method", "mpc", "raven", "--episodes", "4", "--delay", "0.06",
+            "--seed", "900"]
+    out = {}
+    for name, extra in (("ray", ["--ray-address", cluster.address, "--workers", "2"]),
+                        ("serial", [])):
+        res = subprocess.run([sys.executable, *args, *extra, "--json",
+                              str(tmp_path / f"{name}.json")], cwd=ROOT, capture_output=True,
+                             text=True, timeout=300)
+        assert res.returncode == 0, res.stderr[-3000:]
+        out[name] = json.loads((tmp_path / f"{name}.json").read_text())["columns"]
+    assert out["ray"] == out["serial"]
+
+
+@pytest.mark.ray
+def test_a_sweep_runs_its_trials_on_the_cluster_and_writes_their_run_directories(
+        cluster, tmp_path):
+    import ray
+    import torch as th
+
+    from raven_gym.training import default_config, train
+    from raven_gym.training.sweep import run_sweep
+
+    base = default_config("DirectNav-v0")
+    base = base.replace(
+        policy_kwargs={**base.policy_kwargs, "actor_arch": [16], "critic_arch": [16]},
+        algo_kwargs={**base.algo_kwargs, "n_steps": 32, "batch_size": 32, "n_epochs": 1},
+        env_kwargs=ENV_KW, n_envs=1, vec_env="dummy", eval_episodes=1, eval_every=0,
+        checkpoint_every=0, total_timesteps=64,
+    )
+    grid = {"algo_kwargs.learning_rate": [1e-3]}
+    rows = run_sweep(base, [0, 1], grid, tmp_path / "sweep", log=lambda s: None)
+    assert [r["trial"] for r in rows] == ["learning_rate=0.001_seed0", "learning_rate=0.001_seed1"]
+    alive = {n["NodeID"] for n in ray.nodes() if n["Alive"]}
+    assert {r["node"] for r in rows} <= alive
+    for r in rows:
+        run = tmp_path / "sweep" / r["trial"]
+        for name in ("model.zip", "vecnormalize.pkl", "config.json", "eval.json", "README.md"):
+            assert (run / name).is_file(), (r["trial"], name)
+        assert r["step"] == 64 and r["success_rate"] is not None
+    # the trial is the run train() makes here with the same config, bit for bit
+    from stable_baselines3 import PPO
+
+    local = train(base.replace(seed=1, algo_kwargs={**base.algo_kwargs, "learning_rate": 1e-3}),
+                  tmp_path / "local", progress_bar=False)
+    remote = PPO.load(tmp_path / "sweep" / rows[1]["trial"] / "model.zip", device="cpu")
+    a, b = local.policy.state_dict(), remote.policy.state_dict()
+    assert all(th.equal(a[k], b[k]) for k in a)
+    summary = (tmp_path / "sweep" / "summary.md").read_text()
+    assert "learning_rate=0.001_seed1" in summary and "Mean over seeds" in summary
+    # a second call finds both trials done and runs nothing
+    again = run_sweep(base, [0, 1], grid, tmp_path / "sweep", log=lambda s: None)
+    assert [r.get("node") for r in again] == [None, None]

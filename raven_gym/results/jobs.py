@@ -9,6 +9,7 @@ process); a :class:`Job` is a spec at some env settings on some seeds. Episodes 
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import hashlib
 import multiprocessing
 import time
@@ -176,10 +177,31 @@ def model_fingerprint(model_dir: Path | str) -> str:
     return h.hexdigest()[:16]
 
 
+#: The pool every pipeline of this process runs on instead of its own (:func:`shared_pool`).
+_SHARED_POOL: contextvars.ContextVar[Any] = contextvars.ContextVar("shared_pool", default=None)
+
+
+@contextlib.contextmanager
+def shared_pool(pool: Any):
+    """Within the block, :func:`worker_pool` gives ``pool`` (anything with
+    ``imap_unordered``, e.g. a Ray pool: ``docs/make_results.py --ray``) instead of starting
+    its own, and leaves it open."""
+    token = _SHARED_POOL.set(pool)
+    try:
+        yield pool
+    finally:
+        _SHARED_POOL.reset(token)
+
+
 @contextlib.contextmanager
 def worker_pool(workers: int):
     """A ``spawn`` process pool of ``workers`` processes (``None`` for 1: run here), closed on
-    exit and terminated at once on an error or an interrupt (not after its queue)."""
+    exit and terminated at once on an error or an interrupt (not after its queue); inside
+    :func:`shared_pool`, that pool."""
+    shared = _SHARED_POOL.get()
+    if shared is not None:
+        yield shared
+        return
     pool = multiprocessing.get_context("spawn").Pool(workers) if workers > 1 else None
     try:
         yield pool
@@ -250,5 +272,6 @@ __all__ = [
     "progress_logger",
     "run_jobs",
     "run_or_reuse",
+    "shared_pool",
     "worker_pool",
 ]
