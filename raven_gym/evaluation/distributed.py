@@ -20,17 +20,23 @@ from raven_gym._validation import require_int
 from raven_gym.evaluation.runner import Column, EpisodeResult, run_column
 
 
-def _run_chunk(task: tuple[int, Any, float | str, dict[str, Any], tuple[int, ...]]
-               ) -> tuple[int, list[EpisodeResult]]:
-    """Worker: one chunk of a column's seeds with the task's copy of the method."""
-    index, method, delay, env_kwargs, seeds = task
+def run_seeds(method: Any, delay: float | str, env_kwargs: dict[str, Any],
+              seeds: Sequence[int]) -> list[EpisodeResult]:
+    """``method`` on the episodes ``seeds`` in an env of its own (closed after)."""
     column = Column(method, delay, dict(env_kwargs))
     try:
         run_column(column, seeds)
     finally:
         if column.env is not None:
             column.env.close()
-    return index, column.results
+    return column.results
+
+
+def _run_chunk(task: tuple[int, Any, float | str, dict[str, Any], tuple[int, ...]]
+               ) -> tuple[int, list[EpisodeResult]]:
+    """Worker: one chunk of a column's seeds with the task's copy of the method."""
+    index, method, delay, env_kwargs, seeds = task
+    return index, run_seeds(method, delay, env_kwargs, seeds)
 
 
 def run_columns(
@@ -112,4 +118,4 @@ def ray_pool(address: str | None = None, workers: int | None = None) -> Iterator
         pool.terminate()
 
 
-__all__ = ["ray_pool", "run_columns", "run_evaluation"]
+__all__ = ["ray_pool", "run_columns", "run_evaluation", "run_seeds"]

@@ -20,8 +20,9 @@ from typing import Any
 
 from raven_gym._validation import require_int, require_non_negative, require_positive
 from raven_gym.baselines import FixedRadiusMpc, InflationHeuristic, format_radius
+from raven_gym.evaluation.distributed import run_seeds
 from raven_gym.evaluation.methods import LearnedPolicy
-from raven_gym.evaluation.runner import Column, EpisodeResult, run_column
+from raven_gym.evaluation.runner import EpisodeResult
 
 
 @dataclass(frozen=True)
@@ -92,13 +93,7 @@ def _run_chunk(task: tuple[int, MethodSpec, tuple[tuple[str, Any], ...], tuple[i
         method = _WORKER_METHODS[spec] = spec.build()
     kwargs = dict(env_kwargs)
     delay = float(kwargs["delay"]) if "delay" in kwargs else "profile"
-    column = Column(method, delay, {**kwargs, **method.env_kwargs()})
-    try:
-        run_column(column, seeds)
-    finally:
-        if column.env is not None:
-            column.env.close()
-    return index, column.results
+    return index, run_seeds(method, delay, {**kwargs, **method.env_kwargs()}, seeds)
 
 
 def run_jobs(
