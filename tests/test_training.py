@@ -737,3 +737,38 @@ def test_slot_shared_statistics_leave_the_profile_draw_of_the_critic_its_own():
             assert np.all(rms.mean[g] == rms.mean[g[0]])
     finally:
         venv.close()
+
+
+def test_gsde_runs_with_the_asymmetric_policy_and_is_refused_for_other_dists():
+    """SB3's gSDE (``algo_kwargs.use_sde``): the clipped-Gaussian actor gets SB3's
+    state-dependent noise, whose exploration matrix is resampled every ``sde_sample_freq``
+    steps — so consecutive stochastic actions on one observation repeat within that window;
+    the squashed and mixture heads refuse it by name."""
+    from stable_baselines3.common.distributions import StateDependentNoiseDistribution
+
+    from raven_gym.training.runner import build_venv
+
+    cfg = _small("DirectNav-v0",
+                 policy_kwargs={**default_config("DirectNav-v0").policy_kwargs,
+                                **SMALL["policy_kwargs"], "action_dist": "clipped",
+                                "log_std_init": -2.0},
+                 algo_kwargs={**default_config("DirectNav-v0").algo_kwargs,
+                              **SMALL["algo_kwargs"], "use_sde": True, "sde_sample_freq": 4})
+    venv = build_venv(cfg, seed=0)
+    try:
+        model = build_model(cfg, venv)
+        assert isinstance(model.policy.action_dist, StateDependentNoiseDistribution)
+        model.learn(128)
+        obs = venv.reset()
+        model.policy.reset_noise(venv.num_envs)
+        a1, _ = model.predict(obs, deterministic=False)
+        a2, _ = model.predict(obs, deterministic=False)
+        assert np.array_equal(a1, a2)  # same noise matrix until it is resampled
+        model.policy.reset_noise(venv.num_envs)
+        a3, _ = model.predict(obs, deterministic=False)
+        assert not np.array_equal(a1, a3)
+        bad = cfg.replace(policy_kwargs={**cfg.policy_kwargs, "action_dist": "squashed"})
+        with pytest.raises(ValueError, match="use_sde .* needs action_dist 'clipped'"):
+            build_model(bad, venv)
+    finally:
+        venv.close()

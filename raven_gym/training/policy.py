@@ -467,6 +467,9 @@ class AsymmetricActorCriticPolicy(ActorCriticPolicy):
         self.critic_arch = _arch("critic_arch", critic_arch)
         _check_spaces(observation_space, action_space, activation, action_dist,
                       policy_obs_key, value_obs_key, mixture_components)
+        if kwargs.get("use_sde") and action_dist != "clipped":
+            raise ValueError(f"use_sde (SB3's gSDE) needs action_dist 'clipped' (gSDE is its "
+                             f"own Gaussian), got action_dist={action_dist!r}")
         dim = int(observation_space[policy_obs_key].shape[0])
         exclude = _actor_exclude(actor_exclude, dim)
         if actor_items_mode not in ACTOR_ITEMS_MODES:
