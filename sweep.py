@@ -47,7 +47,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         grid = json.loads(a.grid)
     except json.JSONDecodeError as exc:
-        raise SystemExit(f"sweep.py: --grid must be a JSON object, got {a.grid!r}: {exc}")
+        raise SystemExit(f"sweep.py: --grid must be a JSON object, got {a.grid!r}: {exc}") from None
     if not isinstance(grid, dict):
         raise SystemExit(f"sweep.py: --grid must be a JSON object, got {a.grid!r}")
     base = (load_config(a.config, None if a.env is None else default_config(a.env))

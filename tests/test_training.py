@@ -768,7 +768,7 @@ def test_gsde_runs_with_the_asymmetric_policy_and_is_refused_for_other_dists():
         a3, _ = model.predict(obs, deterministic=False)
         assert not np.array_equal(a1, a3)
         bad = cfg.replace(policy_kwargs={**cfg.policy_kwargs, "action_dist": "squashed"})
-        with pytest.raises(ValueError, match="use_sde .* needs action_dist 'clipped'"):
+        with pytest.raises(ValueError, match=r"use_sde .* needs action_dist 'clipped'"):
             build_model(bad, venv)
     finally:
         venv.close()
