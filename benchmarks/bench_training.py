@@ -11,8 +11,10 @@ Rows per environment:
   * raven_gym: the shipped config (asymmetric (512, 256, 128) actor-critic, VecNormalize),
     plus variants of its vectorisation (dummy / subproc / sharded) and update threads.
 Each training row runs one warm-up rollout + update, then times ``learn`` over a fixed number
-of env steps. Prints a markdown table with steps/s and the ratios to plain SB3 and to the
-env's one-process speed. The machine is shared: compare ratios, not absolute numbers.
+of env steps. Prints a markdown table with env steps/s and control ticks/s (a step of the
+shipped RavenMeta-v0 config is 4 ticks, the other rows' 1) and the ratios to plain SB3 and to
+the env's one-process speed, in steps and in ticks. The machine is shared: compare ratios,
+not absolute numbers.
 """
 
 from __future__ import annotations
@@ -64,8 +66,14 @@ def plain_sb3(env_id: str, steps: int) -> float:
         venv.close()
 
 
-def ours(env_id: str, steps: int, **changes: object) -> float:
+def ticks_per_step(cfg_env_kwargs: dict) -> int:
+    """Control ticks per env step of an env made with these kwargs (its ``decimation``)."""
+    return int(cfg_env_kwargs.get("decimation", 1))
+
+
+def ours(env_id: str, steps: int, **changes: object) -> tuple[float, int]:
     cfg = default_config(env_id).replace(**changes)
+    tps = ticks_per_step(cfg.env_kwargs)
     th.set_num_threads(cfg.torch_threads)
     venv = build_venv(cfg, seed=0)
     try:
@@ -76,7 +84,7 @@ def ours(env_id: str, steps: int, **changes: object) -> float:
         n = max(rollout, steps // rollout * rollout)
         t0 = time.perf_counter()
         model.learn(n, reset_num_timesteps=False, callback=cb)
-        return n / (time.perf_counter() - t0)
+        return n / (time.perf_counter() - t0), tps
     finally:
         venv.close()
         th.set_num_threads(1)
@@ -168,16 +176,19 @@ def main() -> None:
         steps = int(case["steps"] * args.scale)
         alone = env_alone(env_id, max(500, steps // 8))
         plain = plain_sb3(env_id, int(case["plain_steps"] * args.scale))
-        rows = [("env alone (1 process, random actions, no learning)", alone),
-                ("plain SB3 (MultiInputPolicy, defaults, 2 SubprocVecEnv)", plain)]
+        # env alone and plain SB3 make the env with its defaults: 1 control tick per step
+        rows = [("env alone (1 process, random actions, no learning)", alone, 1),
+                ("plain SB3 (MultiInputPolicy, defaults, 2 SubprocVecEnv)", plain, 1)]
         variants = case["variants"][:1] if args.no_variants else case["variants"]
         for name, changes in variants:
-            rows.append((name, ours(env_id, steps, **changes)))
+            rows.append((name, *ours(env_id, steps, **changes)))
         print(f"\n### {env_id}\n")
-        print("| setup | steps/s | / plain SB3 | / env alone |")
-        print("|---|---:|---:|---:|")
-        for name, sps in rows:
-            print(f"| {name} | {sps:,.0f} | {sps / plain:.2f} | {sps / alone:.2f} |")
+        print("| setup | ticks/step | steps/s | ticks/s | steps / plain SB3 | ticks / plain SB3 "
+              "| ticks / env alone |")
+        print("|---|---:|---:|---:|---:|---:|---:|")
+        for name, sps, tps in rows:
+            print(f"| {name} | {tps} | {sps:,.0f} | {sps * tps:,.0f} | {sps / plain:.2f} "
+                  f"| {sps * tps / plain:.2f} | {sps * tps / alone:.2f} |")
     print()
 
 
