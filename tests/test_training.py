@@ -106,7 +106,7 @@ def test_config_files_and_validation(tmp_path):
     with pytest.raises(ValueError, match="n_envs"):
         TrainConfig(n_envs=0)
     with pytest.raises(ValueError, match="vec_env"):
-        TrainConfig(vec_env="ray")
+        TrainConfig(vec_env="mpi")
     with pytest.raises(ValueError, match="env must be one of"):
         default_config("Humanoid-v5")
 
