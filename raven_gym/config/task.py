@@ -247,7 +247,13 @@ class RavenRewardConfig:
 
 @dataclass(frozen=True)
 class DirectNavRewardConfig:
-    """End-to-end baseline reward weights (paper Table "reward_direct")."""
+    """End-to-end baseline reward weights (paper Table "reward_direct").
+
+    ``geodesic_progress`` is not the paper's: the weight of the decrease of the free-space
+    shortest-path distance to the goal (around the keep-out circles, from the DAVG planner,
+    on the true state) over the step — a progress potential that also pays for the sideways
+    part of a detour. 0 (the default) leaves the paper's reward exactly as it was.
+    """
 
     position: float = -2.0
     yaw: float = -0.5
@@ -259,6 +265,7 @@ class DirectNavRewardConfig:
     time: float = -5.0
     success: float = 100.0
     fall: float = -50000.0
+    geodesic_progress: float = 0.0
 
     def __post_init__(self) -> None:
         check_weights(self)

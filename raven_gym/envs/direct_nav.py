@@ -12,6 +12,7 @@ from raven_gym.config import DirectNavActionConfig, DirectNavRewardConfig, resol
 from raven_gym.envs.arguments import COMMON_ARGUMENTS
 from raven_gym.envs.core import NavigationEnv
 from raven_gym.envs.rewards import direct_nav_reward
+from raven_gym.planning.davg.planner import VisibilityGraphPlanner
 
 
 def command_from_action(
@@ -107,9 +108,27 @@ class DirectNavEnv(NavigationEnv):
         self._u_max_list = list(self.action_config.u_max)
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
         self._pending = np.zeros(3)
+        self._planner: VisibilityGraphPlanner | None = None
+        self._geodesic_prev = None
 
     def _reset_method(self) -> None:
         self._pending = np.zeros(3)
+        self._geodesic_prev: float | None = None
+
+    def _geodesic(self, pose: np.ndarray) -> float:
+        """Free-space shortest-path distance from ``pose`` to the goal around the keep-out
+        circles (DAVG); the straight distance when the planner finds no path (e.g. the robot
+        inside a keep-out circle)."""
+        if self._planner is None:
+            self._planner = VisibilityGraphPlanner(turn_weight=0.0)  # length only
+        goal = self.scenario.goal
+        centers = np.asarray(self.scenario.centers, dtype=float).reshape(-1, 2)
+        radii = np.full(len(centers), float(self.task.r_pen))
+        path = self._planner.plan_checked(np.asarray(pose, dtype=float), np.asarray(goal, float),
+                                          centers, radii)
+        if path.status == "ok":
+            return float(path.length)
+        return float(np.hypot(goal[0] - pose[0], goal[1] - pose[1]))
 
     def _decode_action(self, action: np.ndarray) -> None:
         self._pending = command_from_action(action.tolist(), self._u_min_list, self._u_max_list)
@@ -118,6 +137,12 @@ class DirectNavEnv(NavigationEnv):
         return self._pending
 
     def _reward(self, prev_pose: np.ndarray) -> tuple[float, dict[str, float]]:
+        geodesic = None
+        if self.reward_weights.geodesic_progress:
+            before = (self._geodesic_prev if self._geodesic_prev is not None
+                      else self._geodesic(prev_pose))
+            self._geodesic_prev = self._geodesic(self._pose)
+            geodesic = (before, self._geodesic_prev)
         return direct_nav_reward(
             self.reward_weights,
             self._acc,
@@ -128,6 +153,7 @@ class DirectNavEnv(NavigationEnv):
             self._prev_command,
             self._success,
             self._fell,
+            geodesic,
         )
 
 

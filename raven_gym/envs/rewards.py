@@ -88,6 +88,7 @@ def direct_nav_reward(
     prev_command: np.ndarray,
     success: bool,
     fell: bool,
+    geodesic: tuple[float, float] | None = None,
 ) -> tuple[float, dict[str, float]]:
     """End-to-end baseline reward (paper Table "reward_direct").
 
@@ -96,7 +97,10 @@ def direct_nav_reward(
         + s_prog (d_{t-1} - d_t) + s_smooth ||u_t - u_{t-1}||^2
         + s_fwd (p_t - p_{t-1})^T (g - p_t)/||g - p_t|| + s_time + s_succ 1{success}
         + s_fall 1{fall}
-    ``p_{t-1}`` is the position at the start of the environment step.
+    ``p_{t-1}`` is the position at the start of the environment step. With a nonzero
+    ``w.geodesic_progress`` (not the paper's), ``geodesic = (D_{t-1}, D_t)``, the free-space
+    shortest-path distances to the goal, adds ``reward_geodesic_progress`` =
+    ``w.geodesic_progress (D_{t-1} - D_t)``.
     """
     x, y, psi = pose.tolist()
     px, py = float(prev_pose[0]), float(prev_pose[1])
@@ -120,4 +124,8 @@ def direct_nav_reward(
         "reward_success": w.success if success else 0.0,
         "reward_fall": w.fall if fell else 0.0,
     }
+    if w.geodesic_progress:
+        if geodesic is None:
+            raise ValueError("geodesic_progress needs geodesic=(D_prev, D_now)")
+        terms["reward_geodesic_progress"] = w.geodesic_progress * (geodesic[0] - geodesic[1])
     return float(sum(terms.values())), terms

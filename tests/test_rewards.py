@@ -1,0 +1,59 @@
+"""The reward term added beside the paper's (``geodesic_progress``) against a hand-computed
+shortest path around one circle."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import raven_gym  # noqa: F401  (registers the ids)
+
+
+def _around_one_circle(p, g, c, r):
+    """Shortest planar path from p to g outside the disc (c, r), by hand: the straight line if
+    it misses the disc, else tangent, arc, tangent."""
+    p, g, c = (np.asarray(v, dtype=float)[:2] for v in (p, g, c))
+    d = g - p
+    t = np.clip(np.dot(c - p, d) / np.dot(d, d), 0.0, 1.0)
+    if np.linalg.norm(p + t * d - c) >= r:
+        return float(np.linalg.norm(d))
+    a, b = np.linalg.norm(p - c), np.linalg.norm(g - c)
+    between = np.arccos(np.clip(np.dot(p - c, g - c) / (a * b), -1.0, 1.0))
+    arc = between - np.arccos(r / a) - np.arccos(r / b)
+    return float(np.sqrt(a * a - r * r) + np.sqrt(b * b - r * r) + r * arc)
+
+
+def test_geodesic_progress_pays_the_decrease_of_the_distance_around_the_keep_out():
+    """Not the paper's term (weight 0 by default, then absent): with one obstacle, each
+    step's term is w (D_prev - D_now) with D the hand-computed shortest path around the
+    keep-out circle; the paper's reward is unchanged beside it."""
+    import gymnasium as gym
+
+    w = 7.0
+    kw = dict(num_obstacles=1, decimation=5, sigma_pos=0.0, sigma_psi=0.0, sigma_obs=0.0,
+              delay=0.0, scenario_config={"num_obstacles": 1, "blocked_fraction": 1.0})
+    env = gym.make("DirectNav-v0", reward_weights={"geodesic_progress": w}, **kw)
+    plain = gym.make("DirectNav-v0", **kw)
+    checked = 0
+    for seed in range(3):
+        env.reset(seed=seed)
+        plain.reset(seed=seed)
+        sc = env.unwrapped.scenario
+        c, r = sc.centers[0], env.unwrapped.task.r_pen
+        prev = sc.start
+        for _ in range(25):
+            act = np.array([0.8, 0.3, 0.1], dtype=np.float32)
+            _, rew, term, trunc, info = env.step(act)
+            _, rew_plain, *_, info_plain = plain.step(act)
+            now = info["pose"]
+            if min(np.linalg.norm(np.asarray(q)[:2] - c) for q in (prev, now)) > r + 1e-6:
+                want = w * (_around_one_circle(prev, sc.goal, c, r)
+                            - _around_one_circle(now, sc.goal, c, r))
+                assert info["reward_geodesic_progress"] == pytest.approx(want, abs=1e-6)
+                checked += 1
+            assert rew - info["reward_geodesic_progress"] == pytest.approx(rew_plain, abs=1e-9)
+            assert "reward_geodesic_progress" not in info_plain
+            prev = now
+            if term or trunc:
+                break
+    assert checked >= 20
