@@ -545,11 +545,10 @@ def test_every_shipped_config_and_curriculum_stage_builds_its_env():
 
     for name in shipped_configs():
         cfg = shipped_config(name)
-        steps = [0, *(st["until"] for st in cfg.curriculum)]
-        for step in steps:
-            env = gym.make(cfg.env_id, **env_objects(cfg.env_kwargs_at(step)))
+        for stage in range(len(cfg.curriculum) + 1):  # every stage, gated or not, then the task
+            env = gym.make(cfg.env_id, **env_objects(cfg.env_kwargs_of(stage)))
             obs, _ = env.reset(seed=0)
-            assert env.observation_space.contains(obs), (name, step)
+            assert env.observation_space.contains(obs), (name, stage)
             env.close()
 
 

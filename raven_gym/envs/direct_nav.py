@@ -108,12 +108,12 @@ class DirectNavEnv(NavigationEnv):
         self._u_max_list = list(self.action_config.u_max)
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
         self._pending = np.zeros(3)
-        self._planner: VisibilityGraphPlanner | None = None
-        self._geodesic_prev = None
+        self._planner: VisibilityGraphPlanner | None = None  # made on first use
+        self._geodesic_prev: float | None = None
 
     def _reset_method(self) -> None:
         self._pending = np.zeros(3)
-        self._geodesic_prev: float | None = None
+        self._geodesic_prev = None
 
     def _geodesic(self, pose: np.ndarray) -> float:
         """Free-space shortest-path distance from ``pose`` to the goal around the keep-out
@@ -121,11 +121,10 @@ class DirectNavEnv(NavigationEnv):
         inside a keep-out circle)."""
         if self._planner is None:
             self._planner = VisibilityGraphPlanner(turn_weight=0.0)  # length only
-        goal = self.scenario.goal
-        centers = np.asarray(self.scenario.centers, dtype=float).reshape(-1, 2)
-        radii = np.full(len(centers), float(self.task.r_pen))
-        path = self._planner.plan_checked(np.asarray(pose, dtype=float), np.asarray(goal, float),
-                                          centers, radii)
+        sc = self.scenario
+        goal = sc.goal
+        path = self._planner.plan_checked(np.asarray(pose, dtype=float), goal, sc.centers,
+                                          np.full(len(sc.centers), self.task.r_pen))
         if path.status == "ok":
             return float(path.length)
         return float(np.hypot(goal[0] - pose[0], goal[1] - pose[1]))

@@ -145,9 +145,6 @@ class CurriculumCallback(BaseCallback):
                else "its until step")
         self.logger.log(f"curriculum: stage {stage} from env step {step:,} ({why})")
 
-    def _on_rollout_end(self) -> None:
-        return None
-
 
 def describe_advances(cfg: TrainConfig, advances: list[dict[str, Any]]) -> list[str]:
     """Markdown lines for a model card: each stage's env step range and why it ended."""

@@ -17,7 +17,6 @@ Attributes set with ``set_attr`` and ``env_method`` calls are not replayed on th
 
 from __future__ import annotations
 
-import itertools
 import sys
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -26,7 +25,8 @@ import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
-from raven_gym.cluster import connect
+from raven_gym.cluster import connect, node_id
+from raven_gym.training.shards import concat_obs, local_indices, shard_slices
 
 #: Seed offset between the envs of a shard's successive actors (see the module docstring).
 RESTART_SEED_STRIDE = 1_000_003
@@ -41,10 +41,7 @@ class _Shard:
         self.venv = DummyVecEnv(env_fns)
 
     def spaces(self) -> tuple[gym.Space, gym.Space, str]:
-        import ray
-
-        node = ray.get_runtime_context().get_node_id()
-        return self.venv.observation_space, self.venv.action_space, node
+        return self.venv.observation_space, self.venv.action_space, node_id()
 
     def step(self, actions: np.ndarray) -> tuple[Any, np.ndarray, np.ndarray, list[dict]]:
         return self.venv.step(actions)
@@ -55,12 +52,6 @@ class _Shard:
 
     def call(self, name: str, *args: Any, **kwargs: Any) -> Any:
         return getattr(self.venv, name)(*args, **kwargs)
-
-
-def _concat_obs(parts: list[Any]) -> Any:
-    if isinstance(parts[0], dict):
-        return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
-    return np.concatenate(parts)
 
 
 def _take(obs: Any, i: int) -> Any:
@@ -84,12 +75,9 @@ class RayVecEnv(VecEnv):
     def __init__(self, env_fns: Sequence[Callable[[], gym.Env]], n_workers: int, *,
                  address: str | None = None, actor_cpus: float = 1.0) -> None:
         n = len(env_fns)
-        if not 1 <= n_workers <= n:
-            raise ValueError(f"n_workers must be in [1, n_envs={n}], got {n_workers!r}")
+        self._slices = shard_slices(n, n_workers)
         self._ray = connect(address, feature="vec_env='ray'")
         self._fns = list(env_fns)
-        bounds = np.linspace(0, n, n_workers + 1).round().astype(int)
-        self._slices = [slice(int(a), int(b)) for a, b in itertools.pairwise(bounds)]
         self._actor_cls = self._ray.remote(num_cpus=actor_cpus,
                                            scheduling_strategy="SPREAD")(_Shard)
         self._actors = [self._new_actor(s) for s in self._slices]
@@ -123,14 +111,12 @@ class RayVecEnv(VecEnv):
         refs = [a.call.remote(name, *args) for a, args in zip(self._actors, per_shard)]
         return self._ray.get(refs)
 
-    def _local(self, indices: Any) -> list[tuple[int, list[int]]]:
-        wanted = list(self._get_indices(indices))
-        out = []
-        for w, s in enumerate(self._slices):
-            local = [i - s.start for i in wanted if s.start <= i < s.stop]
-            if local:
-                out.append((w, local))
-        return out
+    def _per_shard(self, name: str, indices: Any, *args: Any, **kwargs: Any) -> list[Any]:
+        """``DummyVecEnv.<name>(*args, indices=local, **kwargs)`` on every shard holding some of
+        the global ``indices``; their results in shard order."""
+        refs = [self._actors[w].call.remote(name, *args, indices=local, **kwargs)
+                for w, local in local_indices(self._slices, list(self._get_indices(indices)))]
+        return self._ray.get(refs)
 
     def _replace(self, w: int, error: BaseException) -> tuple[Any, np.ndarray, np.ndarray,
                                                                 list[dict]]:
@@ -173,7 +159,7 @@ class RayVecEnv(VecEnv):
                 results.append(self._replace(w, exc))
         self._pending = []
         self._steps += 1
-        obs = _concat_obs([r[0] for r in results])
+        obs = concat_obs([r[0] for r in results])
         self._last_obs = obs
         rews = np.concatenate([r[1] for r in results])
         dones = np.concatenate([r[2] for r in results])
@@ -183,7 +169,7 @@ class RayVecEnv(VecEnv):
     def reset(self) -> Any:
         results = self._ray.get([a.reset.remote() for a in self._actors])
         self.reset_infos = [info for r in results for info in r[1]]
-        self._last_obs = _concat_obs([r[0] for r in results])
+        self._last_obs = concat_obs([r[0] for r in results])
         return self._last_obs
 
     def seed(self, seed: int | None = None) -> Sequence[int | None]:
@@ -210,27 +196,18 @@ class RayVecEnv(VecEnv):
             self._ray.kill(actor, no_restart=True)
         self._closed = True
 
-    def _per_shard(self, name: str, indices: Any, *args: Any, **kwargs: Any) -> list[Any]:
-        refs = [self._actors[w].call.remote(name, *args, indices=local, **kwargs)
-                for w, local in self._local(indices)]
-        return [x for r in self._ray.get(refs) for x in r]
-
     def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
-        return self._per_shard("get_attr", indices, attr_name)
+        return [x for r in self._per_shard("get_attr", indices, attr_name) for x in r]
 
     def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
-        refs = [self._actors[w].call.remote("set_attr", attr_name, value, indices=local)
-                for w, local in self._local(indices)]
-        self._ray.get(refs)
+        self._per_shard("set_attr", indices, attr_name, value)
 
     def env_method(self, method_name: str, *args: Any, indices: Any = None, **kwargs: Any) -> list:
-        refs = [self._actors[w].call.remote("env_method", method_name, *args, indices=local,
-                                            **kwargs)
-                for w, local in self._local(indices)]
-        return [x for r in self._ray.get(refs) for x in r]
+        results = self._per_shard("env_method", indices, method_name, *args, **kwargs)
+        return [x for r in results for x in r]
 
     def env_is_wrapped(self, wrapper_class: type[gym.Wrapper], indices: Any = None) -> list[bool]:
-        return self._per_shard("env_is_wrapped", indices, wrapper_class)
+        return [x for r in self._per_shard("env_is_wrapped", indices, wrapper_class) for x in r]
 
     def get_images(self) -> Sequence[np.ndarray | None]:
         return [None] * self.num_envs

@@ -6,7 +6,6 @@ of a worker) and ``ray`` (the same shards as Ray actors, on this machine or a cl
 
 from __future__ import annotations
 
-import itertools
 import multiprocessing as mp
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -19,6 +18,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 from stable_baselines3.common.vec_env.base_vec_env import CloudpickleWrapper
 
 from raven_gym.training.ray_vec_env import RayVecEnv
+from raven_gym.training.shards import concat_obs, local_indices, shard_slices
 
 VEC_ENV_KINDS = ("dummy", "subproc", "sharded", "ray")
 
@@ -79,12 +79,6 @@ def _shard_worker(remote: Any, parent_remote: Any, fns: CloudpickleWrapper) -> N
         pass
 
 
-def _concat_obs(parts: list[Any]) -> Any:
-    if isinstance(parts[0], dict):
-        return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
-    return np.concatenate(parts)
-
-
 class ShardedVecEnv(VecEnv):
     """``len(env_fns)`` envs split over ``n_workers`` processes (contiguous shards).
 
@@ -97,10 +91,7 @@ class ShardedVecEnv(VecEnv):
         self, env_fns: Sequence[Callable[[], gym.Env]], n_workers: int, start_method: str = "spawn"
     ) -> None:
         n = len(env_fns)
-        if not 1 <= n_workers <= n:
-            raise ValueError(f"n_workers must be in [1, n_envs={n}], got {n_workers!r}")
-        bounds = np.linspace(0, n, n_workers + 1).round().astype(int)
-        self._slices = [slice(int(a), int(b)) for a, b in itertools.pairwise(bounds)]
+        self._slices = shard_slices(n, n_workers)
         ctx = mp.get_context(start_method)
         self._remotes, self._procs = [], []
         for s in self._slices:
@@ -127,13 +118,7 @@ class ShardedVecEnv(VecEnv):
 
     def _local(self, indices: Any) -> list[tuple[int, list[int]]]:
         """(shard, local indices) pairs of the global ``indices``."""
-        out = []
-        wanted = list(self._get_indices(indices))
-        for w, s in enumerate(self._slices):
-            local = [i - s.start for i in wanted if s.start <= i < s.stop]
-            if local:
-                out.append((w, local))
-        return out
+        return local_indices(self._slices, list(self._get_indices(indices)))
 
     # -- VecEnv API
     def step_async(self, actions: np.ndarray) -> None:
@@ -142,7 +127,7 @@ class ShardedVecEnv(VecEnv):
 
     def step_wait(self) -> Any:
         results = [remote.recv() for remote in self._remotes]
-        obs = _concat_obs([r[0] for r in results])
+        obs = concat_obs([r[0] for r in results])
         rews = np.concatenate([r[1] for r in results])
         dones = np.concatenate([r[2] for r in results])
         infos = [info for r in results for info in r[3]]
@@ -151,7 +136,7 @@ class ShardedVecEnv(VecEnv):
     def reset(self) -> Any:
         results = self._call("reset", [None] * len(self._remotes))
         self.reset_infos = [info for r in results for info in r[1]]
-        return _concat_obs([r[0] for r in results])
+        return concat_obs([r[0] for r in results])
 
     def seed(self, seed: int | None = None) -> Sequence[int | None]:
         if seed is None:
