@@ -44,8 +44,11 @@ def slack_floor(b: QpBuilder, offsets, normals, rot, u_lo, u_hi) -> np.ndarray:
     return floor
 
 
-def numpy_fill(b: QpBuilder, x0, ref, centers, radii, u_prev) -> TickData:
-    """This tick's :class:`TickData` from numpy calls (checked float64 arrays)."""
+def numpy_fill(b: QpBuilder, x0, ref, centers, radii, u_prev, velocities=None,
+               lin=None) -> TickData:
+    """This tick's :class:`TickData` from numpy calls (checked float64 arrays); with
+    ``velocities`` (K, 2) a moving obstacle's centre at step k is ``o + (k + 1) dt v`` and its
+    normals point to ``lin`` (N+1, 3) (default ``ref``)."""
     psi0 = float(x0[2])
     rel = ref - x0
     rel[:, 2] += _TWO_PI * round((psi0 - ref[0, 2]) / _TWO_PI)
@@ -56,8 +59,15 @@ def numpy_fill(b: QpBuilder, x0, ref, centers, radii, u_prev) -> TickData:
     psi_bar = psi0 + np.clip(rel[:-1, 2], lo_turn, hi_turn)
     rot = np.cos(psi_bar) - 1j * np.sin(psi_bar)
     n_k = centers.shape[0]
-    cc = centers[:, 0] + 1j * centers[:, 1]
-    diff = (ref[1:, 0] + 1j * ref[1:, 1])[:, None] - cc[None, :]
+    cc = np.broadcast_to(centers[:, 0] + 1j * centers[:, 1], (b.N, n_k)).copy()
+    target = np.broadcast_to((ref[1:, 0] + 1j * ref[1:, 1])[:, None], (b.N, n_k)).copy()
+    if velocities is not None:
+        t = b.dt * np.arange(1, b.N + 1)[:, None]
+        moving = np.any(velocities != 0.0, axis=1)
+        lin = ref if lin is None else lin
+        cc[:, moving] += t * (velocities[moving, 0] + 1j * velocities[moving, 1])
+        target[:, moving] = (lin[1:, 0] + 1j * lin[1:, 1])[:, None]
+    diff = target - cc
     co = cc - (x0[0] + 1j * x0[1])
     dist = np.abs(diff)
     bad = dist < _NORMAL_EPS

@@ -50,7 +50,8 @@ def recorded_ticks(steps: int = 150) -> list[tuple]:
     inner, ticks = mpc.solve_trusted, []
 
     def recording(*args):  # type: ignore[no-untyped-def]
-        ticks.append(tuple(np.array(a, dtype=float) for a in args))
+        assert args[5:] == (None,)  # static obstacles: no velocities
+        ticks.append(tuple(np.array(a, dtype=float) for a in args[:5]))
         return inner(*args)
 
     mpc.solve_trusted = recording

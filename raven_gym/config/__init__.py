@@ -45,6 +45,7 @@ from raven_gym.config.robot import DelayNoiseConfig, LocomotionConfig
 from raven_gym.config.task import (
     GAP_MARGIN,
     MAX_POSE_HISTORY,
+    OBSTACLE_MOTIONS,
     DirectNavActionConfig,
     DirectNavRewardConfig,
     ObservationConfig,
@@ -59,6 +60,7 @@ __all__ = [
     "MAX_COORDINATE",
     "MAX_POLYGON_SIDES",
     "MAX_POSE_HISTORY",
+    "OBSTACLE_MOTIONS",
     "PLANNER_SHAPES",
     "PROFILE_DYNAMICS",
     "PROFILE_NAMES",

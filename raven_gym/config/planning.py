@@ -105,6 +105,10 @@ class MpcConfig:
             from the command sent. A lead of j · dt seconds that compensates the locomotion lag
             and delay (measured in the README, "A stronger classical alternative"). Must be
             < ``horizon``.
+        predict_obstacles: with moving obstacles (``ScenarioConfig.obstacle_motion``) the
+            half-planes of step k follow each obstacle's constant-velocity prediction from its
+            estimated position and velocity, ``o_j + (k + 1) dt v_j``; ``False`` keeps every
+            obstacle where it was last seen (the ablation). No effect on static obstacles.
     """
 
     horizon: int = 20
@@ -126,9 +130,11 @@ class MpcConfig:
     polishing: bool = False
     max_plan_age: float = 0.5
     command_lookahead: int = 0
+    predict_obstacles: bool = True
 
     def __post_init__(self) -> None:
         require_int("horizon", self.horizon, minimum=1)
+        require_bool("predict_obstacles", self.predict_obstacles)
         require_int("command_lookahead", self.command_lookahead, minimum=0)
         if self.command_lookahead >= self.horizon:
             raise ValueError(

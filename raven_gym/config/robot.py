@@ -127,6 +127,8 @@ class DelayNoiseConfig:
         sigma_pos: std of robot position noise [m].
         sigma_psi: std of robot heading noise [rad].
         sigma_obs: std of obstacle position noise [m].
+        sigma_obs_vel: std of the noise of the estimated obstacle velocities [m/s] (moving
+            obstacles only, ``ScenarioConfig.obstacle_motion``; delayed like the positions).
     """
 
     command_delay: float | tuple[float, float] = (0.0, 0.08)
@@ -134,6 +136,7 @@ class DelayNoiseConfig:
     sigma_pos: float = 0.02
     sigma_psi: float = 0.02
     sigma_obs: float = 0.02
+    sigma_obs_vel: float = 0.05
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "command_delay", as_range("command_delay", self.command_delay))
@@ -141,8 +144,10 @@ class DelayNoiseConfig:
         require_non_negative("sigma_pos", self.sigma_pos)
         require_non_negative("sigma_psi", self.sigma_psi)
         require_non_negative("sigma_obs", self.sigma_obs)
+        require_non_negative("sigma_obs_vel", self.sigma_obs_vel)
 
     @classmethod
     def clean(cls) -> DelayNoiseConfig:
         """No delay, no noise."""
-        return cls(command_delay=0.0, state_delay=0.0, sigma_pos=0.0, sigma_psi=0.0, sigma_obs=0.0)
+        return cls(command_delay=0.0, state_delay=0.0, sigma_pos=0.0, sigma_psi=0.0, sigma_obs=0.0,
+                   sigma_obs_vel=0.0)

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 from raven_gym._validation import (
     require_bool,
+    require_choice,
     require_finite_scalar,
     require_int,
     require_non_negative,
@@ -16,6 +17,10 @@ from raven_gym._validation import (
 )
 from raven_gym.config._common import check_weights, float_tuple, str_field
 from raven_gym.config.planning import MpcConfig
+
+
+#: Choices of ``ScenarioConfig.obstacle_motion`` (``obstacle_motion=`` of the environments).
+OBSTACLE_MOTIONS = ("static", "constant_velocity", "pursuit")
 
 
 @dataclass(frozen=True)
@@ -80,6 +85,16 @@ class ScenarioConfig:
         min_obstacle_gap: minimum distance between two obstacle centres [m].
         clearance: start and goal keep at least r_pen + clearance from every centre [m].
         start_goal_margin: start and goal keep this distance from the arena border [m].
+        obstacle_motion: how the obstacles move (:data:`OBSTACLE_MOTIONS`): ``"static"``
+            (the paper), ``"constant_velocity"`` (each obstacle at a speed drawn uniformly in
+            ``[0, max_obstacle_speed]`` in a uniform direction, its centre reflected at the
+            arena's border) or ``"pursuit"`` (each obstacle steers towards the robot at its
+            drawn speed, turning at most ``pursuit_turn_rate``; reflected at the border too).
+            A scenario kind of its own (``"crossing"``, ``"head_on"``, ``"pursuer"``) sets
+            the motion of its episode; it needs a motion other than ``"static"`` (the
+            observation has the velocity field only then).
+        max_obstacle_speed: largest obstacle speed [m/s] (> 0).
+        pursuit_turn_rate: largest turn rate of a pursuing obstacle [rad/s] (> 0).
     """
 
     name: str = "random"
@@ -91,9 +106,15 @@ class ScenarioConfig:
     min_obstacle_gap: float = 1.6
     clearance: float = 0.2
     start_goal_margin: float = 0.3
+    obstacle_motion: str = "static"
+    max_obstacle_speed: float = 0.5
+    pursuit_turn_rate: float = 1.0
 
     def __post_init__(self) -> None:
         str_field(self, "name")
+        require_choice("obstacle_motion", self.obstacle_motion, OBSTACLE_MOTIONS)
+        require_positive("max_obstacle_speed", self.max_obstacle_speed)
+        require_positive("pursuit_turn_rate", self.pursuit_turn_rate)
         require_int("num_obstacles", self.num_obstacles, minimum=0)
         for v in float_tuple(self, "arena", 2, "length_x, length_y"):
             require_positive("arena", v)

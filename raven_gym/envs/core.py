@@ -54,14 +54,29 @@ from raven_gym.config import (
 )
 from raven_gym.envs.actuation import CommandDelay
 from raven_gym.envs.estimation import StateNoise, make_estimator
-from raven_gym.envs.observations import nav_features, nav_obs_dim, pose_history_features
+from raven_gym._validation import require_array
+from raven_gym.envs.motion import (
+    MOTION_SCENARIO_KINDS,
+    MotionDraw,
+    ObstacleMotion,
+    VelocityEstimator,
+    draw_motion,
+)
+from raven_gym.envs.observations import (
+    nav_features,
+    nav_obs_dim,
+    pose_history_features,
+    velocity_features,
+)
 from raven_gym.envs.randomize import ProfileDraw, delay_tick_range, draw_profile
 from raven_gym.envs.rewards import StepAccumulator
 from raven_gym.envs.scenarios import (
     NAMED_SCENARIOS,
     Scenario,
+    arena_bounds,
     check_random_scenarios,
     named_scenario,
+    replace_name,
     sample_gap_scenario,
     sample_scenario,
 )
@@ -99,6 +114,8 @@ class NavigationEnv(gym.Env):
         max_episode_seconds: float | None = None,
         decimation: int | None = None,
         scenario: str | None = None,
+        obstacle_motion: str | None = None,
+        max_obstacle_speed: float | None = None,
         obstacle_radius: float | None = None,
         r_pen: float | None = None,
         eps_pos: float | None = None,
@@ -152,7 +169,9 @@ class NavigationEnv(gym.Env):
             ("max_episode_seconds", "max_episode_seconds"), ("decimation", "decimation")))
         self.scenario_config = resolve_config(
             ScenarioConfig, given["scenario_config"], "scenario_config",
-            flat(("num_obstacles", "num_obstacles"), ("name", "scenario")))
+            flat(("num_obstacles", "num_obstacles"), ("name", "scenario"),
+                 ("obstacle_motion", "obstacle_motion"),
+                 ("max_obstacle_speed", "max_obstacle_speed")))
         self.locomotion_config = resolve_config(
             LocomotionConfig, given["locomotion_config"], "locomotion_config",
             flat(("backend", "locomotion"), ("obstacle_radius", "obstacle_radius")))
@@ -202,9 +221,19 @@ class NavigationEnv(gym.Env):
                 f"{loco.obstacle_radius!r}"
             )
         self._check_delays(named)
-        if sc.name != "random":
+        self.moving_obstacles = sc.obstacle_motion != "static"
+        motion_name = named("obstacle_motion", "scenario_config", "scenario_config.obstacle_motion")
+        if sc.name in MOTION_SCENARIO_KINDS:
+            if not self.moving_obstacles:
+                raise ValueError(
+                    f"{named('scenario', 'scenario_config', 'scenario_config.name')}="
+                    f"{sc.name!r} moves its obstacles: it needs {motion_name} "
+                    f"'constant_velocity' or 'pursuit', got 'static'")
+            check_random_scenarios(sc, task, named("num_obstacles", "scenario_config",
+                                                   "scenario_config.num_obstacles"))
+        elif sc.name != "random":
             require_choice(named("scenario", "scenario_config", "scenario_config.name"),
-                           sc.name, ("random", *NAMED_SCENARIOS))
+                           sc.name, ("random", *NAMED_SCENARIOS, *MOTION_SCENARIO_KINDS))
             named_scenario(sc.name, k)  # validates the obstacle count now, not at reset
         else:
             check_random_scenarios(sc, task, named("num_obstacles", "scenario_config",
@@ -270,8 +299,16 @@ class NavigationEnv(gym.Env):
         )
         self.estimator = make_estimator(self.delay_noise, self.ctrl_dt, validate=False)
         self._tracker = MetricsTracker(self.task.r_pen)
+        self._motion: ObstacleMotion | None = None
+        self._velocity_estimator: VelocityEstimator | None = None
+        if self.moving_obstacles:
+            lo, hi, _, _ = arena_bounds(self.scenario_config, self.task)
+            self._motion = ObstacleMotion(lo, hi, self.scenario_config.pursuit_turn_rate,
+                                          self.ctrl_dt)
+            self._velocity_estimator = VelocityEstimator(self.delay_noise.sigma_obs_vel)
 
-        d = nav_obs_dim(k, self._meta_obs, self.pose_history, self.command_history)
+        d = nav_obs_dim(k, self._meta_obs, self.pose_history, self.command_history,
+                        self.moving_obstacles)
         self.obs_dim = d
         self._critic_extra = (
             len(self._draw_names) if self.profile is not None and self.profile.critic_draw
@@ -295,6 +332,8 @@ class NavigationEnv(gym.Env):
         self._pose = np.zeros(3)
         self._estimate_pose = np.zeros(3)
         self._estimate_centers = np.zeros((k, 2))
+        self._estimate_velocities: list[list[float]] = [[0.0, 0.0]] * k
+        self._scenario_kind = "random"
         self._prev_command = np.zeros(3)
         self._command = np.zeros(3)
         # Poses of the last pose_history observations, most recent first (estimate, true).
@@ -350,6 +389,12 @@ class NavigationEnv(gym.Env):
         """Every kind of ``profile.scenario_mix`` must be samplable with this env's obstacles
         (raises ``ValueError`` naming ``profile.scenario_mix``)."""
         for kind, _ in profile.scenario_mix:
+            if kind in MOTION_SCENARIO_KINDS:
+                if not self.moving_obstacles:
+                    raise ValueError(
+                        f"profile.scenario_mix kind {kind!r} moves its obstacles: it needs "
+                        f"obstacle_motion 'constant_velocity' or 'pursuit', got 'static'")
+                continue
             if kind in RANDOM_SCENARIO_KINDS:
                 if kind == "gaps":
                     try:
@@ -361,7 +406,8 @@ class NavigationEnv(gym.Env):
             if kind not in NAMED_SCENARIOS:
                 raise ValueError(
                     f"profile.scenario_mix kinds must be among "
-                    f"{(*RANDOM_SCENARIO_KINDS, *NAMED_SCENARIOS)}, got {kind!r}"
+                    f"{(*RANDOM_SCENARIO_KINDS, *MOTION_SCENARIO_KINDS, *NAMED_SCENARIOS)}, "
+                    f"got {kind!r}"
                 )
             try:
                 named_scenario(kind, self.num_obstacles)
@@ -371,11 +417,11 @@ class NavigationEnv(gym.Env):
     def _choose_scenario(self, options: dict[str, Any] | None, kind: str | None = None
                          ) -> Scenario:
         opts = dict(options or {})
-        unknown = set(opts) - {"scenario", "start", "goal", "obstacles"}
+        unknown = set(opts) - {"scenario", "start", "goal", "obstacles", "obstacle_velocities"}
         if unknown:
             raise ValueError(
                 f"reset options must be among 'scenario', 'start', 'goal', 'obstacles', "
-                f"got unknown keys {sorted(unknown)}"
+                f"'obstacle_velocities', got unknown keys {sorted(unknown)}"
             )
         custom = {"start", "goal", "obstacles"} & set(opts)
         if custom:
@@ -392,6 +438,13 @@ class NavigationEnv(gym.Env):
             name = kind  # the profile's draw
             if name == "gaps":
                 return sample_gap_scenario(self.np_random, self.scenario_config, self.task)
+        if name in MOTION_SCENARIO_KINDS:
+            if not self.moving_obstacles:
+                raise ValueError(f"reset option scenario={name!r} moves its obstacles: it "
+                                 f"needs obstacle_motion 'constant_velocity' or 'pursuit'")
+            self._scenario_kind = name
+            return replace_name(sample_scenario(self.np_random, self.scenario_config,
+                                                self.task), name)
         if name == "random":
             return sample_scenario(self.np_random, self.scenario_config, self.task)
         return named_scenario(
@@ -412,17 +465,22 @@ class NavigationEnv(gym.Env):
                 self.robot.set_dynamics(draw.dynamics)
             self._noise_layer().set_sigmas(draw.sigma_pos, draw.sigma_psi, draw.sigma_obs)
         self._profile_draw = draw
+        self._scenario_kind = "random"
         sc = self._choose_scenario(options, None if draw is None else draw.scenario_kind)
-        self.scenario = sc
         # Independent child streams, drawn in a fixed order so that every method sees the same
         # scenario, delay and noise for the same seed.
         s_loco, s_est = self.np_random.integers(0, _SEED_HIGH, size=2)
+        if self._motion is not None:  # a third stream, only with moving obstacles
+            sc = self._reset_motion(sc, options, int(self.np_random.integers(0, _SEED_HIGH)))
+        self.scenario = sc
         self.actuation.set_obstacles(sc.centers)
         self.actuation.set_goal(sc.goal)
         self.actuation.reset(sc.start, np.random.default_rng(int(s_loco)))
         if draw is not None:
             self.actuation.set_delay_ticks(draw.delay_ticks)
         self.estimator.reset(np.random.default_rng(int(s_est)))
+        if self._velocity_estimator is not None:
+            self._velocity_estimator.reset(self._velocity_rng, self.estimator.delay_ticks)
         self._pose = self.actuation.base_pose()
         self._centers_list = [tuple(c) for c in sc.centers.tolist()]
         self._goal_list = sc.goal.tolist()
@@ -476,10 +534,15 @@ class NavigationEnv(gym.Env):
         terminated = False
         px, py, _ = prev_pose.tolist()
         # The last step of an episode stops at the horizon (decimation need not divide it).
+        motion = self._motion
         for _ in range(min(self.decimation, self._max_ticks - self._ticks)):
             command = self._tick_command()
             self._command = command
             actuation.set_command(command)
+            if motion is not None:  # the obstacles' move of this tick, then the robot's
+                motion.step(px, py)
+                centers_list = motion.centers_list
+                robot.move_obstacles(centers_list)
             actuation.step()
             self._ticks += 1
             pose = robot.base_pose()
@@ -513,9 +576,33 @@ class NavigationEnv(gym.Env):
         return layer
 
     def _measure(self) -> None:
-        est = self.estimator.measure(self._pose, self.scenario.centers)
+        if self._motion is None:
+            est = self.estimator.measure(self._pose, self.scenario.centers)
+        else:
+            est = self.estimator.measure(self._pose, self._motion.centers)
+            self._estimate_velocities = self._velocity_estimator.measure(
+                self._motion.velocities_list)
         self._estimate_pose = est.pose
         self._estimate_centers = est.centers
+
+    def _reset_motion(self, sc: Scenario, options: dict[str, Any] | None, seed: int
+                      ) -> Scenario:
+        """The episode's obstacle motion from its own stream ``seed`` (the scenario with the
+        initial centres the motion starts from)."""
+        rng = np.random.default_rng(seed)
+        s_draw, s_vel = rng.integers(0, _SEED_HIGH, size=2)
+        self._velocity_rng = np.random.default_rng(int(s_vel))
+        sc_cfg = self.scenario_config
+        lo, hi, keep, _ = arena_bounds(sc_cfg, self.task)
+        draw = draw_motion(self._scenario_kind, sc_cfg.obstacle_motion, sc.start, sc.goal,
+                           sc.centers, lo, hi, sc_cfg.max_obstacle_speed, keep,
+                           np.random.default_rng(int(s_draw)))
+        given = (options or {}).get("obstacle_velocities")
+        if given is not None:
+            v = require_array("obstacle_velocities", given, (self.num_obstacles, 2))
+            draw = MotionDraw(draw.centers, v.copy(), draw.pursuers)
+        self._motion.reset(draw)
+        return Scenario(sc.start, sc.goal, draw.centers, sc.name)
 
     def _at_goal_xy(self, x: float, y: float, psi: float) -> bool:
         gx, gy, gpsi = self._goal_list
@@ -538,12 +625,18 @@ class NavigationEnv(gym.Env):
             for c in self._history_command:
                 commands += c
             actor += commands
+        motion = self._motion
+        if motion is not None:
+            actor += velocity_features(self._estimate_pose.item(2), self._estimate_velocities)
         if not self.privileged_obs:
             return np.array(actor, dtype=np.float32)
-        clean = nav_features(self._pose, goal, self.scenario.centers, self._command, prev_action)
+        true_centers = self.scenario.centers if motion is None else motion.centers
+        clean = nav_features(self._pose, goal, true_centers, self._command, prev_action)
         if self.pose_history:
             clean += pose_history_features(tuple(self._pose.tolist()), self._history_true)
         clean += commands
+        if motion is not None:
+            clean += velocity_features(self._pose.item(2), motion.velocities_list)
         if self._critic_extra:
             clean += self._profile_draw.vector
         critic = np.array(actor + clean, dtype=np.float32)
@@ -573,6 +666,9 @@ class NavigationEnv(gym.Env):
             "physics_warnings": self.robot.physics_warnings(),
         }
         info.update(self._method_info())
+        if self._motion is not None:
+            info["obstacle_positions"] = self._motion.centers
+            info["obstacle_velocities"] = self._motion.velocities
         if self._profile_draw is not None:
             info["profile"] = self._profile_draw.as_info()
         if self._episode_metrics is not None:
@@ -637,7 +733,22 @@ class NavigationEnv(gym.Env):
 
     @property
     def obstacle_centers(self) -> np.ndarray:
+        """(K, 2) the obstacle centres now (the scenario's, or where moving ones are)."""
+        if self._motion is not None:
+            return self._motion.centers
         return self.scenario.centers.copy()
+
+    @property
+    def obstacle_velocities(self) -> np.ndarray:
+        """(K, 2) the true obstacle velocities now [m/s] (zeros for static obstacles)."""
+        if self._motion is not None:
+            return self._motion.velocities
+        return np.zeros((self.num_obstacles, 2))
+
+    @property
+    def estimated_obstacle_velocities(self) -> np.ndarray:
+        """(K, 2) the estimated obstacle velocities of the latest tick (zeros when static)."""
+        return np.array(self._estimate_velocities, dtype=np.float64).reshape(-1, 2)
 
 
 __all__ = ["NavigationEnv"]

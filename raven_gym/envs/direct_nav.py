@@ -121,10 +121,10 @@ class DirectNavEnv(NavigationEnv):
         inside a keep-out circle)."""
         if self._planner is None:
             self._planner = VisibilityGraphPlanner(turn_weight=0.0)  # length only
-        sc = self.scenario
-        goal = sc.goal
-        path = self._planner.plan_checked(np.asarray(pose, dtype=float), goal, sc.centers,
-                                          np.full(len(sc.centers), self.task.r_pen))
+        goal = self.scenario.goal
+        centers = self.scenario.centers if self._motion is None else self._motion.centers
+        path = self._planner.plan_checked(np.asarray(pose, dtype=float), goal, centers,
+                                          np.full(len(centers), self.task.r_pen))
         if path.status == "ok":
             return float(path.length)
         return float(np.hypot(goal[0] - pose[0], goal[1] - pose[1]))

@@ -19,6 +19,9 @@ heading, psi_g goal heading, R(psi) the planar rotation):
     ..+3C        3C     only with ``ObservationConfig.command_history`` C > 0: for
                         j = 1..C the ``previous command`` field of the observation
                         j env steps ago (zeros before the episode's first steps)
+    ..+2K        2K     only with moving obstacles (``ScenarioConfig.obstacle_motion``
+                        not ``"static"``): the estimated obstacle velocities B,
+                        R(psi)^T v_j (world velocities turned into the body frame)
     ===========  =====  ===================================================
 
 The actor sees it computed from the noisy/delayed estimate; the critic sees
@@ -39,20 +42,21 @@ from raven_gym._angles import wrap_scalar
 
 
 def nav_obs_dim(num_obstacles: int, meta: bool, pose_history: int = 0,
-                command_history: int = 0) -> int:
+                command_history: int = 0, obstacle_velocities: bool = False) -> int:
     """Actor observation dimension: 15 + 4K (DirectNav) or 15 + 5K (RavenMeta), plus 3H with
-    ``pose_history`` H and 3C with ``command_history`` C."""
+    ``pose_history`` H, 3C with ``command_history`` C and 2K with ``obstacle_velocities``."""
     return (15 + (5 if meta else 4) * num_obstacles + 3 * int(pose_history)
-            + 3 * int(command_history))
+            + 3 * int(command_history) + (2 * num_obstacles if obstacle_velocities else 0))
 
 
 def actor_fields(num_obstacles: int, meta: bool, pose_history: int = 0,
-                 command_history: int = 0) -> dict[str, slice]:
+                 command_history: int = 0, obstacle_velocities: bool = False
+                 ) -> dict[str, slice]:
     """The named slices of the actor vector (the table above), in order: ``robot_pose_world``,
     ``goal_pose_world``, ``goal_pose_body``, ``obstacles_world``, ``obstacles_body``,
     ``previous_command``, for ``RavenMeta-v0`` (``meta``) ``previous_action``, with
-    ``pose_history`` H > 0 ``pose_history`` and with ``command_history`` C > 0
-    ``command_history``."""
+    ``pose_history`` H > 0 ``pose_history``, with ``command_history`` C > 0
+    ``command_history`` and with moving obstacles ``obstacle_velocities``."""
     k = int(num_obstacles)
     sizes = [("robot_pose_world", 4), ("goal_pose_world", 4), ("goal_pose_body", 4),
              ("obstacles_world", 2 * k), ("obstacles_body", 2 * k), ("previous_command", 3)]
@@ -62,6 +66,8 @@ def actor_fields(num_obstacles: int, meta: bool, pose_history: int = 0,
         sizes.append(("pose_history", 3 * int(pose_history)))
     if command_history:
         sizes.append(("command_history", 3 * int(command_history)))
+    if obstacle_velocities:
+        sizes.append(("obstacle_velocities", 2 * k))
     out, start = {}, 0
     for name, size in sizes:
         out[name] = slice(start, start + size)
@@ -103,10 +109,11 @@ def env_actor_fields(env_id: str, env_kwargs: Mapping[str, Any]) -> dict[str, sl
         k = int(u.num_obstacles)
         h = int(u.observation_config.pose_history)
         c = int(u.observation_config.command_history)
+        moving = bool(u.moving_obstacles)
     finally:
         probe.close()
     return actor_fields(k, meta=env_id.startswith("RavenMeta"), pose_history=h,
-                        command_history=c)
+                        command_history=c, obstacle_velocities=moving)
 
 
 def env_field_indices(env_id: str, env_kwargs: Mapping[str, Any],
@@ -120,14 +127,28 @@ def obstacle_items(fields: Mapping[str, slice]) -> list[list[int]]:
     """Per-obstacle index groups of an actor layout (:func:`actor_fields`): for obstacle i its
     world centre, body-frame centre and (RavenMeta) previous meta action a_{t-1,i}, i.e. the
     entries that follow obstacle i when the obstacles are permuted (the policy's
-    ``actor_items``)."""
+    ``actor_items``), and with moving obstacles its velocity."""
     k = (fields["obstacles_world"].stop - fields["obstacles_world"].start) // 2
     w, b = fields["obstacles_world"].start, fields["obstacles_body"].start
     groups = [[w + 2 * i, w + 2 * i + 1, b + 2 * i, b + 2 * i + 1] for i in range(k)]
     if "previous_action" in fields:
         for i in range(k):
             groups[i].append(fields["previous_action"].start + i)
+    if "obstacle_velocities" in fields:
+        v = fields["obstacle_velocities"].start
+        for i in range(k):
+            groups[i] += [v + 2 * i, v + 2 * i + 1]
     return groups
+
+
+def velocity_features(psi: float, velocities: Any) -> list[float]:
+    """The ``obstacle_velocities`` field: every world velocity (vx, vy) of ``velocities``
+    turned into the body frame of heading ``psi``, ``R(psi)^T v``."""
+    c, s = math.cos(psi), math.sin(psi)
+    out: list[float] = []
+    for vx, vy in velocities:
+        out += (c * vx + s * vy, -s * vx + c * vy)
+    return out
 
 
 def pose_history_features(pose: tuple[float, float, float],

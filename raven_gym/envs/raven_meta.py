@@ -210,8 +210,12 @@ class RavenMetaEnv(NavigationEnv):
 
     def _tick_command(self) -> np.ndarray:
         # The env builds and checks these arrays itself (float64, finite, radii >= r_min > 0).
+        velocities = None
+        if self._motion is not None and self.mpc_config.predict_obstacles:
+            velocities = np.array(self._estimate_velocities, dtype=np.float64)
         command, info = self.controller.command_checked(
-            self._estimate_pose, self.scenario.goal, self._estimate_centers, self._radii
+            self._estimate_pose, self.scenario.goal, self._estimate_centers, self._radii,
+            velocities,
         )
         self._plan_status = info["plan_status"]
         self._mpc_status = info["mpc_status"]

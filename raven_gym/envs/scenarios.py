@@ -100,6 +100,18 @@ def named_scenario(name: str, num_obstacles: int) -> Scenario:
     )
 
 
+def replace_name(scenario: Scenario, name: str) -> Scenario:
+    """``scenario`` under another name (a scenario kind's, e.g. ``"crossing"``)."""
+    return Scenario(scenario.start, scenario.goal, scenario.centers, name)
+
+
+def arena_bounds(config: ScenarioConfig, task: TaskConfig):
+    """(lo, hi, keep, span) of random scenarios: the arena's corners (2,), the distance start
+    and goal keep from every centre (r_pen + clearance), and the room for the start-goal
+    vector per axis."""
+    return _arena(config, task)
+
+
 def _arena(config: ScenarioConfig, task: TaskConfig):
     """(lo, hi, keep, span) of random scenarios: the arena's corners, the distance start and
     goal keep from every centre, and the room for the start-goal vector per axis."""

@@ -131,6 +131,7 @@ class DavgCfMpcController:
         goal: np.ndarray,
         centers: np.ndarray,
         radii: np.ndarray | None = None,
+        velocities: np.ndarray | None = None,
     ) -> tuple[np.ndarray, dict[str, Any]]:
         """One control tick.
 
@@ -139,6 +140,9 @@ class DavgCfMpcController:
             goal: (3,) goal pose.
             centers: (K, 2) obstacle centres [m].
             radii: (K,) planning radii [m]; ``None`` means ``fixed_radius`` for every obstacle.
+            velocities: (K, 2) estimated obstacle velocities [m/s] for the MPC's
+                constant-velocity prediction (``None``: static obstacles). The planner plans
+                on the centres as they are now (it replans every tick).
 
         Returns:
             ``(command, info)``: the body-frame command ``(v_x, v_y, w_z)`` (3,) and
@@ -152,10 +156,12 @@ class DavgCfMpcController:
             ValueError: wrong shape or non-finite input, or ``radii=None`` without
                 ``fixed_radius``.
         """
-        return self.command_checked(*self._checked_inputs(state, goal, centers, radii))
+        return self.command_checked(*self._checked_inputs(state, goal, centers, radii),
+                                    velocities=self.mpc.check_velocities(velocities))
 
     def command_checked(
-        self, state: np.ndarray, goal: np.ndarray, centers: np.ndarray, radii: np.ndarray
+        self, state: np.ndarray, goal: np.ndarray, centers: np.ndarray, radii: np.ndarray,
+        velocities: np.ndarray | None = None,
     ) -> tuple[np.ndarray, dict[str, Any]]:
         """:meth:`command` for a caller that has already checked its inputs (the environment).
 
@@ -174,13 +180,17 @@ class DavgCfMpcController:
             # the last bit, which matters only for a goal within 1 ulp of a circle).
             gx, gy = goal.item(0), goal.item(1)
             planned = path.radii.tolist()
+            # a moving obstacle over the goal will leave it: its circle is kept (the robot
+            # waits outside) instead of shrunk to let the robot in beside it
+            moving = ([False] * self.num_obstacles if velocities is None
+                      else [bool(vx or vy) for vx, vy in velocities.tolist()])
             mpc_radii = np.array([
-                planned[j] if math.hypot(cx - gx, cy - gy) < r else r
+                planned[j] if math.hypot(cx - gx, cy - gy) < r and not moving[j] else r
                 for j, ((cx, cy), r) in enumerate(zip(centers.tolist(), radii.tolist()))
             ])
         # Everything passed on is checked by the caller or built here from checked arrays.
         result: MpcResult = self.mpc.solve_trusted(state, reference.states, centers, mpc_radii,
-                                                   self._u_prev)
+                                                   self._u_prev, velocities)
         lead = self.mpc.config.command_lookahead
         # The caller's own copy (info["mpc"] keeps the plan); with a lookahead, the plan's
         # input that many MPC steps ahead (MpcConfig.command_lookahead).

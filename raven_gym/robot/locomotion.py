@@ -77,6 +77,13 @@ class Locomotion(abc.ABC):
     def set_obstacles(self, centers: np.ndarray) -> None:
         """Move the K obstacle cylinders to ``centers`` (K, 2) world x, y [m] (no recompile)."""
 
+    def move_obstacles(self, centers: list) -> None:
+        """Moving obstacles, once per control tick before :meth:`step`: the K centres
+        ``centers`` (K pairs of floats, world x, y [m], trusted) take effect at the next
+        physics step. The default is :meth:`set_obstacles`; scene backends write the mocap
+        positions alone (no ``mj_forward``)."""
+        self.set_obstacles(np.array(centers, dtype=np.float64).reshape(-1, 2))
+
     @abc.abstractmethod
     def set_goal(self, pose: np.ndarray) -> None:
         """Move the goal marker to ``pose`` (3,) = x [m], y [m], psi [rad] (visual only)."""
@@ -213,6 +220,12 @@ class SceneLocomotion(Locomotion):
         self._obstacle_xyz[:, :2] = arr
         self._apply_markers()
         mujoco.mj_forward(self.model, self.data)
+
+    def move_obstacles(self, centers: list) -> None:
+        xyz = self._obstacle_xyz
+        for j, (cx, cy) in enumerate(centers):
+            xyz[j, 0], xyz[j, 1] = cx, cy
+        self.data.mocap_pos[self.ids.obstacle_mocap] = xyz
 
     def set_goal(self, pose: np.ndarray) -> None:
         p = require_array("pose", pose, (3,))

@@ -253,6 +253,10 @@ class BaseLocomotion(SceneLocomotion):
         super().set_obstacles(centers)
         self._obstacle_list = [tuple(c) for c in self._obstacle_xyz[:, :2].tolist()]
 
+    def move_obstacles(self, centers: list) -> None:
+        super().move_obstacles(centers)
+        self._obstacle_list = [(cx, cy) for cx, cy in centers]
+
     #: ``set_dynamics`` keys: ``lag_scale`` (multiplier of every axis's lag ``tau``), the
     #: tracking gains ``gain_vx``, ``gain_vy``, ``gain_wz`` (lag input = gain × slewed command
     #: per axis, so the steady-state velocity is gain × command) and ``yaw_bias`` [rad/s]

@@ -365,7 +365,14 @@ def resolve_policy_kwargs(cfg: TrainConfig) -> dict[str, Any]:
         except ValueError as exc:
             raise ValueError(f"policy_kwargs.actor_exclude: {exc}") from None
     if isinstance(items, str):
-        kwargs["actor_items"] = obstacle_items(fields)
+        # entries the actor does not read leave the item groups too (e.g. the world-frame
+        # centres, for an actor that sees the obstacles in the body frame only)
+        dropped = set(kwargs.get("actor_exclude") or ())
+        groups = [[i for i in g if i not in dropped] for g in obstacle_items(fields)]
+        if not all(groups):
+            raise ValueError("policy_kwargs.actor_exclude removes every entry of the "
+                             "obstacles of actor_items 'obstacles'")
+        kwargs["actor_items"] = groups
     return kwargs
 
 

@@ -109,6 +109,10 @@ class TaskSymmetry:
     def for_env(cls, env: Any) -> TaskSymmetry:
         """The symmetry of a ``RavenMeta-v0`` / ``DirectNav-v0`` instance (any wrapper)."""
         u = env.unwrapped
+        if getattr(u, "moving_obstacles", False):
+            raise ValueError(
+                "symmetry augmentation supports static obstacles only, got obstacle_motion="
+                f"{u.scenario_config.obstacle_motion!r} (its velocity field is not mirrored)")
         meta = hasattr(u, "r_min")
         return cls(int(u.num_obstacles), meta, tuple(u.scenario_config.arena_center),
                    None if meta else u.u_min, None if meta else u.u_max,

@@ -28,11 +28,15 @@ _TWO_PI = 2.0 * math.pi
 
 @njit(cache=True)
 def fill_tick(x0, ref, centers, radii, u_prev_raw, box, reach, qx_mult, qu_mult, qu0_mult,
-              params, floor_steps):  # pragma: no cover - compiled
+              params, floor_steps, velocities, lin):  # pragma: no cover - compiled
     """One tick's :class:`~raven_gym.planning.cfmpc.problem.TickData` arrays.
 
     Args:
         x0 (3,), ref (N+1, 3), centers (K, 2), radii (K,), u_prev_raw (3,): the tick's data.
+        velocities (K, 2): the obstacles' predicted velocities (zeros: static); the
+            half-planes of step k (time (k + 1) dt) are about ``o_j + (k + 1) dt v_j``.
+        lin (N+1, 3): the points a moving obstacle's normals point to (the previous plan's
+            states; ``ref`` when there is none); a static obstacle's point to ``ref``.
         box: (2, 3) ``u_min``, ``u_max``. reach: (N, 3) half-widths ``r_i``.
         qx_mult: (N, 3) ``-2 w_k (q_pos, q_pos, q_psi)``. qu_mult: (3,) ``-2 r_u / dt``.
         qu0_mult: (3,) ``2 r_du``. params: ``(dt, w_min, w_max, 1 / a_max, a_max)`` of the yaw
@@ -47,7 +51,7 @@ def fill_tick(x0, ref, centers, radii, u_prev_raw, box, reach, qx_mult, qu_mult,
     shift = _TWO_PI * np.rint((psi0 - ref[0, 2]) / _TWO_PI)  # same branch as the state
     u_prev, u_lo, u_hi = _input_bounds(u_prev_raw, box, reach, n_h)
     rot = _nominal_rotations(ref, psi0, shift, u_prev[2], params, n_h)
-    normals, offsets = _half_planes(x0, ref, centers, radii, n_h)
+    normals, offsets = _half_planes(x0, ref, centers, radii, n_h, velocities, dt, lin)
     floor = _slack_floor(normals, offsets, rot, u_lo, u_hi, dt, min(n_h, floor_steps))
     q_x, q_u = _feed_forward(x0, ref, rot, box, shift, u_prev, qx_mult, qu_mult, qu0_mult, dt)
     return u_prev, rot, normals, offsets, floor, q_x, q_u, u_lo, u_hi
@@ -91,18 +95,26 @@ def _nominal_rotations(ref, psi0, shift, w0, params, n_h):  # pragma: no cover -
 
 
 @njit(cache=True)
-def _half_planes(x0, ref, centers, radii, n_h):  # pragma: no cover - compiled
-    """The linearised collision half-planes: unit normals (centre -> reference point) and
-    offsets relative to the robot, per step and obstacle."""
+def _half_planes(x0, ref, centers, radii, n_h, velocities, dt, lin):  # pragma: no cover
+    """The linearised collision half-planes: unit normals (predicted centre -> reference
+    point) and offsets relative to the robot, per step and obstacle (compiled)."""
     n_k = centers.shape[0]
     normals = np.empty((n_h, n_k), dtype=np.complex128)
     offsets = np.empty((n_h, n_k))
     p0 = complex(x0[0], x0[1])
     for j in range(n_k):
+        vx, vy = velocities[j, 0], velocities[j, 1]
+        moving = vx != 0.0 or vy != 0.0
         cc = complex(centers[j, 0], centers[j, 1])
         co = cc - p0  # centre relative to the robot
         for k in range(n_h):
-            diff = complex(ref[k + 1, 0], ref[k + 1, 1]) - cc  # centre -> reference point
+            if moving:  # the centre predicted at step k's time, normal to the planned point
+                t = (k + 1) * dt
+                cc = complex(centers[j, 0] + t * vx, centers[j, 1] + t * vy)
+                co = cc - p0
+                diff = complex(lin[k + 1, 0], lin[k + 1, 1]) - cc
+            else:
+                diff = complex(ref[k + 1, 0], ref[k + 1, 1]) - cc  # centre -> reference point
             dist = abs(diff)
             if dist < _NORMAL_EPS:  # undefined direction: centre -> robot instead
                 diff = complex(1.0, 0.0) if abs(co) < _NORMAL_EPS else -co

@@ -105,6 +105,7 @@ class CfMpc:
         """
         self._last_plan: np.ndarray | None = None  # (N, 3) inputs of the last solved QP
         self._plan_age = 0  # control ticks since _last_plan was computed
+        self._last_states: np.ndarray | None = None  # (N+1, 3) states of the last plan
         self.backend.reset()
 
     def check_inputs(
@@ -142,6 +143,7 @@ class CfMpc:
         radii: np.ndarray,
         u_prev: np.ndarray,
         prune: bool = False,
+        velocities: np.ndarray | None = None,
     ) -> QpProblem:
         """This tick's QP, built but not solved.
 
@@ -153,12 +155,24 @@ class CfMpc:
             u_prev: (3,) previous command (body frame).
             prune: leave out of ``G`` the half-planes that no admissible trajectory can make
                 active (the solution is the same).
+            velocities: (K, 2) obstacle velocities [m/s] for the constant-velocity
+                prediction of the half-planes (``None``: static; see
+                :meth:`~raven_gym.planning.cfmpc.problem.QpBuilder.fill`).
 
         Returns:
             The :class:`~raven_gym.planning.cfmpc.problem.QpProblem` (fresh arrays).
         """
-        tick = self.builder.fill(*self.check_inputs(state, reference, centers, radii, u_prev))
+        tick = self.builder.fill(*self.check_inputs(state, reference, centers, radii, u_prev),
+                                 self.check_velocities(velocities))
         return self.builder.assemble(tick, prune=prune)
+
+    def check_velocities(self, velocities: np.ndarray | None) -> np.ndarray | None:
+        if velocities is None:
+            return None
+        if self.num_obstacles == 0 and np.size(velocities) == 0:
+            return np.zeros((0, 2))
+        return np.ascontiguousarray(
+            require_array("velocities", velocities, (self.num_obstacles, 2)))
 
     def solve(
         self,
@@ -167,13 +181,15 @@ class CfMpc:
         centers: np.ndarray,
         radii: np.ndarray,
         u_prev: np.ndarray,
+        velocities: np.ndarray | None = None,
     ) -> MpcResult:
         """Solve this tick's QP (arguments as :meth:`build_qp`) and return the plan.
 
         Raises ``ValueError`` only for invalid input (shape, finiteness, negative radius).
         Solver failures become ``status`` ``"fallback_shifted"`` or ``"fallback_brake"``.
         """
-        return self.solve_trusted(*self.check_inputs(state, reference, centers, radii, u_prev))
+        return self.solve_trusted(*self.check_inputs(state, reference, centers, radii, u_prev),
+                                  velocities=self.check_velocities(velocities))
 
     def solve_trusted(
         self,
@@ -182,14 +198,19 @@ class CfMpc:
         centers: np.ndarray,
         radii: np.ndarray,
         u_prev: np.ndarray,
+        velocities: np.ndarray | None = None,
     ) -> MpcResult:
         """:meth:`solve` for a caller that has already checked its inputs.
 
         ``state`` (3,), ``reference`` (N+1, 3) states, ``centers`` (K, 2) C-contiguous,
-        ``radii`` (K,) >= 0 and ``u_prev`` (3,) must be finite float64 arrays (as returned by
-        :meth:`check_inputs`); nothing is checked here. Same result as :meth:`solve`.
+        ``radii`` (K,) >= 0, ``u_prev`` (3,) and ``velocities`` (K, 2) C-contiguous or
+        ``None`` must be finite float64 arrays (as returned by :meth:`check_inputs`); nothing
+        is checked here. Same result as :meth:`solve`.
         """
-        tick = self.builder.fill(state, reference, centers, radii, u_prev)
+        lin = None
+        if velocities is not None and self._last_states is not None:
+            lin = self._last_states  # linearise moving obstacles about the plan in progress
+        tick = self.builder.fill(state, reference, centers, radii, u_prev, velocities, lin)
         self._plan_age += 1
         sol: BackendSolution = self.backend.solve(tick)
         return self._result(tick, sol)
@@ -208,6 +229,7 @@ class CfMpc:
             slack = violation(tick, states)
         inputs.flags.writeable = False
         states.flags.writeable = False
+        self._last_states = states
         slack.flags.writeable = False
         return MpcResult(
             command=inputs[0].copy(),

@@ -300,6 +300,7 @@ class QpBuilder:
         self._qx_mult = -2.0 * self.stage_weights  # times (x_ref,k - x_0)
         self._qu_mult = -2.0 * self.r_u / dt  # times the clipped reference step
         self._qu0_mult = 2.0 * self.r_du  # times u_prev (rate term of u_0)
+        self._still = np.zeros((num_obstacles, 2))  # the velocities of static obstacles
 
     def _hessian(self) -> tuple[sp.csc_matrix, sp.csc_matrix]:
         """Constant cost Hessian: (upper triangle, full symmetric), ``1/2 z'Pz`` convention."""
@@ -325,12 +326,23 @@ class QpBuilder:
     # ------------------------------------------------------------------------------ per tick
 
     def fill(self, x0: np.ndarray, ref: np.ndarray, centers: np.ndarray, radii: np.ndarray,
-             u_prev: np.ndarray) -> TickData:
+             u_prev: np.ndarray, velocities: np.ndarray | None = None,
+             lin: np.ndarray | None = None) -> TickData:
         """This tick's data from checked float64 arrays (one compiled call).
 
         Args:
             x0: (3,) measured state. ref: (N+1, 3) reference states. centers: (K, 2) C-ordered.
-            radii: (K,) >= 0. u_prev: (3,) previous command. All finite.
+            radii: (K,) >= 0. u_prev: (3,) previous command. velocities: (K, 2) C-ordered
+            predicted obstacle velocities [m/s] (``None``: static). lin: (N+1, 3) the
+            points a moving obstacle's half-plane normals point to (``None``: ``ref``). All
+            finite.
+
+        With velocities, the half-planes of a moving obstacle at step k (time ``(k + 1) dt``)
+        are about its centre predicted at constant velocity, ``c_kj = o_j + (k + 1) dt v_j``,
+        with the normal from ``c_kj`` to ``lin_{k+1}`` (the previous plan's state: a
+        linearisation about the trajectory in progress, which lets the robot pass behind or
+        in front of the obstacle as its plan does) and the offset
+        ``n_kj . (c_kj - x_0) + R_j``.
 
         ``u_prev`` is clipped into the box first (a previous command outside it would make the
         box and the first-move bound infeasible). The heading envelope ``[lo_k, hi_k]``: the
@@ -345,7 +357,8 @@ class QpBuilder:
         """
         (u_prev, rot, normals, offsets, floor, q_x, q_u, u_lo, u_hi) = kernels.fill_tick(
             x0, ref, centers, radii, u_prev, self.box, self.reach, self._qx_mult,
-            self._qu_mult, self._qu0_mult, self._params, FLOOR_STEPS)
+            self._qu_mult, self._qu0_mult, self._params, FLOOR_STEPS,
+            self._still if velocities is None else velocities, ref if lin is None else lin)
         return TickData(x0, u_prev, rot, normals, offsets, floor, q_x, q_u, u_lo, u_hi)
 
     def reachable_rows(self, tick: TickData) -> np.ndarray:
