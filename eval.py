@@ -98,7 +98,8 @@ def confidence(text: str) -> float:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from raven_gym.config import PROFILE_NAMES
+    from raven_gym.config import OBSTACLE_MOTIONS, PROFILE_NAMES
+    from raven_gym.envs.motion import MOTION_SCENARIO_KINDS
     from raven_gym.envs.scenarios import NAMED_SCENARIOS
 
     p = argparse.ArgumentParser(
@@ -141,8 +142,16 @@ def build_parser() -> argparse.ArgumentParser:
         "fixed --delay and noise"
     )
     g.add_argument(
-        "--scenario", default="random", choices=("random", *NAMED_SCENARIOS), help="scenario"
+        "--scenario", default="random",
+        choices=("random", *NAMED_SCENARIOS, *MOTION_SCENARIO_KINDS),
+        help="scenario (crossing, head_on, pursuer: moving obstacles, need --obstacle-motion)"
     )
+    g.add_argument(
+        "--obstacle-motion", default="static", choices=OBSTACLE_MOTIONS,
+        help="how the obstacles move (static: the paper)"
+    )
+    g.add_argument("--max-obstacle-speed", type=positive, default=None,
+                   help="largest obstacle speed [m/s] (0.5) with moving obstacles")
     g.add_argument(
         "--locomotion", default=None, help="locomotion backend (env argument; default: env's)"
     )
@@ -202,6 +211,9 @@ def _heuristic_and_mpc_arguments(g: Any) -> None:
     g.add_argument("--mpc-lookahead", type=_integer(0), default=0,
                    help="mpc: send the plan's input this many MPC steps ahead "
                         "(MpcConfig.command_lookahead; 0: the first move, the paper's MPC)")
+    g.add_argument("--no-prediction", action="store_true",
+                   help="mpc: plan as if moving obstacles stood still (the ablation of the "
+                        "constant-velocity prediction; MpcConfig.predict_obstacles)")
     g.add_argument("--lookahead", type=_integer(0), default=0,
                    help="mpc_command: send the plan's input this many MPC steps ahead (0: the "
                         "first move)")
@@ -328,7 +340,8 @@ def make_methods(p: argparse.ArgumentParser, a: argparse.Namespace) -> list[tupl
     for name in a.method:
         if name == "mpc":
             try:
-                methods += [(name, FixedRadiusMpc(radius=r, lookahead=a.mpc_lookahead))
+                methods += [(name, FixedRadiusMpc(radius=r, lookahead=a.mpc_lookahead,
+                                                  predict=not a.no_prediction))
                             for r in a.radius]
             except ValueError as exc:
                 p.error(f"--mpc-lookahead: {exc}")
@@ -514,6 +527,10 @@ def _evaluation(parser: argparse.ArgumentParser, a: argparse.Namespace, methods:
     from raven_gym.evaluation.runner import Evaluation, setting_env_kwargs
 
     extra = {} if a.locomotion is None else {"locomotion": a.locomotion}
+    if a.obstacle_motion != "static":
+        extra["obstacle_motion"] = a.obstacle_motion
+    if a.max_obstacle_speed is not None:
+        extra["max_obstacle_speed"] = a.max_obstacle_speed
     try:
         if a.profile == "paper":
             shared = setting_env_kwargs(a.scenario, (a.sigma_pos, a.sigma_psi, a.sigma_obs),

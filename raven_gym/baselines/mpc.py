@@ -24,7 +24,8 @@ class FixedRadiusMpc:
     """The paper's MPC baseline: ``RavenMeta-v0``'s DAVG + cf-MPC inner loop with every planning
     radius fixed at ``radius`` [m] (the paper uses 1.0 m). ``lookahead`` j > 0 runs it with
     ``MpcConfig.command_lookahead = j`` (the command sent is the plan's input j MPC steps
-    ahead: the lead-compensated MPC).
+    ahead: the lead-compensated MPC). ``predict=False`` switches the constant-velocity
+    prediction of moving obstacles off (``MpcConfig.predict_obstacles``; the ablation).
 
     The constant meta action is the inverse of the env's radius map,
     a = 2 (radius − r_min) / (r_max − r_min) − 1; :meth:`env_kwargs` widens [r_min, r_max] from
@@ -35,33 +36,47 @@ class FixedRadiusMpc:
     lookahead: int = 0
     name: str = ""
     env_id: str = "RavenMeta-v0"
+    predict: bool = True
 
     def __post_init__(self) -> None:
         self.radius = require_positive("radius", self.radius)
         self.lookahead = require_int("lookahead", self.lookahead, minimum=0)
         lead_config(self.lookahead)  # the horizon check
+        if not isinstance(self.predict, bool):
+            raise ValueError(f"predict must be True or False, got {self.predict!r}")
         if not self.name:
             self.name = f"MPC {format_radius(self.radius)} m"
             if self.lookahead:
                 self.name += f", lead {self.lookahead}"
+            if not self.predict:
+                self.name += ", no prediction"
         self._action: np.ndarray | None = None
 
     @property
     def key(self) -> str:
         suffix = f"_lead{self.lookahead}" if self.lookahead else ""
+        suffix += "" if self.predict else "_nopred"
         return f"mpc_{format_radius(self.radius)}{suffix}"
 
     def env_kwargs(self) -> dict[str, Any]:
-        """The radius range, and with a lookahead ``mpc_config.command_lookahead``."""
+        """The radius range, with a lookahead ``mpc_config.command_lookahead`` and without
+        prediction ``mpc_config.predict_obstacles`` False."""
         kwargs: dict[str, Any] = radius_range(self.radius)
+        mpc: dict[str, Any] = {}
         if self.lookahead:
-            kwargs["mpc_config"] = {"command_lookahead": self.lookahead}
+            mpc["command_lookahead"] = self.lookahead
+        if not self.predict:
+            mpc["predict_obstacles"] = False
+        if mpc:
+            kwargs["mpc_config"] = mpc
         return kwargs
 
     def params(self) -> dict[str, Any]:
         out: dict[str, Any] = {"method": "mpc", "radius": self.radius}
         if self.lookahead:
             out["lookahead"] = self.lookahead
+        if not self.predict:
+            out["predict"] = False
         return out
 
     def reset(self, env: Any, info: Mapping[str, Any]) -> None:

@@ -183,6 +183,7 @@ class LearnedPolicy:
             )
         self.policy = policy
         self._shape: tuple[int, ...] = ()
+        self._keep: int | None = None  # actor entries a static-trained policy reads
 
     def _read_config(self, path: Path) -> None:
         if not path.is_file():
@@ -225,6 +226,15 @@ class LearnedPolicy:
         expected = int(u.obs_dim)  # the env's actor size (obstacles, meta, pose history)
         space = getattr(self.policy, "observation_space", None)
         shape = getattr(space, "shape", None)
+        if shape is None and getattr(self.policy, "obs_dim", None) is not None:
+            shape = (int(self.policy.obs_dim),)
+        self._keep = None
+        if (shape is not None and getattr(u, "moving_obstacles", False)
+                and tuple(shape) == (expected - 2 * int(u.num_obstacles),)):
+            # a policy trained on static obstacles: it reads the paper's entries (their
+            # indices are the same) and not the velocity field appended after them
+            self._keep = int(shape[0])
+            return
         if shape is not None and tuple(shape) != (expected,):
             raise ValueError(
                 f"{self.name} policy expects observations of shape {tuple(shape)}, but "
@@ -233,7 +243,10 @@ class LearnedPolicy:
             )
 
     def act(self, obs: Any, env: Any) -> np.ndarray:
-        out = self.policy.predict(actor_observation(obs), deterministic=True)
+        x = actor_observation(obs)
+        if self._keep is not None:
+            x = x[: self._keep]
+        out = self.policy.predict(x, deterministic=True)
         if isinstance(out, tuple):
             out = out[0]
         return np.asarray(out, dtype=np.float32).reshape(self._shape)

@@ -276,6 +276,9 @@ class EpisodeTrace:
         radii: (T, K) planning radii each step [m] (``RavenMeta-v0`` methods), else ``None``.
         first_plan: (M, 2) the first planned path, sampled every 5 cm, or ``None``.
         metrics: the episode's metrics.
+        obstacle_tracks: (T+1, K, 2) the obstacle centres at every step (moving obstacles),
+            else ``None`` (``centers`` is then where they stand; with motion, where they
+            started).
     """
 
     seed: int
@@ -290,6 +293,7 @@ class EpisodeTrace:
     radii: np.ndarray | None
     first_plan: np.ndarray | None
     metrics: EpisodeMetrics | None = None
+    obstacle_tracks: np.ndarray | None = None
 
     @property
     def radii_vary(self) -> bool:
@@ -318,6 +322,8 @@ class TraceObserver:
             "poses": [np.asarray(info["pose"], dtype=np.float64).copy()],
             "commands": [],
             "radii": [],
+            "tracks": ([np.asarray(info["obstacle_positions"], dtype=np.float64)]
+                       if "obstacle_positions" in info else None),
             "plan": None,
             "scene": (
                 u.scenario.start.copy(),
@@ -337,6 +343,8 @@ class TraceObserver:
         cur["commands"].append(np.asarray(info["command"], dtype=np.float64).copy())
         if "radii" in info:
             cur["radii"].append(np.asarray(info["radii"], dtype=np.float64).copy())
+        if cur["tracks"] is not None:
+            cur["tracks"].append(np.asarray(info["obstacle_positions"], dtype=np.float64))
         if cur["plan"] is None:
             path = (getattr(env.unwrapped, "last_control", None) or {}).get("path")
             if path is not None:
@@ -361,6 +369,8 @@ class TraceObserver:
             radii=np.array(cur["radii"]).reshape(-1, k) if cur["radii"] else None,
             first_plan=cur["plan"],
             metrics=result.metrics,
+            obstacle_tracks=(None if cur["tracks"] is None
+                             else np.array(cur["tracks"]).reshape(-1, k, 2)),
         )
         self.traces.setdefault(column.label, []).append(trace)
         self._cur = None

@@ -79,11 +79,18 @@ def draw_episode(
         raise ValueError("traces must hold at least one trace")
     colors = dict(colors or method_colors(list(traces)))
     first = next(iter(traces.values()))
+    tracks = first.obstacle_tracks
     for c in first.centers:
         ax.add_patch(Circle(c, first.r_pen, color="tab:red", alpha=0.08, lw=0))
-        ax.add_patch(Circle(c, first.r_pen, color="tab:red", fill=False, lw=1.0, ls="--"))
+        ax.add_patch(Circle(c, first.r_pen, color="tab:red", fill=False, lw=1.0, ls="--",
+                            alpha=0.4 if tracks is not None else 1.0))
         ax.add_patch(Circle(c, first.r_phys, color="pink", alpha=0.9, lw=0))
         ax.plot(*c, "r.", ms=4)
+    if tracks is not None:  # moving obstacles: each track, and where it ended
+        for j in range(tracks.shape[1]):
+            ax.plot(tracks[:, j, 0], tracks[:, j, 1], color="tab:red", lw=1.0, ls=":")
+            ax.add_patch(Circle(tracks[-1, j], first.r_pen, color="tab:red", fill=False,
+                                lw=1.0, ls="--"))
     if circles is None:
         circles = [lab for lab, tr in traces.items() if tr.radii_vary]
     handles = [
@@ -92,6 +99,10 @@ def draw_episode(
         Line2D([], [], color="tab:red", ls="--", label=f"keep-out r_pen = {first.r_pen:g} m"),
         Patch(color="pink", label=f"physical obstacle r = {first.r_phys:g} m"),
     ]
+    if tracks is not None:
+        handles.append(Line2D([], [], color="tab:red", ls=":", lw=1.0,
+                              label="obstacle tracks (filled: start; dashed: end of the "
+                                    "first method's episode)"))
     for lab, tr in traces.items():
         col = colors[lab]
         xy = tr.poses[:, :2]
@@ -105,7 +116,9 @@ def draw_episode(
             steps = np.unique(np.linspace(0, len(tr.radii) - 1, max(1, n_circles)).astype(int))
             for n, s in enumerate(steps):
                 alpha = 0.15 + 0.75 * (n + 1) / len(steps)
-                for c, r in zip(tr.centers, tr.radii[s]):
+                where = (tr.centers if tr.obstacle_tracks is None
+                         else tr.obstacle_tracks[min(s + 1, len(tr.obstacle_tracks) - 1)])
+                for c, r in zip(where, tr.radii[s]):
                     ax.add_patch(Circle(c, r, color=col, fill=False, lw=0.9, alpha=alpha))
                 p = tr.poses[min(s + 1, len(tr.poses) - 1)]
                 ax.plot(p[0], p[1], "o", color=col, ms=3.5, alpha=alpha, zorder=4)

@@ -4,8 +4,9 @@ Entity layout of one recorded episode under ``<prefix>`` (e.g. ``mpc/delay_0.06/
 
     <prefix>/scene/...            the MuJoCo scene (T1 bodies, obstacle cylinders, goal marker)
                                   via ``rerun_loader_mjcf``, body transforms every tick
-    <prefix>/keep_out             keep-out circles r_pen (static per episode)
-    <prefix>/physical             physical obstacle radii (static per episode)
+    <prefix>/keep_out             keep-out circles r_pen (static obstacles: once per episode;
+                                  moving ones: again as they move)
+    <prefix>/physical             physical obstacle radii (the same)
     <prefix>/inflation            planning radii chosen this tick (``RavenMeta-v0`` methods:
                                   fixed, heuristic or learned radii; they change over time)
     <prefix>/command              the velocity command sent this tick, as a world-frame arrow
@@ -91,25 +92,8 @@ class EpisodeRecorder:
         self._mjcf.log_model(recording=self.rec)
         self._mjcf.log_data(env.robot.data, recording=self.rec)
         centers = env.obstacle_centers
-        r_pen = env.task.r_pen
-        phys = env.locomotion_config.obstacle_radius
         if centers.shape[0]:
-            self.rec.log(
-                f"{self._prefix}/keep_out",
-                rr.LineStrips3D(
-                    [circle_strip(c, r_pen) for c in centers], colors=[230, 60, 60], radii=0.01
-                ),
-            )
-            self.rec.log(
-                f"{self._prefix}/physical",
-                rr.LineStrips3D(
-                    [circle_strip(c, phys) for c in centers], colors=[250, 150, 180], radii=0.01
-                ),
-            )
-            self.rec.log(
-                f"{self._prefix}/centers",
-                rr.Points3D(_lift(centers), colors=[220, 30, 30], radii=0.05),
-            )
+            self._log_obstacles(env, centers)
         sc = env.scenario
         for name, pose, color in (
             ("start", sc.start, [40, 90, 230]),
@@ -124,6 +108,28 @@ class EpisodeRecorder:
                     radii=0.02,
                 ),
             )
+
+    def _log_obstacles(self, env: Any, centers: np.ndarray) -> None:
+        """Keep-out circles, physical cylinders and centres at ``centers`` (at the current
+        time: moving obstacles are logged again as they move)."""
+        r_pen = env.task.r_pen
+        phys = env.locomotion_config.obstacle_radius
+        self.rec.log(
+            f"{self._prefix}/keep_out",
+            rr.LineStrips3D(
+                [circle_strip(c, r_pen) for c in centers], colors=[230, 60, 60], radii=0.01
+            ),
+        )
+        self.rec.log(
+            f"{self._prefix}/physical",
+            rr.LineStrips3D(
+                [circle_strip(c, phys) for c in centers], colors=[250, 150, 180], radii=0.01
+            ),
+        )
+        self.rec.log(
+            f"{self._prefix}/centers",
+            rr.Points3D(_lift(centers), colors=[220, 30, 30], radii=0.05),
+        )
 
     def log_step(self, env: Any, info: dict[str, Any]) -> None:
         """Log one environment step (call after ``env.step``)."""
@@ -150,6 +156,9 @@ class EpisodeRecorder:
         if self._tick % self.every and not done:
             return
         self._mjcf.log_data(env.robot.data, recording=self.rec)
+        moving = info.get("obstacle_positions")
+        if moving is not None and len(moving):  # the circles move with the obstacles
+            self._log_obstacles(env, np.asarray(moving, dtype=np.float64))
         c, s = math.cos(float(pose[2])), math.sin(float(pose[2]))
         self.rec.log(
             f"{p}/command",
