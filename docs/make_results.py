@@ -5,6 +5,7 @@
     python docs/make_results.py --quick                  # a few episodes, seconds (smoke test)
     python docs/make_results.py --reuse                  # rerun only what changed (a model)
     python docs/make_results.py --profile robust         # Table II and the transfer table
+    python docs/make_results.py --motion constant_velocity pursuit   # Table III (moving)
 
 Without flags each backend gets the settings of its shipped table (:data:`SHIPPED`); a flag
 replaces one of them (``--no-shipped``: ``Table1Config``'s defaults instead).
@@ -133,7 +134,51 @@ def build_parser() -> argparse.ArgumentParser:
                         "models transfer to (default legged; 'none' to skip)")
     g.add_argument("--transfer-episodes", type=int, default=None,
                    help="episodes per transfer column (200)")
+    g = p.add_argument_group("moving obstacles (Table III)")
+    g.add_argument("--motion", nargs="+", default=None,
+                   choices=("constant_velocity", "pursuit"),
+                   help="Table III on these obstacle motions into "
+                        "docs/results/<backend>/motion/ instead of Table I")
+    g.add_argument("--max-obstacle-speed", type=float, default=None,
+                   help="with --motion: the largest obstacle speed [m/s] (0.5)")
+    g.add_argument("--motion-delay", type=float, default=None,
+                   help="with --motion: the command delay [s] (0.06)")
     return p
+
+
+#: --quick with --motion: the whole pipeline on a few episodes.
+QUICK_MOTION = {"episodes": 2, "tuning_episodes": 2, "sweep_radii": (1.0, 1.2), "chunk": 1}
+
+
+def motion_configs(argv: Sequence[str] | None = None):
+    """One ``MotionConfig`` per backend given on the command line ``argv`` (``--motion``)."""
+    from raven_gym.results.table3 import MotionConfig
+
+    p = build_parser()
+    a = p.parse_args(argv)
+    command = shlex.join(["python", "docs/make_results.py", *(sys.argv[1:] if argv is None
+                                                               else argv)])  # fmt: skip
+    models = Path(a.models)
+    out = []
+    for loco in a.locomotion:
+        base: dict[str, object] = dict(QUICK_MOTION) if a.quick else {}
+        for name in ("episodes", "tuning_episodes", "chunk", "eval_seed", "tuning_seed",
+                     "workers", "max_obstacle_speed"):
+            if getattr(a, name) is not None:
+                base[name] = getattr(a, name)
+        if a.motion_delay is not None:
+            base["delay"] = a.motion_delay
+        if a.sweep_radii is not None:
+            base["sweep_radii"] = tuple(a.sweep_radii)
+        try:
+            out.append(MotionConfig(
+                locomotion=loco, out=Path(a.out) / loco / "motion", motions=tuple(a.motion),
+                models={"rl": models / f"direct_nav_{loco}",
+                        "raven": models / f"raven_meta_{loco}"},
+                command=command, **base))
+        except ValueError as exc:
+            p.error(str(exc))
+    return out
 
 
 def configs(argv: Sequence[str] | None = None) -> list[t1.Table1Config]:
@@ -288,6 +333,13 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _main(argv: Sequence[str] | None) -> int:
+    if "--motion" in (argv if argv is not None else sys.argv[1:]):
+        from raven_gym.results.table3 import make_table3
+
+        for cfg in motion_configs(argv):
+            print(f"== {cfg.locomotion} backend, moving obstacles -> {cfg.out}", flush=True)
+            make_table3(cfg, log=lambda s: print(s, flush=True))
+        return 0
     if "robust" in (argv if argv is not None else sys.argv[1:]):
         a = build_parser().parse_args(argv)
         if a.profile == "robust":

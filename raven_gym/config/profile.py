@@ -26,7 +26,13 @@ RANDOM_SCENARIO_KINDS = ("random", "gaps")
 
 #: Names of :func:`profile_from` shortcuts: ``"paper"`` (no profile: the paper's fixed delay
 #: and noise, today's default) and ``"robust"`` (:class:`RobustProfile` at its defaults).
-PROFILE_NAMES = ("paper", "robust")
+PROFILE_NAMES = ("paper", "robust", "robust_motion")
+
+#: The scenario mix of the ``"robust_motion"`` profile (moving obstacles: the env needs an
+#: ``obstacle_motion`` other than ``"static"``): the robust mix with the motion kinds of
+#: :data:`raven_gym.envs.motion.MOTION_SCENARIO_KINDS` beside it.
+MOTION_SCENARIO_MIX = (("random", 0.4), ("gaps", 0.2), ("crossing", 0.2), ("head_on", 0.1),
+                       ("pursuer", 0.1))
 
 
 @dataclass(frozen=True)
@@ -145,13 +151,16 @@ PROFILE_DYNAMICS: dict[str, tuple[str, ...]] = {
 
 def profile_from(value: Any, arg_name: str = "profile") -> RobustProfile | None:
     """The profile of an env argument: ``None`` or ``"paper"`` (none: the paper's fixed delay
-    and noise), ``"robust"`` (:class:`RobustProfile` defaults), a :class:`RobustProfile`, or a
+    and noise), ``"robust"`` (:class:`RobustProfile` defaults), ``"robust_motion"`` (the
+    defaults with :data:`MOTION_SCENARIO_MIX`, for moving obstacles), a :class:`RobustProfile`, or a
     dict of some of its fields (the others at the robust defaults)."""
     if value is None or (isinstance(value, str) and value == "paper"):
         return None
     if isinstance(value, str):
         if value == "robust":
             return RobustProfile()
+        if value == "robust_motion":
+            return RobustProfile(scenario_mix=MOTION_SCENARIO_MIX)
         raise ValueError(f"{arg_name} must be one of {PROFILE_NAMES}, a RobustProfile or a dict "
                          f"of its fields, got {value!r}")
     return resolve_config(RobustProfile, value, arg_name)

@@ -38,7 +38,8 @@ class MethodSpec:
     def build(self) -> Any:
         p = dict(self.params)
         if self.kind == "mpc":
-            return FixedRadiusMpc(p["radius"], lookahead=p.get("lookahead", 0), name=self.label)
+            return FixedRadiusMpc(p["radius"], lookahead=p.get("lookahead", 0), name=self.label,
+                                  predict=p.get("predict", True))
         if self.kind == "heuristic":
             return InflationHeuristic(**p, name=self.label)
         if self.kind in ("rl", "raven"):
@@ -50,9 +51,11 @@ class MethodSpec:
         return {"kind": self.kind, "label": self.label, **dict(self.params)}
 
 
-def mpc_spec(radius: float, label: str | None = None, lookahead: int = 0) -> MethodSpec:
+def mpc_spec(radius: float, label: str | None = None, lookahead: int = 0,
+             predict: bool = True) -> MethodSpec:
     """MPC with every radius ``radius`` [m]; ``lookahead`` j > 0: the lead-compensated MPC
-    (``MpcConfig.command_lookahead``; the parameter is recorded only when set)."""
+    (``MpcConfig.command_lookahead``); ``predict=False``: no constant-velocity prediction of
+    moving obstacles (each parameter is recorded only when set)."""
     radius = require_positive("radius", radius)
     lookahead = require_int("lookahead", lookahead, minimum=0)
     params: tuple[tuple[str, Any], ...] = (("radius", radius),)
@@ -60,6 +63,9 @@ def mpc_spec(radius: float, label: str | None = None, lookahead: int = 0) -> Met
     if lookahead:
         params += (("lookahead", lookahead),)
         name += f", lead {lookahead}"
+    if not predict:
+        params += (("predict", False),)
+        name += ", no prediction"
     return MethodSpec("mpc", label or name, params)
 
 
