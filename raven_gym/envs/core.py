@@ -579,7 +579,8 @@ class NavigationEnv(gym.Env):
         if self._motion is None:
             est = self.estimator.measure(self._pose, self.scenario.centers)
         else:
-            est = self.estimator.measure(self._pose, self._motion.centers)
+            self._true_centers = self._motion.centers  # this tick's, for obs and info
+            est = self.estimator.measure(self._pose, self._true_centers)
             self._estimate_velocities = self._velocity_estimator.measure(
                 self._motion.velocities_list)
         self._estimate_pose = est.pose
@@ -630,7 +631,7 @@ class NavigationEnv(gym.Env):
             actor += velocity_features(self._estimate_pose.item(2), self._estimate_velocities)
         if not self.privileged_obs:
             return np.array(actor, dtype=np.float32)
-        true_centers = self.scenario.centers if motion is None else motion.centers
+        true_centers = self.scenario.centers if motion is None else self._true_centers
         clean = nav_features(self._pose, goal, true_centers, self._command, prev_action)
         if self.pose_history:
             clean += pose_history_features(tuple(self._pose.tolist()), self._history_true)
@@ -667,7 +668,7 @@ class NavigationEnv(gym.Env):
         }
         info.update(self._method_info())
         if self._motion is not None:
-            info["obstacle_positions"] = self._motion.centers
+            info["obstacle_positions"] = self._true_centers.copy()
             info["obstacle_velocities"] = self._motion.velocities
         if self._profile_draw is not None:
             info["profile"] = self._profile_draw.as_info()

@@ -103,19 +103,26 @@ class ObstacleMotion:
     def step(self, robot_x: float, robot_y: float) -> None:
         """Advance every obstacle one tick (pursuers turn towards ``(robot_x, robot_y)``)."""
         dt, (lx, ly), (hx, hy) = self.dt, self.lo, self.hi
+        pursuer, heading, max_turn = self._pursuer, self._heading, self.max_turn
         for j, (p, v) in enumerate(zip(self._pos, self._vel)):
-            if self._pursuer[j]:
-                want = math.atan2(robot_y - p[1], robot_x - p[0])
-                turn = wrap_scalar(want - self._heading[j])
-                turn = min(self.max_turn, max(-self.max_turn, turn))
-                theta = self._heading[j] + turn
-                s = self._speed[j]
-                v[0], v[1] = s * math.cos(theta), s * math.sin(theta)
-            x, vx = reflect_axis(p[0] + dt * v[0], v[0], lx, hx)
-            y, vy = reflect_axis(p[1] + dt * v[1], v[1], ly, hy)
+            px, py = p
+            if pursuer[j]:
+                want = math.atan2(robot_y - py, robot_x - px)
+                turn = wrap_scalar(want - heading[j])
+                turn = min(max_turn, max(-max_turn, turn))
+                theta = heading[j] + turn
+                sp = self._speed[j]
+                vx, vy = sp * math.cos(theta), sp * math.sin(theta)
+            else:
+                vx, vy = v
+            x, y = px + dt * vx, py + dt * vy
+            if x < lx or x > hx:  # reflect_axis, inlined (the common case skips it)
+                x, vx = reflect_axis(x, vx, lx, hx)
+            if y < ly or y > hy:
+                y, vy = reflect_axis(y, vy, ly, hy)
             p[0], p[1], v[0], v[1] = x, y, vx, vy
-            if self._pursuer[j]:
-                self._heading[j] = math.atan2(vy, vx) if (vx or vy) else self._heading[j]
+            if pursuer[j] and (vx or vy):
+                heading[j] = math.atan2(vy, vx)
 
     @property
     def centers_list(self) -> list[list[float]]:
@@ -147,19 +154,31 @@ class VelocityEstimator:
         sigma: std of the velocity noise [m/s] (``DelayNoiseConfig.sigma_obs_vel``).
     """
 
+    #: Ticks of noise drawn at a time (one ``standard_normal`` call per block).
+    BLOCK = 256
+
     def __init__(self, sigma: float) -> None:
         self.sigma = float(sigma)
         self._rng = np.random.default_rng(0)
         self._history: deque = deque(maxlen=1)
+        self._noise: list[list[float]] = []
+        self._next = 0
 
     def reset(self, rng: np.random.Generator, delay_ticks: int) -> None:
         self._rng = rng
         self._history = deque(maxlen=int(delay_ticks) + 1)
+        self._noise, self._next = [], 0
 
     def measure(self, velocities: list[list[float]]) -> list[list[float]]:
-        """This tick's estimate from the true ``velocities`` (K pairs); fresh lists."""
-        k = len(velocities)
-        n = (self.sigma * self._rng.standard_normal(2 * k)).tolist()
+        """This tick's estimate from the true ``velocities`` (K pairs); fresh lists. The
+        noise comes in blocks of :attr:`BLOCK` ticks from the episode's stream (the same
+        numbers, in the same order, as one draw of 2K per tick)."""
+        if self._next == len(self._noise):
+            k = len(velocities)
+            block = self.sigma * self._rng.standard_normal((self.BLOCK, 2 * k))
+            self._noise, self._next = block.tolist(), 0
+        n = self._noise[self._next]
+        self._next += 1
         noisy = [[vx + n[2 * j], vy + n[2 * j + 1]] for j, (vx, vy) in enumerate(velocities)]
         self._history.append(noisy)
         return self._history[0]
