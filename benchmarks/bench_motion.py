@@ -18,7 +18,7 @@ import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import bench_envs  # noqa: E402  (its runner and checkout handling)
+import bench_envs
 
 
 def main() -> None:

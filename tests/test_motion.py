@@ -8,11 +8,11 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
+from cfmpc_numpy_oracle import numpy_fill
 from gymnasium.utils.env_checker import check_env as gym_check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import raven_gym  # noqa: F401  (registers the ids)
-from cfmpc_numpy_oracle import numpy_fill
 from raven_gym.envs.motion import MotionDraw, ObstacleMotion, draw_motion
 from raven_gym.envs.observations import env_actor_fields
 from raven_gym.metrics import episode_metrics
@@ -201,14 +201,14 @@ def test_metrics_are_measured_against_the_moving_obstacles() -> None:
 
 
 def test_moving_kinds_and_options_are_checked_by_name() -> None:
-    with pytest.raises(ValueError, match="scenario='crossing' moves its obstacles.*"
-                                         "obstacle_motion"):
+    with pytest.raises(ValueError, match=r"scenario='crossing' moves its obstacles.*"
+                                         r"obstacle_motion"):
         gym.make("RavenMeta-v0", scenario="crossing")
     with pytest.raises(ValueError, match="obstacle_motion must be one of"):
         gym.make("RavenMeta-v0", obstacle_motion="brownian")
     with pytest.raises(ValueError, match="max_obstacle_speed must be > 0"):
         gym.make("DirectNav-v0", obstacle_motion="pursuit", max_obstacle_speed=0.0)
-    with pytest.raises(ValueError, match="profile.scenario_mix kind 'head_on'"):
+    with pytest.raises(ValueError, match=r"profile\.scenario_mix kind 'head_on'"):
         gym.make("RavenMeta-v0", profile={"scenario_mix": [["head_on", 1.0]]})
     env = gym.make("RavenMeta-v0", obstacle_motion="constant_velocity")
     with pytest.raises(ValueError, match="obstacle_velocities"):

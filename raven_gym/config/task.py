@@ -18,7 +18,6 @@ from raven_gym._validation import (
 from raven_gym.config._common import check_weights, float_tuple, str_field
 from raven_gym.config.planning import MpcConfig
 
-
 #: Choices of ``ScenarioConfig.obstacle_motion`` (``obstacle_motion=`` of the environments).
 OBSTACLE_MOTIONS = ("static", "constant_velocity", "pursuit")
 

@@ -38,7 +38,7 @@ import mujoco
 import numpy as np
 
 from raven_gym._angles import wrap_scalar
-from raven_gym._validation import renamed_error, require_choice, require_int
+from raven_gym._validation import renamed_error, require_array, require_choice, require_int
 from raven_gym.config import (
     RANDOM_SCENARIO_KINDS,
     RENDER_HEIGHT,
@@ -54,7 +54,6 @@ from raven_gym.config import (
 )
 from raven_gym.envs.actuation import CommandDelay
 from raven_gym.envs.estimation import StateNoise, make_estimator
-from raven_gym._validation import require_array
 from raven_gym.envs.motion import (
     MOTION_SCENARIO_KINDS,
     MotionDraw,

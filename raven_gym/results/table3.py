@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import json
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -230,5 +230,14 @@ def load_columns(path: Path) -> dict[str, dict[str, list[dict[str, Any]]]]:
     return json.loads(Path(path).read_text())["columns"]
 
 
-__all__ = ["MOTION_EVAL_SEED", "MOTION_TUNING_SEED", "MotionConfig", "MotionResult",
-           "NO_PREDICTION", "goal_lines", "load_columns", "make_table3", "run_table3"]
+__all__ = [
+    "MOTION_EVAL_SEED",
+    "MOTION_TUNING_SEED",
+    "NO_PREDICTION",
+    "MotionConfig",
+    "MotionResult",
+    "goal_lines",
+    "load_columns",
+    "make_table3",
+    "run_table3",
+]

@@ -1,0 +1,43 @@
+"""Table III (moving obstacles): the pipeline end to end on a few episodes, its columns
+against the same methods run directly, and its configuration errors."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from raven_gym.baselines import FixedRadiusMpc
+from raven_gym.evaluation import Evaluation
+from raven_gym.results.table3 import NO_PREDICTION, MotionConfig, make_table3
+
+
+def test_table3_columns_equal_the_methods_run_directly(tmp_path) -> None:
+    cfg = MotionConfig(out=tmp_path, motions=("constant_velocity",), episodes=2,
+                       tuning_episodes=1, sweep_radii=(1.2,), workers=1, chunk=1)
+    md, js = make_table3(cfg, log=lambda s: None)
+    text = md.read_text()
+    assert "## `constant_velocity`" in text and NO_PREDICTION in text and "## Goals" in text
+    data = json.loads(js.read_text())
+    cols = data["columns"]["constant_velocity"]
+    best = data["selections"]["constant_velocity"]["radius"]
+    assert best in (1.0, 1.2)
+    assert set(cols) == {"MPC 1.0 m", NO_PREDICTION, "Heuristic", f"best fixed radius ({best:g} m)"}
+    for method, label in ((FixedRadiusMpc(1.0), "MPC 1.0 m"),
+                          (FixedRadiusMpc(1.0, predict=False), NO_PREDICTION)):
+        ev = Evaluation([method], [cfg.delay], episodes=2, seed=cfg.eval_seed,
+                        env_kwargs={"obstacle_motion": "constant_velocity",
+                                    "max_obstacle_speed": cfg.max_obstacle_speed,
+                                    "locomotion": "base"})
+        ev.run()
+        want = [r.metrics.path_length for r in ev.columns[0].results]
+        assert [e["path_length"] for e in cols[label]] == pytest.approx(want, abs=0)
+
+
+def test_table3_config_errors_name_the_field() -> None:
+    with pytest.raises(ValueError, match="motions must be among"):
+        MotionConfig(motions=("static",))
+    with pytest.raises(ValueError, match="max_obstacle_speed must be > 0"):
+        MotionConfig(max_obstacle_speed=0.0)
+    with pytest.raises(ValueError, match="sweep_radii"):
+        MotionConfig(sweep_radii=())
