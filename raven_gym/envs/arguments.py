@@ -11,7 +11,14 @@ COMMON_ARGUMENTS = """\
                                scenarios at most the count that fits the arena with its
                                margins (8 at the defaults; checked at construction).
     ``scenario`` ("random")    ``"random"`` or a named scenario (``"paper"``, ``"gap"``,
-                               ``"slalom"``); ``scenario_config.name``.
+                               ``"slalom"``); with moving obstacles also ``"crossing"``,
+                               ``"head_on"``, ``"pursuer"``; ``scenario_config.name``.
+    ``obstacle_motion``        ``"static"`` (default), ``"constant_velocity"`` or
+    ("static")                 ``"pursuit"``: moving obstacles, their estimated velocities
+                               a field after the paper's, the true ones in ``info``;
+                               ``scenario_config.obstacle_motion``.
+    ``max_obstacle_speed``     largest obstacle speed [m/s]; ``scenario_config``.
+    (0.5)
     ``delay`` ((0, 0.08))      command delay [s], fixed or a ``(low, high)`` range sampled
                                per episode, <= ``max_episode_seconds``;
                                ``delay_noise_config.command_delay``.
