@@ -284,3 +284,30 @@ def test_prediction_switch_reaches_the_mpc() -> None:
         cmds[predict] = np.array(seq)
     n = min(len(cmds[True]), len(cmds[False]))
     assert not np.array_equal(cmds[True][:n], cmds[False][:n])
+
+
+def test_mpc_command_on_directnav_reproduces_the_predicting_mpc_on_ravenmeta() -> None:
+    """``MpcCommand`` reads the velocity field of DirectNav's observation (body frame) and
+    hands it to its MPC in the world frame: its closed loop equals RavenMeta's MPC 1.0 m on
+    the same seed up to the float32 rounding of the observation."""
+    from raven_gym.baselines import MpcCommand
+    from raven_gym.envs.raven_meta import action_from_radius
+
+    dn = gym.make("DirectNav-v0", obstacle_motion="constant_velocity", delay=0.06)
+    rm = gym.make("RavenMeta-v0", obstacle_motion="constant_velocity", delay=0.06)
+    method = MpcCommand(1.0)
+    obs, info = dn.reset(seed=3)
+    method.reset(dn, info)
+    rm.reset(seed=3)
+    u = rm.unwrapped
+    a = np.full(3, action_from_radius(1.0, u.r_min, u.r_max), dtype=np.float32)
+    for _ in range(200):
+        obs, *_, info = dn.step(method.act(obs, dn))
+        *_, other = rm.step(a)
+    assert np.abs(info["pose"] - other["pose"]).max() < 1e-5
+    blind = gym.make("RavenMeta-v0", obstacle_motion="constant_velocity", delay=0.06,
+                     mpc_config={"predict_obstacles": False})
+    blind.reset(seed=3)
+    for _ in range(200):
+        *_, far = blind.step(a)
+    assert np.abs(far["pose"] - other["pose"]).max() > 1e-3  # the prediction mattered

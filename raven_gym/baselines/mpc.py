@@ -169,6 +169,7 @@ class MpcCommand:
                 self.name += f", held {self.decimation} ticks"
         self._controller: Any = None
         self._k = 0
+        self._vel_start: int | None = None
         self._lo: list[float] = []
         self._hi: list[float] = []
 
@@ -200,6 +201,9 @@ class MpcCommand:
                 mpc=CfMpc(self._mpc_config, self._k, step),
             )
         self._controller.reset()
+        # moving obstacles: the velocity field is the last 2K entries of the actor vector
+        self._vel_start = (int(u.obs_dim) - 2 * self._k
+                           if getattr(u, "moving_obstacles", False) else None)
         self._lo = [float(v) for v in u.u_min]
         self._hi = [float(v) for v in u.u_max]
 
@@ -214,7 +218,13 @@ class MpcCommand:
         # student acts. Not anchored: from rest, whatever was sent.
         self._controller.set_previous_command(
             x[12 + 4 * k : 12 + 4 * k + 3] if self.anchored else _REST)
-        command, _ = self._controller.command(pose, goal, centers)
+        velocities = None
+        if self._vel_start is not None:  # body frame -> world, with the estimated heading
+            vb = x[self._vel_start : self._vel_start + 2 * k].reshape(k, 2)
+            c, s = math.cos(pose[2]), math.sin(pose[2])
+            velocities = np.stack([c * vb[:, 0] - s * vb[:, 1], s * vb[:, 0] + c * vb[:, 1]],
+                                  axis=1)
+        command, _ = self._controller.command(pose, goal, centers, velocities=velocities)
         a = [c / hi if c >= 0.0 else -c / lo if lo < 0.0 else 0.0
              for c, lo, hi in zip(command.tolist(), self._lo, self._hi)]
         return np.clip(np.array(a), -1.0, 1.0).astype(np.float32)
