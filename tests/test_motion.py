@@ -293,8 +293,10 @@ def test_mpc_command_on_directnav_reproduces_the_predicting_mpc_on_ravenmeta() -
     from raven_gym.baselines import MpcCommand
     from raven_gym.envs.raven_meta import action_from_radius
 
-    dn = gym.make("DirectNav-v0", obstacle_motion="constant_velocity", delay=0.06)
-    rm = gym.make("RavenMeta-v0", obstacle_motion="constant_velocity", delay=0.06)
+    dn = gym.make("DirectNav-v0", obstacle_motion="constant_velocity", delay=0.06,
+                  scenario="head_on")
+    rm = gym.make("RavenMeta-v0", obstacle_motion="constant_velocity", delay=0.06,
+                  scenario="head_on")
     method = MpcCommand(1.0)
     obs, info = dn.reset(seed=3)
     method.reset(dn, info)
@@ -306,7 +308,7 @@ def test_mpc_command_on_directnav_reproduces_the_predicting_mpc_on_ravenmeta() -
         *_, other = rm.step(a)
     assert np.abs(info["pose"] - other["pose"]).max() < 1e-5
     blind = gym.make("RavenMeta-v0", obstacle_motion="constant_velocity", delay=0.06,
-                     mpc_config={"predict_obstacles": False})
+                     scenario="head_on", mpc_config={"predict_obstacles": False})
     blind.reset(seed=3)
     for _ in range(200):
         *_, far = blind.step(a)
