@@ -313,3 +313,29 @@ def test_mpc_command_on_directnav_reproduces_the_predicting_mpc_on_ravenmeta() -
     for _ in range(200):
         *_, far = blind.step(a)
     assert np.abs(far["pose"] - other["pose"]).max() > 1e-3  # the prediction mattered
+
+
+def test_planner_plans_around_the_centres_predicted_planner_lead_ahead() -> None:
+    """With velocities the controller's DAVG path is the planner's path around
+    ``o + planner_lead * v`` (checked against the planner called directly); without them,
+    around ``o``; and the MPC's collision radii keep a moving obstacle's circle over the
+    goal (the robot waits for it to leave) where a static one is shrunk."""
+    from raven_gym.config import MpcConfig
+    from raven_gym.planning.controller import DavgCfMpcController
+    from raven_gym.planning.davg import VisibilityGraphPlanner
+
+    state, goal = np.array([0.0, 0.0, 0.0]), np.array([6.0, 0.0, 0.0])
+    centers = np.array([[3.0, 0.4], [5.8, 0.3], [9.0, 4.0]])
+    vel = np.array([[0.0, -0.5], [0.4, 0.0], [0.0, 0.0]])
+    radii = np.ones(3)
+    for lead in (1.0, 0.3):
+        ctrl = DavgCfMpcController.baseline(1.0, mpc=CfMpc(MpcConfig(planner_lead=lead), 3))
+        _, info = ctrl.command(state, goal, centers, velocities=vel)
+        want = VisibilityGraphPlanner().plan(state, goal, centers + lead * vel, radii)
+        np.testing.assert_allclose(info["path"].points(0.05), want.points(0.05), atol=1e-12)
+        assert info["mpc_radii"][1] == 1.0  # moving, over the goal: kept
+        ctrl.reset()
+        _, still = ctrl.command(state, goal, centers)
+        assert still["mpc_radii"][1] < 1.0  # static, over the goal: shrunk
+        want = VisibilityGraphPlanner().plan(state, goal, centers, radii)
+        np.testing.assert_allclose(still["path"].points(0.05), want.points(0.05), atol=1e-12)

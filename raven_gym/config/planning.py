@@ -109,6 +109,13 @@ class MpcConfig:
             half-planes of step k follow each obstacle's constant-velocity prediction from its
             estimated position and velocity, ``o_j + (k + 1) dt v_j``; ``False`` keeps every
             obstacle where it was last seen (the ablation). No effect on static obstacles.
+        planner_lead: with prediction, the DAVG planner plans around each moving obstacle's
+            centre predicted this many seconds ahead, ``o_j + lead v_j`` [s] (>= 0; the MPC's
+            half-planes follow the prediction step by step either way). Chosen on 300
+            episodes (seeds 2000+ and 3000+, MPC 1.0 m, constant velocity <= 0.5 m/s, 0.06 s
+            delay): 0 s 95.0 % success / 3.0 % falls, 0.5 s 96.0 / 2.0, 1.0 s 96.7 / 1.3,
+            1.5 s 96.7 / 1.7; pursuit (100 episodes): 0 s 88 / 12, 1.0 s 98 / 2
+            (docs/motion.md).
     """
 
     horizon: int = 20
@@ -131,10 +138,12 @@ class MpcConfig:
     max_plan_age: float = 0.5
     command_lookahead: int = 0
     predict_obstacles: bool = True
+    planner_lead: float = 1.0
 
     def __post_init__(self) -> None:
         require_int("horizon", self.horizon, minimum=1)
         require_bool("predict_obstacles", self.predict_obstacles)
+        require_non_negative("planner_lead", self.planner_lead)
         require_int("command_lookahead", self.command_lookahead, minimum=0)
         if self.command_lookahead >= self.horizon:
             raise ValueError(

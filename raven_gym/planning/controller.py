@@ -141,8 +141,9 @@ class DavgCfMpcController:
             centers: (K, 2) obstacle centres [m].
             radii: (K,) planning radii [m]; ``None`` means ``fixed_radius`` for every obstacle.
             velocities: (K, 2) estimated obstacle velocities [m/s] for the MPC's
-                constant-velocity prediction (``None``: static obstacles). The planner plans
-                on the centres as they are now (it replans every tick).
+                constant-velocity prediction (``None``: static obstacles). The planner
+                replans every tick around the centres predicted
+                ``MpcConfig.planner_lead`` seconds ahead (1 s; 0: where they are now).
 
         Returns:
             ``(command, info)``: the body-frame command ``(v_x, v_y, w_z)`` (3,) and
@@ -169,7 +170,11 @@ class DavgCfMpcController:
         finite float64 arrays; they are only read. Nothing is validated. Same result as
         :meth:`command` bit for bit.
         """
-        path: Path = self.planner.plan_checked(state, goal, centers, radii)
+        lead = self.mpc.config.planner_lead
+        plan_centers = centers
+        if velocities is not None and lead > 0.0:  # plan around where they will be soon
+            plan_centers = np.ascontiguousarray(centers + lead * velocities)
+        path: Path = self.planner.plan_checked(state, goal, plan_centers, radii)
         reference: Reference = sample_reference(
             path, state, goal, self.reference_config, self.mpc.horizon, self.mpc.dt
         )
