@@ -339,3 +339,29 @@ def test_planner_plans_around_the_centres_predicted_planner_lead_ahead() -> None
         assert still["mpc_radii"][1] < 1.0  # static, over the goal: shrunk
         want = VisibilityGraphPlanner().plan(state, goal, centers, radii)
         np.testing.assert_allclose(still["path"].points(0.05), want.points(0.05), atol=1e-12)
+
+
+def test_a_static_trained_policy_reads_the_papers_entries_of_a_moving_env() -> None:
+    from raven_gym.evaluation.methods import LearnedPolicy
+
+    class Recorder:
+        observation_space = gym.spaces.Box(-np.inf, np.inf, (30,), np.float32)
+
+        def __init__(self) -> None:
+            self.seen: list[np.ndarray] = []
+
+        def predict(self, obs, deterministic=True):
+            self.seen.append(np.array(obs))
+            return np.zeros(3, dtype=np.float32), None
+
+    rec = Recorder()
+    method = LearnedPolicy(None, "RavenMeta-v0", policy=rec)
+    env = gym.make("RavenMeta-v0", obstacle_motion="constant_velocity")
+    obs, info = env.reset(seed=1)
+    method.reset(env, info)
+    method.act(obs, env)
+    np.testing.assert_array_equal(rec.seen[0], obs["actor"][:30])
+    with pytest.raises(ValueError, match="obstacle_motion='static'"):
+        LearnedPolicy(None, "RavenMeta-v0", policy=type("P", (Recorder,), {
+            "observation_space": gym.spaces.Box(-1, 1, (36,), np.float32)})()).reset(
+                gym.make("RavenMeta-v0"), {})

@@ -238,8 +238,10 @@ class LearnedPolicy:
         if shape is not None and tuple(shape) != (expected,):
             raise ValueError(
                 f"{self.name} policy expects observations of shape {tuple(shape)}, but "
-                f"{self.env_id} with num_obstacles={u.num_obstacles} and pose_history="
-                f"{u.pose_history} gives ({expected},)"
+                f"{self.env_id} with num_obstacles={u.num_obstacles}, pose_history="
+                f"{u.pose_history} and obstacle_motion="
+                f"{u.scenario_config.obstacle_motion!r} gives ({expected},) (a policy trained "
+                f"on moving obstacles needs them: eval.py --obstacle-motion)"
             )
 
     def act(self, obs: Any, env: Any) -> np.ndarray:
