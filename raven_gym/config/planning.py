@@ -114,8 +114,8 @@ class MpcConfig:
             half-planes follow the prediction step by step either way). Chosen on 300
             episodes (seeds 2000+ and 3000+, MPC 1.0 m, constant velocity <= 0.5 m/s, 0.06 s
             delay): 0 s 95.0 % success / 3.0 % falls, 0.5 s 96.0 / 2.0, 1.0 s 96.7 / 1.3,
-            1.5 s 96.7 / 1.7; pursuit (100 episodes): 0 s 88 / 12, 1.0 s 98 / 2
-            (docs/motion.md).
+            1.5 s 96.7 / 1.7; pursuit (200 episodes, the same seeds): 0 s 87 / 13,
+            1.0 s 91 / 9 (docs/motion.md).
     """
 
     horizon: int = 20
