@@ -417,6 +417,14 @@ def test_init_from_copies_policy_and_normaliser_and_checks_the_source(tmp_path):
         np.testing.assert_array_equal(na.obs_rms[key].mean, nb.obs_rms[key].mean)
     meta = json.loads((dst / "config.json").read_text())
     assert meta["init_from"] == str(src) and meta["meta"]["init_from"]["steps"] >= 128
+    wide = train(_small("DirectNav-v0", total_timesteps=0, seed=9, init_from=str(src),
+                        init_log_std=-1.25), tmp_path / "wide", progress_bar=False)
+    pw = wide.policy.state_dict()
+    assert th.equal(pw["log_std"], th.full_like(pa["log_std"], -1.25))
+    assert not th.equal(pa["log_std"], pw["log_std"])
+    assert all(th.equal(pa[k], pw[k]) for k in pa if k != "log_std")
+    with pytest.raises(ValueError, match="init_log_std needs init_from"):
+        _small("DirectNav-v0", init_log_std=-1.0)
     assert "Initialised from" in (dst / "README.md").read_text()
     with pytest.raises(ValueError, match="does not exist"):
         train(_small("DirectNav-v0", init_from=str(tmp_path / "none")), tmp_path / "x",

@@ -19,6 +19,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from raven_gym._validation import require_finite_scalar
 from raven_gym.baselines import FixedRadiusMpc, InflationHeuristic, MpcCommand
 from raven_gym.training.vec_env import VEC_ENV_KINDS
 
@@ -218,6 +219,9 @@ class TrainConfig:
             rounds from an existing student, e.g. when its aggregated dataset is gone: its
             rollouts, not a random network's, are labelled from round 1 on; the normaliser's
             statistics go on from the source's). ``None``: a random network.
+        init_log_std: with ``init_from``: the policy's log std is set to this after the copy
+            (the source's exploration may be far smaller than PPO needs: an imitation
+            student keeps its ``log_std_init``); ``None``: the source's.
         critic_warmup: env steps of PPO at the start of the run (after any warm start) during
             which only the critic learns: the actor's parameters (and its log-std) are frozen,
             so the value function is fitted on the returns of the policy PPO starts from before
@@ -249,6 +253,7 @@ class TrainConfig:
     curriculum: list[dict[str, Any]] = field(default_factory=list)
     imitation: dict[str, Any] = field(default_factory=dict)
     init_from: str | None = None
+    init_log_std: float | None = None
     critic_warmup: int = 0
 
     def __post_init__(self) -> None:
@@ -290,6 +295,11 @@ class TrainConfig:
                 raise ValueError(
                     f"init_from must be None or a run directory, got {self.init_from!r}"
                 )
+        if self.init_log_std is not None:
+            if self.init_from is None:
+                raise ValueError("init_log_std needs init_from (a fresh network takes "
+                                 "policy_kwargs.log_std_init), got init_from=None")
+            require_finite_scalar("init_log_std", self.init_log_std)
         if self.total_timesteps == 0 and not (self.imitation or self.init_from):
             raise ValueError(
                 "total_timesteps must be >= 1 (0, 'the warm start only', needs imitation or "

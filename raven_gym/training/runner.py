@@ -652,6 +652,9 @@ def _open_model(cfg: TrainConfig, venv: VecEnv, state: dict[str, Any] | None,
     model = build_model(cfg, venv)
     if init is not None:
         meta["init_from"] = _init_from(model, algo_cls, init / MODEL_FILE, cfg.init_from)
+        if cfg.init_log_std is not None:
+            with th.no_grad():
+                model.policy.log_std.fill_(float(cfg.init_log_std))
         _write_config(out, cfg, meta)
     return model
 
