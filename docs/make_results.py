@@ -146,6 +146,15 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _parsed(argv: Sequence[str] | None):
+    """The parser, the parsed ``argv``, the command line as run, and the models folder."""
+    p = build_parser()
+    a = p.parse_args(argv)
+    command = shlex.join(["python", "docs/make_results.py", *(sys.argv[1:] if argv is None
+                                                               else argv)])  # fmt: skip
+    return p, a, command, Path(a.models)
+
+
 #: --quick with --motion: the whole pipeline on a few episodes.
 QUICK_MOTION = {"episodes": 2, "tuning_episodes": 2, "sweep_radii": (1.0, 1.2), "chunk": 1}
 
@@ -154,11 +163,7 @@ def motion_configs(argv: Sequence[str] | None = None):
     """One ``MotionConfig`` per backend given on the command line ``argv`` (``--motion``)."""
     from raven_gym.results.table3 import MotionConfig
 
-    p = build_parser()
-    a = p.parse_args(argv)
-    command = shlex.join(["python", "docs/make_results.py", *(sys.argv[1:] if argv is None
-                                                               else argv)])  # fmt: skip
-    models = Path(a.models)
+    p, a, command, models = _parsed(argv)
     out = []
     for loco in a.locomotion:
         base: dict[str, object] = dict(QUICK_MOTION) if a.quick else {}
@@ -278,11 +283,7 @@ QUICK_ROBUST = {
 def robust_configs(argv: Sequence[str] | None = None) -> list[t2.RobustConfig]:
     """One ``RobustConfig`` per backend given on the command line ``argv`` (with
     ``--profile robust``); the first backend transfers to ``--transfer`` (legged)."""
-    p = build_parser()
-    a = p.parse_args(argv)
-    command = shlex.join(["python", "docs/make_results.py", *(sys.argv[1:] if argv is None
-                                                               else argv)])  # fmt: skip
-    models = Path(a.models)
+    p, a, command, models = _parsed(argv)
     out = []
     for i, loco in enumerate(a.locomotion):
         base: dict[str, object] = dict(QUICK_ROBUST) if a.quick else {}
