@@ -7,7 +7,7 @@ import json
 
 import pytest
 
-from raven_gym.baselines import FixedRadiusMpc
+from raven_gym.baselines import FixedRadiusMpc, format_radius
 from raven_gym.evaluation import Evaluation
 from raven_gym.results.table3 import NO_PREDICTION, MotionConfig, make_table3
 
@@ -22,7 +22,8 @@ def test_table3_columns_equal_the_methods_run_directly(tmp_path) -> None:
     cols = data["columns"]["constant_velocity"]
     best = data["selections"]["constant_velocity"]["radius"]
     assert best in (1.0, 1.2)
-    assert set(cols) == {"MPC 1.0 m", NO_PREDICTION, "Heuristic", f"best fixed radius ({best:g} m)"}
+    assert set(cols) == {"MPC 1.0 m", NO_PREDICTION, "Heuristic",
+                         f"best fixed radius ({format_radius(best)} m)"}
     for method, label in ((FixedRadiusMpc(1.0), "MPC 1.0 m"),
                           (FixedRadiusMpc(1.0, predict=False), NO_PREDICTION)):
         ev = Evaluation([method], [cfg.delay], episodes=2, seed=cfg.eval_seed,
@@ -41,3 +42,20 @@ def test_table3_config_errors_name_the_field() -> None:
         MotionConfig(max_obstacle_speed=0.0)
     with pytest.raises(ValueError, match="sweep_radii"):
         MotionConfig(sweep_radii=())
+
+
+def test_make_results_motion_flags_build_the_config() -> None:
+    import importlib.util
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    spec = importlib.util.spec_from_file_location("make_results", root / "docs" / "make_results.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    (cfg,) = mod.motion_configs(["--motion", "pursuit", "--max-obstacle-speed", "0.3",
+                                 "--motion-delay", "0.1", "--episodes", "7"])
+    assert cfg.motions == ("pursuit",) and cfg.max_obstacle_speed == 0.3
+    assert cfg.delay == 0.1 and cfg.episodes == 7 and cfg.out.parts[-2:] == ("base", "motion")
+    assert cfg.models["raven"].name == "raven_meta_base"
+    with pytest.raises(SystemExit):
+        mod.motion_configs(["--motion", "pursuit", "--max-obstacle-speed", "0"])
