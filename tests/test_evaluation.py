@@ -385,7 +385,8 @@ def test_learned_policy_of_another_observation_size_is_refused_by_name() -> None
     for kwargs, size in (({"num_obstacles": 4}, 31), ({"pose_history": 2}, 33)):
         other = gym.make("DirectNav-v0", **kwargs)
         with pytest.raises(ValueError, match=rf"expects observations of shape \(27,\).*"
-                                             rf"pose_history=\d+ gives \({size},\)"):
+                                             rf"pose_history=\d+ and obstacle_motion=.static. "
+                                             rf"gives \({size},\)"):
             m.reset(other, {})
         other.close()
     env.close()
