@@ -214,6 +214,8 @@ def test_moving_kinds_and_options_are_checked_by_name() -> None:
     with pytest.raises(ValueError, match="obstacle_velocities"):
         env.reset(seed=0, options={"obstacle_velocities": np.zeros((2, 2))})
     static = gym.make("RavenMeta-v0")
+    with pytest.raises(ValueError, match="'obstacle_velocities' needs moving obstacles"):
+        static.reset(seed=0, options={"obstacle_velocities": np.zeros((3, 2))})
     _, info = static.reset(seed=0)
     assert "obstacle_positions" not in info and static.observation_space["actor"].shape == (30,)
 

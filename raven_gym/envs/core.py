@@ -422,6 +422,10 @@ class NavigationEnv(gym.Env):
                 f"reset options must be among 'scenario', 'start', 'goal', 'obstacles', "
                 f"'obstacle_velocities', got unknown keys {sorted(unknown)}"
             )
+        if "obstacle_velocities" in opts and not self.moving_obstacles:
+            raise ValueError("reset option 'obstacle_velocities' needs moving obstacles "
+                             "(obstacle_motion 'constant_velocity' or 'pursuit'); this env's "
+                             "are 'static'")
         custom = {"start", "goal", "obstacles"} & set(opts)
         if custom:
             if custom != {"start", "goal", "obstacles"}:

@@ -167,6 +167,8 @@ class CfMpc:
         return self.builder.assemble(tick, prune=prune)
 
     def check_velocities(self, velocities: np.ndarray | None) -> np.ndarray | None:
+        """``velocities`` (K, 2) as a checked, C-contiguous float64 array (``None`` stays
+        ``None``: static obstacles); ``ValueError`` naming it on a wrong shape or value."""
         if velocities is None:
             return None
         if self.num_obstacles == 0 and np.size(velocities) == 0:
