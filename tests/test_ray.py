@@ -107,6 +107,25 @@ def test_training_on_the_cluster_equals_dummy_bit_for_bit(cluster, tmp_path):
     assert all(th.equal(a[k], b[k]) for k in a)
 
 
+def _wait_until_dead(handle, timeout: float = 60.0) -> None:
+    """Block until the killed actor ``handle`` no longer answers (``ray.kill`` is
+    asynchronous: a call made at once may still be served)."""
+    import time
+
+    import ray
+
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            ray.get(handle.spaces.remote(), timeout=10)
+        except ray.exceptions.RayActorError:
+            return
+        except ray.exceptions.GetTimeoutError:
+            continue
+        time.sleep(0.05)
+    raise AssertionError(f"the killed actor still answers after {timeout:g} s")
+
+
 @pytest.mark.ray
 def test_a_killed_actor_is_replaced_and_its_envs_reseeded(cluster):
     import ray
@@ -120,6 +139,7 @@ def test_a_killed_actor_is_replaced_and_its_envs_reseeded(cluster):
         act = np.zeros((4, 3), dtype=np.float32)
         before, _, _, _ = venv.step(act)
         ray.kill(venv.actor_handles()[1], no_restart=True)
+        _wait_until_dead(venv.actor_handles()[1])  # ray.kill returns before the actor is gone
         obs, rew, done, infos = venv.step(act)
         # shard 1 (envs 2, 3) ended as truncated episodes at their last observation
         assert done.tolist() == [False, False, True, True] and rew[2:].tolist() == [0.0, 0.0]
