@@ -221,13 +221,10 @@ class NavigationEnv(gym.Env):
             )
         self._check_delays(named)
         self.moving_obstacles = sc.obstacle_motion != "static"
-        motion_name = named("obstacle_motion", "scenario_config", "scenario_config.obstacle_motion")
         if sc.name in MOTION_SCENARIO_KINDS:
-            if not self.moving_obstacles:
-                raise ValueError(
-                    f"{named('scenario', 'scenario_config', 'scenario_config.name')}="
-                    f"{sc.name!r} moves its obstacles: it needs {motion_name} "
-                    f"'constant_velocity' or 'pursuit', got 'static'")
+            self._require_moving(
+                f"{named('scenario', 'scenario_config', 'scenario_config.name')}={sc.name!r}",
+                named("obstacle_motion", "scenario_config", "scenario_config.obstacle_motion"))
             check_random_scenarios(sc, task, named("num_obstacles", "scenario_config",
                                                    "scenario_config.num_obstacles"))
         elif sc.name != "random":
@@ -331,8 +328,8 @@ class NavigationEnv(gym.Env):
         self._pose = np.zeros(3)
         self._estimate_pose = np.zeros(3)
         self._estimate_centers = np.zeros((k, 2))
-        self._estimate_velocities: list[list[float]] = [[0.0, 0.0]] * k
-        self._scenario_kind = "random"
+        self._estimate_velocities: list[list[float]] = [[0.0, 0.0] for _ in range(k)]
+        self._true_centers = np.zeros((k, 2))  # where the obstacles are (static: the scenario's)
         self._prev_command = np.zeros(3)
         self._command = np.zeros(3)
         # Poses of the last pose_history observations, most recent first (estimate, true).
@@ -389,10 +386,7 @@ class NavigationEnv(gym.Env):
         (raises ``ValueError`` naming ``profile.scenario_mix``)."""
         for kind, _ in profile.scenario_mix:
             if kind in MOTION_SCENARIO_KINDS:
-                if not self.moving_obstacles:
-                    raise ValueError(
-                        f"profile.scenario_mix kind {kind!r} moves its obstacles: it needs "
-                        f"obstacle_motion 'constant_velocity' or 'pursuit', got 'static'")
+                self._require_moving(f"profile.scenario_mix kind {kind!r}")
                 continue
             if kind in RANDOM_SCENARIO_KINDS:
                 if kind == "gaps":
@@ -412,6 +406,13 @@ class NavigationEnv(gym.Env):
                 named_scenario(kind, self.num_obstacles)
             except ValueError as exc:
                 raise ValueError(f"profile.scenario_mix: {exc}") from None
+
+    def _require_moving(self, what: str, motion_name: str = "obstacle_motion") -> None:
+        """``ValueError`` unless the obstacles move: ``what`` (a motion scenario kind) needs
+        them (the observation has the velocity field only then)."""
+        if not self.moving_obstacles:
+            raise ValueError(f"{what} moves its obstacles: it needs {motion_name} "
+                             f"'constant_velocity' or 'pursuit', got 'static'")
 
     def _choose_scenario(self, options: dict[str, Any] | None, kind: str | None = None
                          ) -> Scenario:
@@ -441,11 +442,8 @@ class NavigationEnv(gym.Env):
             name = kind  # the profile's draw
             if name == "gaps":
                 return sample_gap_scenario(self.np_random, self.scenario_config, self.task)
-        if name in MOTION_SCENARIO_KINDS:
-            if not self.moving_obstacles:
-                raise ValueError(f"reset option scenario={name!r} moves its obstacles: it "
-                                 f"needs obstacle_motion 'constant_velocity' or 'pursuit'")
-            self._scenario_kind = name
+        if name in MOTION_SCENARIO_KINDS:  # a random scenario under the kind's name
+            self._require_moving(f"reset option scenario={name!r}")
             return replace_name(sample_scenario(self.np_random, self.scenario_config,
                                                 self.task), name)
         if name == "random":
@@ -468,14 +466,15 @@ class NavigationEnv(gym.Env):
                 self.robot.set_dynamics(draw.dynamics)
             self._noise_layer().set_sigmas(draw.sigma_pos, draw.sigma_psi, draw.sigma_obs)
         self._profile_draw = draw
-        self._scenario_kind = "random"
         sc = self._choose_scenario(options, None if draw is None else draw.scenario_kind)
         # Independent child streams, drawn in a fixed order so that every method sees the same
         # scenario, delay and noise for the same seed.
         s_loco, s_est = self.np_random.integers(0, _SEED_HIGH, size=2)
         if self._motion is not None:  # a third stream, only with moving obstacles
-            sc = self._reset_motion(sc, options, int(self.np_random.integers(0, _SEED_HIGH)))
+            sc, velocity_rng = self._reset_motion(
+                sc, options, int(self.np_random.integers(0, _SEED_HIGH)))
         self.scenario = sc
+        self._true_centers = sc.centers
         self.actuation.set_obstacles(sc.centers)
         self.actuation.set_goal(sc.goal)
         self.actuation.reset(sc.start, np.random.default_rng(int(s_loco)))
@@ -483,7 +482,7 @@ class NavigationEnv(gym.Env):
             self.actuation.set_delay_ticks(draw.delay_ticks)
         self.estimator.reset(np.random.default_rng(int(s_est)))
         if self._velocity_estimator is not None:
-            self._velocity_estimator.reset(self._velocity_rng, self.estimator.delay_ticks)
+            self._velocity_estimator.reset(velocity_rng, self.estimator.delay_ticks)
         self._pose = self.actuation.base_pose()
         self._centers_list = [tuple(c) for c in sc.centers.tolist()]
         self._goal_list = sc.goal.tolist()
@@ -538,13 +537,14 @@ class NavigationEnv(gym.Env):
         px, py, _ = prev_pose.tolist()
         # The last step of an episode stops at the horizon (decimation need not divide it).
         motion = self._motion
+        if motion is not None:  # moved in place every tick
+            centers_list = motion.centers_list
         for _ in range(min(self.decimation, self._max_ticks - self._ticks)):
             command = self._tick_command()
             self._command = command
             actuation.set_command(command)
             if motion is not None:  # the obstacles' move of this tick, then the robot's
                 motion.step(px, py)
-                centers_list = motion.centers_list
                 robot.move_obstacles(centers_list)
             actuation.step()
             self._ticks += 1
@@ -579,26 +579,24 @@ class NavigationEnv(gym.Env):
         return layer
 
     def _measure(self) -> None:
-        if self._motion is None:
-            est = self.estimator.measure(self._pose, self.scenario.centers)
-        else:
-            self._true_centers = self._motion.centers  # this tick's, for obs and info
-            est = self.estimator.measure(self._pose, self._true_centers)
+        if self._motion is not None:  # this tick's centres, for the estimate, obs and info
+            self._true_centers = self._motion.centers
             self._estimate_velocities = self._velocity_estimator.measure(
                 self._motion.velocities_list)
+        est = self.estimator.measure(self._pose, self._true_centers)
         self._estimate_pose = est.pose
         self._estimate_centers = est.centers
 
     def _reset_motion(self, sc: Scenario, options: dict[str, Any] | None, seed: int
-                      ) -> Scenario:
-        """The episode's obstacle motion from its own stream ``seed`` (the scenario with the
-        initial centres the motion starts from)."""
+                      ) -> tuple[Scenario, np.random.Generator]:
+        """The episode's obstacle motion from its own stream ``seed``: the scenario with the
+        initial centres the motion starts from, and the velocity estimate's generator. A
+        motion kind's scenario carries the kind as its name."""
         rng = np.random.default_rng(seed)
         s_draw, s_vel = rng.integers(0, _SEED_HIGH, size=2)
-        self._velocity_rng = np.random.default_rng(int(s_vel))
         sc_cfg = self.scenario_config
         lo, hi, keep, _ = arena_bounds(sc_cfg, self.task)
-        draw = draw_motion(self._scenario_kind, sc_cfg.obstacle_motion, sc.start, sc.goal,
+        draw = draw_motion(sc.name, sc_cfg.obstacle_motion, sc.start, sc.goal,
                            sc.centers, lo, hi, sc_cfg.max_obstacle_speed, keep,
                            np.random.default_rng(int(s_draw)))
         given = (options or {}).get("obstacle_velocities")
@@ -606,7 +604,8 @@ class NavigationEnv(gym.Env):
             v = require_array("obstacle_velocities", given, (self.num_obstacles, 2))
             draw = MotionDraw(draw.centers, v.copy(), draw.pursuers)
         self._motion.reset(draw)
-        return Scenario(sc.start, sc.goal, draw.centers, sc.name)
+        return (Scenario(sc.start, sc.goal, draw.centers, sc.name),
+                np.random.default_rng(int(s_vel)))
 
     def _at_goal_xy(self, x: float, y: float, psi: float) -> bool:
         gx, gy, gpsi = self._goal_list
@@ -634,8 +633,7 @@ class NavigationEnv(gym.Env):
             actor += velocity_features(self._estimate_pose.item(2), self._estimate_velocities)
         if not self.privileged_obs:
             return np.array(actor, dtype=np.float32)
-        true_centers = self.scenario.centers if motion is None else self._true_centers
-        clean = nav_features(self._pose, goal, true_centers, self._command, prev_action)
+        clean = nav_features(self._pose, goal, self._true_centers, self._command, prev_action)
         if self.pose_history:
             clean += pose_history_features(tuple(self._pose.tolist()), self._history_true)
         clean += commands
@@ -737,10 +735,9 @@ class NavigationEnv(gym.Env):
 
     @property
     def obstacle_centers(self) -> np.ndarray:
-        """(K, 2) the obstacle centres now (the scenario's, or where moving ones are)."""
-        if self._motion is not None:
-            return self._motion.centers
-        return self.scenario.centers.copy()
+        """(K, 2) fresh array of the obstacle centres now (the scenario's, or where moving
+        ones are)."""
+        return self._true_centers.copy()
 
     @property
     def obstacle_velocities(self) -> np.ndarray:

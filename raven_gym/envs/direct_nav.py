@@ -121,8 +121,7 @@ class DirectNavEnv(NavigationEnv):
         inside a keep-out circle)."""
         if self._planner is None:
             self._planner = VisibilityGraphPlanner(turn_weight=0.0)  # length only
-        goal = self.scenario.goal
-        centers = self.scenario.centers if self._motion is None else self._motion.centers
+        goal, centers = self.scenario.goal, self._true_centers
         path = self._planner.plan_checked(np.asarray(pose, dtype=float), goal, centers,
                                           np.full(len(centers), self.task.r_pen))
         if path.status == "ok":

@@ -20,7 +20,6 @@ Outputs in ``out`` (``docs/results/<backend>/motion/``): ``table3.md`` and ``res
 
 from __future__ import annotations
 
-import json
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -225,11 +224,6 @@ def make_table3(cfg: MotionConfig, *, log: Callable[[str], None] = print) -> lis
     return paths
 
 
-def load_columns(path: Path) -> dict[str, dict[str, list[dict[str, Any]]]]:
-    """The per-episode metrics of a written ``results.json`` (motion -> label -> episodes)."""
-    return json.loads(Path(path).read_text())["columns"]
-
-
 __all__ = [
     "MOTION_EVAL_SEED",
     "MOTION_TUNING_SEED",
@@ -237,7 +231,6 @@ __all__ = [
     "MotionConfig",
     "MotionResult",
     "goal_lines",
-    "load_columns",
     "make_table3",
     "run_table3",
 ]
