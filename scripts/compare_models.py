@@ -29,11 +29,26 @@ from raven_gym.evaluation.formatting import format_ci_table  # noqa: E402
 from raven_gym.evaluation.records import jsonable  # noqa: E402
 from raven_gym.evaluation.runner import setting_env_kwargs  # noqa: E402
 
-#: Metric -> (EpisodeMetrics field, whether smaller is better).
-METRICS = {"path length [m]": ("path_length", True),
-           "max penetration [m]": ("max_penetration", True),
-           "success": ("success", False),
-           "fall": ("fell", True)}
+#: Metric -> (EpisodeMetrics field, whether smaller is better, only the seeds on which both
+#: reached the goal). The path of an episode that ended in a fall stops where the robot fell,
+#: so one fall more shortens the mean path over all episodes by metres (the paper's mean, kept
+#: first); the path over the seeds both completed compares the paths themselves.
+METRICS = {"path length [m]": ("path_length", True, False),
+           "path length, both reached the goal [m]": ("path_length", True, True),
+           "max penetration [m]": ("max_penetration", True, False),
+           "success": ("success", False, False),
+           "fall": ("fell", True, False)}
+
+
+def paired(field: str, both_success: bool, ra: list, rb: list) -> tuple[list, list]:
+    """The values of ``field`` of B and of A on the same seeds (all, or only those where both
+    reached the goal)."""
+    if [r.seed for r in ra] != [r.seed for r in rb]:
+        raise ValueError("the two columns must hold the same seeds in the same order")
+    pairs = [(b.metrics, a.metrics) for a, b in zip(ra, rb, strict=True)
+             if not both_success or (a.metrics.success and b.metrics.success)]
+    return ([float(getattr(mb, field)) for mb, _ in pairs],
+            [float(getattr(ma, field)) for _, ma in pairs])
 
 
 def _column(job: tuple) -> tuple[str, list]:
@@ -78,16 +93,16 @@ def main(argv: list[str] | None = None) -> int:
     out = {"a": a.a, "b": a.b, "seeds": [r.seed for r in ra], "settings": vars(a),
            "differences": {}, "episodes": {la: [r.metrics.as_dict() for r in ra],
                                            lb: [r.metrics.as_dict() for r in rb]}}
-    for name, (field, smaller) in METRICS.items():
-        x = [float(getattr(r.metrics, field)) for r in rb]
-        y = [float(getattr(r.metrics, field)) for r in ra]
+    for name, (field, smaller, both_success) in METRICS.items():
+        x, y = paired(field, both_success, ra, rb)
         iv = paired_difference(x, y)
         better = (iv.high < 0) if smaller else (iv.low > 0)
         worse = (iv.low > 0) if smaller else (iv.high < 0)
         verdict = "better" if better else "worse" if worse else "not resolved"
-        print(f"  {name}: {iv.estimate:+.4f} [{iv.low:+.4f}, {iv.high:+.4f}] -> B {verdict}")
+        print(f"  {name}: {iv.estimate:+.4f} [{iv.low:+.4f}, {iv.high:+.4f}] -> B {verdict}"
+              f" ({len(x)} pairs)")
         out["differences"][name] = {"mean": iv.estimate, "low": iv.low, "high": iv.high,
-                                    "verdict": verdict}
+                                    "verdict": verdict, "pairs": len(x)}
     if a.json:
         Path(a.json).write_text(json.dumps(jsonable(out), indent=1) + "\n")
     return 0

@@ -57,3 +57,38 @@ def test_geodesic_progress_pays_the_decrease_of_the_distance_around_the_keep_out
             if term or trunc:
                 break
     assert checked >= 20
+
+
+def test_max_penetration_term_sums_to_the_episode_max_penetration():
+    """Not the paper's (weight 0 by default, then absent): the steps' terms sum to w * P with
+    P = max over the ticks of max(0, r_pen - distance to the nearest centre), recomputed here
+    by brute force from the reported poses (one tick per step); the rest of the reward is the
+    paper's, step by step."""
+    import gymnasium as gym
+
+    w = -1000.0
+    kw = dict(decimation=1, r_min=0.6, r_max=0.7, delay=0.1, max_episode_seconds=8.0)
+    env = gym.make("RavenMeta-v0", reward_weights={"max_penetration": w}, **kw)
+    plain = gym.make("RavenMeta-v0", **kw)
+    penetrating = 0
+    for seed in range(4):
+        env.reset(seed=seed)
+        plain.reset(seed=seed)
+        centers = np.asarray(env.unwrapped.scenario.centers)
+        r_pen = env.unwrapped.task.r_pen
+        total, brute = 0.0, 0.0
+        act = -np.ones(env.action_space.shape, dtype=np.float32)  # the smallest radii
+        while True:
+            _, rew, term, trunc, info = env.step(act)
+            _, rew_plain, *_, info_plain = plain.step(act)
+            d = np.linalg.norm(centers - np.asarray(info["pose"])[:2], axis=1).min()
+            brute = max(brute, r_pen - d)
+            total += info["reward_max_penetration"]
+            assert info["reward_max_penetration"] <= 0.0
+            assert rew - info["reward_max_penetration"] == pytest.approx(rew_plain, abs=1e-9)
+            assert "reward_max_penetration" not in info_plain
+            if term or trunc:
+                break
+        assert total == pytest.approx(w * brute, abs=1e-9)
+        penetrating += brute > 0.01
+    assert penetrating >= 2  # the check saw real penetrations, not only zeros

@@ -251,7 +251,12 @@ class DirectNavActionConfig:
 
 @dataclass(frozen=True)
 class RavenRewardConfig:
-    """RAVEN meta-policy reward weights (paper Table "raven_reward")."""
+    """RAVEN meta-policy reward weights (paper Table "raven_reward").
+
+    ``max_penetration`` is not the paper's: the weight of the growth of the episode's max
+    penetration P over each step (the evaluation's penetration metric, summed over the episode);
+    0 (the default) leaves the paper's reward exactly as it was, and adds no ``info`` key.
+    """
 
     time: float = -5.0
     path: float = -20.0
@@ -260,6 +265,7 @@ class RavenRewardConfig:
     action_rate: float = -0.5
     success: float = 5000.0
     fall: float = -50000.0
+    max_penetration: float = 0.0
 
     def __post_init__(self) -> None:
         check_weights(self)

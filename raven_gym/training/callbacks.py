@@ -181,7 +181,8 @@ class _PeriodicCallback(BaseCallback):
 class EvalCallback(_PeriodicCallback):
     """Every ``every`` env steps (and at the end via :meth:`run`): :func:`evaluate` on seeds
     ``eval_seed + i``; appends to ``eval.json`` (a list of ``{"step", ...}``) and logs
-    ``eval/*``."""
+    ``eval/*``. ``clock`` (optional): the run's wall time [s] so far across its segments,
+    recorded with each evaluation as ``wall_time`` (``eval/wall_time``)."""
 
     def __init__(
         self,
@@ -191,6 +192,7 @@ class EvalCallback(_PeriodicCallback):
         seeds: list[int],
         every: int,
         normalizer: Any,
+        clock: Any = None,
     ) -> None:
         super().__init__(every)
         self.out_path = Path(out_path)
@@ -198,6 +200,7 @@ class EvalCallback(_PeriodicCallback):
         self.env_kwargs = env_kwargs
         self.seeds = seeds
         self.normalizer = normalizer
+        self.clock = clock
 
     def _fire(self) -> None:
         self.run()
@@ -206,7 +209,11 @@ class EvalCallback(_PeriodicCallback):
         policy = ActorPolicy.from_model(self.model, self.normalizer)
         res = evaluate(policy, self.env_id, self.env_kwargs, self.seeds)
         res = {"step": int(self.model.num_timesteps), **res}
-        for k in ("success_rate", "fall_rate", "return", "max_penetration", "path_length"):
+        keys = ["success_rate", "fall_rate", "return", "max_penetration", "path_length"]
+        if self.clock is not None:
+            res["wall_time"] = float(self.clock())
+            keys.append("wall_time")
+        for k in keys:
             self.model.logger.record(f"eval/{k}", res[k])
         history = json.loads(self.out_path.read_text()) if self.out_path.exists() else []
         history = [h for h in history if h["step"] != res["step"]] + [res]

@@ -144,4 +144,86 @@ def plot_curves(curves_path: str | Path, png_path: str | Path, title: str = "") 
     return True
 
 
-__all__ = ["PNG_PANELS", "TIMELINE", "CurveWriter", "plot_curves", "read_curves"]
+#: The evaluation's figure in a run directory.
+EVAL_CURVES_FILE = "eval_curves.png"
+
+#: (title, key) of the evaluation metrics drawn by :func:`plot_eval_curves`.
+EVAL_PANELS = (
+    ("success rate", "eval/success_rate"),
+    ("fall rate", "eval/fall_rate"),
+    ("path length [m]", "eval/path_length"),
+    ("max penetration [m]", "eval/max_penetration"),
+)
+
+
+def eval_points(rows: list[dict[str, Any]]) -> list[dict[str, float]]:
+    """One point per evaluation in ``rows`` (a ``curves.jsonl``): ``step``, the
+    :data:`EVAL_PANELS` metrics and ``wall_time`` [s] — the run's clock where the evaluation
+    recorded it (``eval/wall_time``), else SB3's ``time/time_elapsed`` of the latest rollout
+    dump up to that step, summed over the run's segments (it restarts at each resume; the
+    imitation warm start's time is then not counted)."""
+    points: list[dict[str, float]] = []
+    done, last = 0.0, 0.0  # elapsed time of the finished segments; the current one's so far
+    for r in rows:
+        v = r["values"]
+        if "time/time_elapsed" in v:
+            t = float(v["time/time_elapsed"])
+            if t < last:  # a new segment (a resume)
+                done += last
+            last = t
+        if "eval/success_rate" not in v:
+            continue
+        p = {"step": float(r["step"]), "wall_time": float(v.get("eval/wall_time", done + last))}
+        for _, key in EVAL_PANELS:
+            p[key] = float(v[key])
+        if points and points[-1]["step"] == p["step"]:
+            points[-1] = p  # the final evaluation repeats the last periodic one
+        else:
+            points.append(p)
+    return points
+
+
+def plot_eval_curves(curves_path: str | Path, png_path: str | Path, title: str = "") -> bool:
+    """The evaluation metrics (:data:`EVAL_PANELS`, on the run's fixed evaluation seeds)
+    against env steps (top row) and wall time (bottom row); False when matplotlib is missing
+    or the run has no evaluation."""
+    points = eval_points(read_curves(curves_path))
+    if not points:
+        return False
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return False
+    fig, axes = plt.subplots(2, 4, figsize=(16, 6.5))
+    steps = [p["step"] for p in points]
+    minutes = [p["wall_time"] / 60.0 for p in points]
+    for j, (name, key) in enumerate(EVAL_PANELS):
+        ys = [p[key] for p in points]
+        for ax, xs, xlabel in ((axes[0, j], steps, "env steps"),
+                               (axes[1, j], minutes, "wall time [min]")):
+            ax.plot(xs, ys, lw=1.2, marker=".")
+            ax.set_title(name, fontsize=10)
+            ax.set_xlabel(xlabel, fontsize=8)
+            ax.grid(alpha=0.3)
+            ax.tick_params(labelsize=8)
+    fig.suptitle(f"{title} — evaluation on fixed seeds".strip(" —"))
+    fig.tight_layout()
+    fig.savefig(png_path, dpi=80)
+    plt.close(fig)
+    return True
+
+
+__all__ = [
+    "EVAL_CURVES_FILE",
+    "EVAL_PANELS",
+    "PNG_PANELS",
+    "TIMELINE",
+    "CurveWriter",
+    "eval_points",
+    "plot_curves",
+    "plot_eval_curves",
+    "read_curves",
+]

@@ -10,6 +10,8 @@ Output directory::
     train.rrd          rerun recording of every logged curve (env_step timeline)
     curves.jsonl       the same curves as JSON lines (source of the PNG and of resumes)
     curves.png         main curves
+    eval_curves.png    the evaluation's success, falls, path and penetration (fixed seeds)
+                       against env steps and wall time
     README.md          model card (steps, wall time, seed, exact command)
     train.log          the logger's text output
     checkpoint/        latest checkpoint: model.zip, vecnormalize.pkl, state.pkl
@@ -55,7 +57,13 @@ from raven_gym.training.curriculum import CurriculumCallback, CurriculumState, d
 from raven_gym.training.deploy import MODEL_FILE, NORMALIZER_FILE
 from raven_gym.training.imitation import read_state as read_imitation_state
 from raven_gym.training.imitation import run_imitation
-from raven_gym.training.logging import CurveWriter, plot_curves, read_curves
+from raven_gym.training.logging import (
+    EVAL_CURVES_FILE,
+    CurveWriter,
+    plot_curves,
+    plot_eval_curves,
+    read_curves,
+)
 from raven_gym.training.normalizer import share_slot_statistics
 from raven_gym.training.policy import AsymmetricActorCriticPolicy
 from raven_gym.training.vec_env import make_vec_env
@@ -519,6 +527,8 @@ def train(
         def checkpoint() -> None:
             save_run(model, venv, ckpt, clock(), curriculum)
             plot_curves(writer.curves_path, out / "curves.png", f"{cfg.algo} {cfg.env_id}")
+            plot_eval_curves(writer.curves_path, out / EVAL_CURVES_FILE,
+                             f"{cfg.algo} {cfg.env_id}")
 
         if imitating:
             meta["imitation"] = _imitate(cfg, model, venv, env_objects(cfg.env_kwargs), logger,
@@ -531,13 +541,14 @@ def train(
             else:
                 imitation_state.unlink(missing_ok=True)
         final = _learn(cfg, model, venv, out, curriculum, resumed=bool(state),
-                       progress_bar=progress_bar, checkpoint=checkpoint)
+                       progress_bar=progress_bar, checkpoint=checkpoint, clock=clock)
         logger.dump(int(model.num_timesteps))
         model.save(out / MODEL_FILE)
         venv.save(str(out / NORMALIZER_FILE))
         total_wall = clock()
         save_run(model, venv, ckpt, total_wall, curriculum)
         plot_curves(writer.curves_path, out / "curves.png", f"{cfg.algo} {cfg.env_id}")
+        plot_eval_curves(writer.curves_path, out / EVAL_CURVES_FILE, f"{cfg.algo} {cfg.env_id}")
         meta["curriculum"] = curriculum.advances
         (out / "README.md").write_text(
             _model_card(out, cfg, meta, int(model.num_timesteps), total_wall, final)
@@ -661,12 +672,13 @@ def _open_model(cfg: TrainConfig, venv: VecEnv, state: dict[str, Any] | None,
 
 def _learn(cfg: TrainConfig, model: Any, venv: VecEnv, out: Path,
            curriculum: CurriculumState, *,
-           resumed: bool, progress_bar: bool, checkpoint: Any) -> dict[str, Any]:
+           resumed: bool, progress_bar: bool, checkpoint: Any, clock: Any = None
+           ) -> dict[str, Any]:
     """PPO up to ``cfg.total_timesteps`` with the run's callbacks; returns the final
-    evaluation."""
+    evaluation (``clock``: the run's wall time, recorded with each evaluation)."""
     seeds = [cfg.eval_seed + i for i in range(cfg.eval_episodes)]
     evaluator = EvalCallback(out / "eval.json", cfg.env_id, env_objects(cfg.env_kwargs), seeds,
-                             cfg.eval_every, venv)
+                             cfg.eval_every, venv, clock)
     callbacks = CallbackList([
         CriticWarmupCallback(cfg.critic_warmup),
         TorchThreadsCallback(cfg.torch_threads, cfg.update_threads),
