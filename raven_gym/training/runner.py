@@ -275,7 +275,8 @@ def _model_card(out: Path, cfg: TrainConfig, meta: dict[str, Any], steps: int, w
         f"    policy = load_policy({str(out)!r})",
         "    action = policy.predict(obs['actor'], deterministic=True)",
         "",
-        "Curves: `curves.png`, `train.rrd` (`rerun train.rrd`); config: `config.json`.",
+        "Curves: `curves.png`, `eval_curves.png` (the evaluation metrics against env steps and "
+        "wall time), `train.rrd` (`rerun train.rrd`); config: `config.json`.",
         "",
     ]
     return "\n".join(lines)
