@@ -114,17 +114,38 @@ PNG_PANELS = (
 )
 
 
-def plot_curves(curves_path: str | Path, png_path: str | Path, title: str = "") -> bool:
-    """Draw the :data:`PNG_PANELS` curves; False when matplotlib is missing or no data."""
-    rows = read_curves(curves_path)
-    if not rows:
-        return False
+def _pyplot() -> Any:
+    """matplotlib's pyplot on the headless Agg backend, or None when matplotlib is missing."""
     try:
         import matplotlib
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
     except ImportError:
+        return None
+    return plt
+
+
+def _style(ax: Any, title: str, xlabel: str) -> None:
+    ax.set_title(title, fontsize=10)
+    ax.set_xlabel(xlabel, fontsize=8)
+    ax.grid(alpha=0.3)
+    ax.tick_params(labelsize=8)
+
+
+def _save(plt: Any, fig: Any, png_path: str | Path) -> None:
+    fig.tight_layout()
+    fig.savefig(png_path, dpi=80)
+    plt.close(fig)
+
+
+def plot_curves(curves_path: str | Path, png_path: str | Path, title: str = "") -> bool:
+    """Draw the :data:`PNG_PANELS` curves; False when matplotlib is missing or no data."""
+    rows = read_curves(curves_path)
+    if not rows:
+        return False
+    plt = _pyplot()
+    if plt is None:
         return False
     fig, axes = plt.subplots(3, 4, figsize=(16, 9))
     for ax, (name, key) in zip(axes.flat, PNG_PANELS):
@@ -132,15 +153,10 @@ def plot_curves(curves_path: str | Path, png_path: str | Path, title: str = "") 
         if pts:
             xs, ys = zip(*pts)
             ax.plot(xs, ys, lw=1.2, marker="." if len(xs) < 30 else None)
-        ax.set_title(name, fontsize=10)
-        ax.set_xlabel("env steps", fontsize=8)
-        ax.grid(alpha=0.3)
-        ax.tick_params(labelsize=8)
+        _style(ax, name, "env steps")
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(png_path, dpi=80)
-    plt.close(fig)
+    _save(plt, fig, png_path)
     return True
 
 
@@ -190,12 +206,8 @@ def plot_eval_curves(curves_path: str | Path, png_path: str | Path, title: str =
     points = eval_points(read_curves(curves_path))
     if not points:
         return False
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
+    plt = _pyplot()
+    if plt is None:
         return False
     fig, axes = plt.subplots(2, 4, figsize=(16, 6.5))
     steps = [p["step"] for p in points]
@@ -205,14 +217,9 @@ def plot_eval_curves(curves_path: str | Path, png_path: str | Path, title: str =
         for ax, xs, xlabel in ((axes[0, j], steps, "env steps"),
                                (axes[1, j], minutes, "wall time [min]")):
             ax.plot(xs, ys, lw=1.2, marker=".")
-            ax.set_title(name, fontsize=10)
-            ax.set_xlabel(xlabel, fontsize=8)
-            ax.grid(alpha=0.3)
-            ax.tick_params(labelsize=8)
+            _style(ax, name, xlabel)
     fig.suptitle(f"{title} — evaluation on fixed seeds".strip(" —"))
-    fig.tight_layout()
-    fig.savefig(png_path, dpi=80)
-    plt.close(fig)
+    _save(plt, fig, png_path)
     return True
 
 
