@@ -45,7 +45,7 @@ def paired(field: str, both_success: bool, ra: list, rb: list) -> tuple[list, li
     reached the goal)."""
     if [r.seed for r in ra] != [r.seed for r in rb]:
         raise ValueError("the two columns must hold the same seeds in the same order")
-    pairs = [(b.metrics, a.metrics) for a, b in zip(ra, rb, strict=True)
+    pairs = [(b.metrics, a.metrics) for a, b in zip(ra, rb)
              if not both_success or (a.metrics.success and b.metrics.success)]
     return ([float(getattr(mb, field)) for mb, _ in pairs],
             [float(getattr(ma, field)) for _, ma in pairs])

@@ -227,8 +227,8 @@ def test_train_py_end_to_end_and_resume(tmp_path, env_id):
                       "--out", str(out), "--delay", "0", "0.06", "--sigma-pos", "0.01", *common])
     assert res.returncode == 0, res.stderr[-3000:]
     for name in ("model.zip", "vecnormalize.pkl", "config.json", "eval.json", "train.rrd",
-                 "curves.png", "README.md", "checkpoint/model.zip", "checkpoint/state.pkl",
-                 "checkpoint/vecnormalize.pkl"):
+                 "curves.png", "eval_curves.png", "README.md", "checkpoint/model.zip",
+                 "checkpoint/state.pkl", "checkpoint/vecnormalize.pkl"):
         assert (out / name).is_file(), name
     saved = json.loads((out / "config.json").read_text())
     assert saved["env_id"] == env_id and saved["seed"] == 3
@@ -242,6 +242,7 @@ def test_train_py_end_to_end_and_resume(tmp_path, env_id):
     assert read_state(out)["num_timesteps"] == 512
     evals = json.loads((out / "eval.json").read_text())
     assert evals[-1]["step"] == 512 and len(evals[-1]["episodes"]) == 1
+    assert 0 < evals[-1]["wall_time"] <= read_state(out)["wall_time"]  # the run's own clock
     _verify_rrd(out / "train.rrd")
     card = (out / "README.md").read_text()
     assert "--timesteps 512" in card and "| seed | 3 |" in card

@@ -160,7 +160,8 @@ def plot_curves(curves_path: str | Path, png_path: str | Path, title: str = "") 
     return True
 
 
-#: The evaluation's figure in a run directory.
+#: The figures in a run directory: the training curves, and the evaluation's metrics.
+CURVES_FILE = "curves.png"
 EVAL_CURVES_FILE = "eval_curves.png"
 
 #: (title, key) of the evaluation metrics drawn by :func:`plot_eval_curves`.
@@ -223,7 +224,15 @@ def plot_eval_curves(curves_path: str | Path, png_path: str | Path, title: str =
     return True
 
 
+def plot_run(curves_path: str | Path, out: str | Path, title: str = "") -> None:
+    """Both figures of a run directory ``out`` from its ``curves.jsonl``: ``curves.png``
+    (:func:`plot_curves`) and :data:`EVAL_CURVES_FILE` (:func:`plot_eval_curves`)."""
+    plot_curves(curves_path, Path(out) / CURVES_FILE, title)
+    plot_eval_curves(curves_path, Path(out) / EVAL_CURVES_FILE, title)
+
+
 __all__ = [
+    "CURVES_FILE",
     "EVAL_CURVES_FILE",
     "EVAL_PANELS",
     "PNG_PANELS",
@@ -232,5 +241,6 @@ __all__ = [
     "eval_points",
     "plot_curves",
     "plot_eval_curves",
+    "plot_run",
     "read_curves",
 ]

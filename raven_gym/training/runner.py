@@ -57,13 +57,7 @@ from raven_gym.training.curriculum import CurriculumCallback, CurriculumState, d
 from raven_gym.training.deploy import MODEL_FILE, NORMALIZER_FILE
 from raven_gym.training.imitation import read_state as read_imitation_state
 from raven_gym.training.imitation import run_imitation
-from raven_gym.training.logging import (
-    EVAL_CURVES_FILE,
-    CurveWriter,
-    plot_curves,
-    plot_eval_curves,
-    read_curves,
-)
+from raven_gym.training.logging import CurveWriter, plot_run, read_curves
 from raven_gym.training.normalizer import share_slot_statistics
 from raven_gym.training.policy import AsymmetricActorCriticPolicy
 from raven_gym.training.vec_env import make_vec_env
@@ -527,9 +521,7 @@ def train(
 
         def checkpoint() -> None:
             save_run(model, venv, ckpt, clock(), curriculum)
-            plot_curves(writer.curves_path, out / "curves.png", f"{cfg.algo} {cfg.env_id}")
-            plot_eval_curves(writer.curves_path, out / EVAL_CURVES_FILE,
-                             f"{cfg.algo} {cfg.env_id}")
+            plot_run(writer.curves_path, out, f"{cfg.algo} {cfg.env_id}")
 
         if imitating:
             meta["imitation"] = _imitate(cfg, model, venv, env_objects(cfg.env_kwargs), logger,
@@ -548,8 +540,7 @@ def train(
         venv.save(str(out / NORMALIZER_FILE))
         total_wall = clock()
         save_run(model, venv, ckpt, total_wall, curriculum)
-        plot_curves(writer.curves_path, out / "curves.png", f"{cfg.algo} {cfg.env_id}")
-        plot_eval_curves(writer.curves_path, out / EVAL_CURVES_FILE, f"{cfg.algo} {cfg.env_id}")
+        plot_run(writer.curves_path, out, f"{cfg.algo} {cfg.env_id}")
         meta["curriculum"] = curriculum.advances
         (out / "README.md").write_text(
             _model_card(out, cfg, meta, int(model.num_timesteps), total_wall, final)
