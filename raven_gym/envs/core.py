@@ -527,7 +527,6 @@ class NavigationEnv(gym.Env):
         centers_list, ctrl_dt = self._centers_list, self.ctrl_dt
         hypot = math.hypot
         acc.clear()
-        max_pen0 = tracker.max_penetration
         self._prev_command = self._command
         if self.pose_history:  # the poses the previous observation showed
             self._history_estimate.appendleft(tuple(self._estimate_pose.tolist()))
@@ -564,7 +563,6 @@ class NavigationEnv(gym.Env):
                 terminated = True
                 break
         truncated = (not terminated) and self._ticks >= self._max_ticks
-        acc.max_penetration_gain = tracker.max_penetration - max_pen0
         reward, terms = self._reward(prev_pose)
         if terminated or truncated:
             self._episode_metrics = self._tracker.finish(success=self._success, fell=self._fell)

@@ -192,6 +192,7 @@ class RavenMetaEnv(NavigationEnv):
         self._slack = np.zeros(k)
         self._gap_open: np.ndarray | None = None  # latched at the episode's first action
         self.last_control = {}
+        self._max_penetration = self._tracker.max_penetration  # P so far, for its reward term
 
     def _decode_action(self, action: np.ndarray) -> None:
         self._prev_radii = self._radii
@@ -228,6 +229,10 @@ class RavenMetaEnv(NavigationEnv):
         return self._action
 
     def _reward(self, prev_pose: np.ndarray) -> tuple[float, dict[str, float]]:
+        gain = 0.0
+        if self.reward_weights.max_penetration:  # the growth of P over this step
+            p = self._tracker.max_penetration
+            gain, self._max_penetration = p - self._max_penetration, p
         return raven_reward(
             self.reward_weights,
             self._acc,
@@ -235,6 +240,7 @@ class RavenMetaEnv(NavigationEnv):
             self._prev_radii,
             self._success,
             self._fell,
+            gain,
         )
 
     def _method_info(self) -> dict[str, Any]:

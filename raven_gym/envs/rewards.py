@@ -28,22 +28,18 @@ class StepAccumulator:
         path: sum of ||p_t - p_{t-1}|| [m].
         collision: sum over ticks of the number of keep-out circles the robot is inside.
         penetration: sum over ticks of sum_i max(0, r_pen - ||p_t - o_i||) [m].
-        max_penetration_gain: how much the episode's max penetration P (the evaluation's, see
-            :mod:`raven_gym.metrics`) grew over the step [m]; summed over an episode it is P.
     """
 
     ticks: int = 0
     path: float = 0.0
     collision: float = 0.0
     penetration: float = 0.0
-    max_penetration_gain: float = 0.0
 
     def clear(self) -> None:
         self.ticks = 0
         self.path = 0.0
         self.collision = 0.0
         self.penetration = 0.0
-        self.max_penetration_gain = 0.0
 
     def add(self, step_length: float, distances: list[float], r_pen: float) -> None:
         """Add one tick: ``distances`` (K floats) from the robot to each obstacle centre."""
@@ -62,6 +58,7 @@ def raven_reward(
     prev_radii: np.ndarray,
     success: bool,
     fell: bool,
+    max_penetration_gain: float = 0.0,
 ) -> tuple[float, dict[str, float]]:
     """RAVEN meta-policy reward (paper Table "raven_reward").
 
@@ -69,8 +66,9 @@ def raven_reward(
         + w_inside * sum_i max(0, r_pen - d_i) + w_ar * sum_i (r_{t,i} - r_{t-1,i})^2
         + R_succ * 1{success} + R_fall * 1{fall} + w_P * (P_t - P_{t-1})
 
-    The last term is not the paper's (``w.max_penetration``, 0 by default): the growth of the
-    episode's max penetration P over the step, so that its sum over an episode is w_P * P, the
+    The last term is not the paper's (``w.max_penetration``, 0 by default, then absent):
+    ``max_penetration_gain`` = P_t - P_{t-1}, the growth of the episode's max penetration P
+    (:mod:`raven_gym.metrics`) over the step, so that its sum over an episode is w_P * P, the
     evaluation's penetration metric itself.
     """
     dr = radii - prev_radii
@@ -84,7 +82,7 @@ def raven_reward(
         "reward_fall": w.fall if fell else 0.0,
     }
     if w.max_penetration:
-        terms["reward_max_penetration"] = w.max_penetration * acc.max_penetration_gain
+        terms["reward_max_penetration"] = w.max_penetration * max_penetration_gain
     return float(sum(terms.values())), terms
 
 
