@@ -163,6 +163,61 @@ def test_squashed_actions_in_bounds_and_log_prob_finite_at_saturation():
     assert th.isfinite(dist.log_prob(a)).all()
 
 
+def _log_ratio_error(mu_old: float, mu_new: float, n: int = 2000) -> float:
+    """Largest |PPO log-ratio - exact log-ratio| over n float32 actions drawn at mu_old.
+
+    The exact ratio is p_new(u) / p_old(u) of the pre-squash sample u itself (float64): the
+    tanh Jacobian cancels, so it is log N(u; mu_new, s) - log N(u; mu_old, s). PPO only has
+    the stored float32 action a = tanh(u) and evaluates both densities at atanh(a)."""
+    rng = np.random.default_rng(0)
+    s = 0.4
+    u = rng.normal(mu_old, s, (n, 3))
+    a = th.tensor(np.tanh(u), dtype=th.float32)
+    exact = np.sum(((u - mu_old) ** 2 - (u - mu_new) ** 2) / (2 * s * s), axis=1)
+    log_std = th.full((3,), math.log(s))
+    old = TanhGaussianDistribution(3).proba_distribution(th.full((n, 3), mu_old), log_std)
+    new = TanhGaussianDistribution(3).proba_distribution(th.full((n, 3), mu_new), log_std)
+    got = (new.log_prob(a) - old.log_prob(a)).numpy()
+    return float(np.max(np.abs(got - exact)))
+
+
+def test_mean_bound_keeps_ppo_log_ratios_exact_where_an_unbounded_mean_breaks_them():
+    # Unbounded, a head output of 9 puts most samples past float32 tanh's saturation: the
+    # log-ratio of a small step of the mean (9 -> 9.3) is off by several nats (a ratio of
+    # e^k instead of ~1), the mechanism of the approx_kl spikes and NaN of long runs.
+    assert _log_ratio_error(9.0, 9.3) > 3.0
+    # The same head outputs through the bound B = 4: means 4 tanh(9/4), 4 tanh(9.3/4).
+    b = 4.0
+    assert _log_ratio_error(b * math.tanh(9.0 / b), b * math.tanh(9.3 / b)) < 0.05
+    # and the bound is the identity near 0 and never beyond B
+    m = th.linspace(-50, 50, 1001)
+    from raven_gym.training.policy import bound_mean
+    assert th.all(bound_mean(m, b).abs() <= b)
+    np.testing.assert_allclose(bound_mean(th.tensor([1e-3]), b).numpy(), [1e-3], rtol=1e-6)
+
+
+def test_mean_bound_policy_trains_saves_loads_and_deploys(tmp_path):
+    model, env = _model("squashed", mean_bound=2.0, actor_arch=(32,), critic_arch=(32,))
+    with th.no_grad():  # push the head's output far out: the bound must hold the mean
+        model.policy.action_net.bias.fill_(30.0)
+    obs = _obs_batch(env)
+    ref, _ = model.predict(obs, deterministic=True)
+    np.testing.assert_allclose(ref, np.full_like(ref, math.tanh(2.0 * math.tanh(15.0))),
+                               rtol=1e-6)
+    policy = ActorPolicy.from_model(model)
+    np.testing.assert_array_equal(policy.predict(obs["actor"]), ref)
+    model.learn(64)
+    model.save(tmp_path / "m.zip")
+    loaded = PPO.load(tmp_path / "m.zip", device="cpu")
+    assert loaded.policy.mean_bound == 2.0
+    np.testing.assert_array_equal(loaded.predict(obs, deterministic=True)[0],
+                                  model.predict(obs, deterministic=True)[0])
+    # a model without the bound saves no key and loads as before (unbounded)
+    plain, _ = _model("squashed", actor_arch=(32,), critic_arch=(32,))
+    assert "mean_bound" not in plain.policy._get_constructor_parameters()
+    assert plain.policy.mean_bound is None
+
+
 def test_torchscript_actor_gives_the_same_actions(tmp_path):
     model, env = _model("squashed")
     obs = _obs_batch(env)
@@ -204,6 +259,10 @@ def test_constructor_parameters_round_trip():
         ({"actor_exclude": [27]}, "actor_exclude"),
         ({"actor_exclude": ["x"]}, "actor_exclude"),
         ({"actor_exclude": list(range(27))}, "actor_exclude"),
+        ({"mean_bound": -1.0}, "mean_bound"),
+        ({"mean_bound": float("inf")}, "mean_bound"),
+        ({"mean_bound": True}, "mean_bound"),
+        ({"action_dist": "clipped", "mean_bound": 4.0}, "mean_bound"),
     ],
 )
 def test_bad_policy_arguments_raise(kwargs, match):

@@ -46,17 +46,59 @@ def test_geodesic_progress_pays_the_decrease_of_the_distance_around_the_keep_out
             _, rew, term, trunc, info = env.step(act)
             _, rew_plain, *_, info_plain = plain.step(act)
             now = info["pose"]
-            if min(np.linalg.norm(np.asarray(q)[:2] - c) for q in (prev, now)) > r + 1e-6:
-                want = w * (_around_one_circle(prev, sc.goal, c, r)
-                            - _around_one_circle(now, sc.goal, c, r))
-                assert info["reward_geodesic_progress"] == pytest.approx(want, abs=1e-6)
-                checked += 1
+            # inside the keep-out the circle is the one through the robot (radius = its
+            # distance): the distance is continuous across the boundary
+            want = w * (_around_one_circle(prev, sc.goal, c, min(r, _dist(prev, c) - 1e-6))
+                        - _around_one_circle(now, sc.goal, c, min(r, _dist(now, c) - 1e-6)))
+            assert info["reward_geodesic_progress"] == pytest.approx(want, abs=1e-5)
+            checked += 1
             assert rew - info["reward_geodesic_progress"] == pytest.approx(rew_plain, abs=1e-9)
             assert "reward_geodesic_progress" not in info_plain
             prev = now
             if term or trunc:
                 break
     assert checked >= 20
+
+
+def _dist(q, c) -> float:
+    return float(np.linalg.norm(np.asarray(q, dtype=float)[:2] - np.asarray(c)[:2]))
+
+
+def test_geodesic_progress_pays_nothing_for_entering_the_keep_out():
+    """Walking straight through the keep-out circle towards the goal: the sum of the term
+    equals w (D(start) - D(end)) and never jumps at the boundary (the old fallback to the
+    straight distance inside the circle paid ~w (detour - straight) for entering)."""
+    import gymnasium as gym
+
+    w = 10.0
+    env = gym.make("DirectNav-v0", reward_weights={"geodesic_progress": w}, num_obstacles=1,
+                   decimation=1, sigma_pos=0.0, sigma_psi=0.0, sigma_obs=0.0, delay=0.0,
+                   scenario_config={"num_obstacles": 1, "blocked_fraction": 1.0})
+    jumps = []
+    for seed in range(4):
+        env.reset(seed=seed)
+        u = env.unwrapped
+        sc, r = u.scenario, u.task.r_pen
+        prev = np.asarray(sc.start, dtype=float)
+        for _ in range(400):
+            # drive at the obstacle centre: a straight line into the keep-out
+            to_c = np.asarray(sc.centers[0]) - prev[:2]
+            bearing = np.arctan2(to_c[1], to_c[0]) - prev[2]
+            act = np.array([0.5, 0.0, np.clip(2.0 * np.sin(bearing), -1, 1)], dtype=np.float32)
+            _, _, term, trunc, info = env.step(act)
+            now = np.asarray(info["pose"], dtype=float)
+            c = sc.centers[0]
+            want = w * (_around_one_circle(prev, sc.goal, c, min(r, _dist(prev, c) - 1e-6))
+                        - _around_one_circle(now, sc.goal, c, min(r, _dist(now, c) - 1e-6)))
+            assert info["reward_geodesic_progress"] == pytest.approx(want, abs=1e-5)
+            if (_dist(prev, c) - r) * (_dist(now, c) - r) <= 0:
+                jumps.append(info["reward_geodesic_progress"])
+            prev = now
+            if term or trunc:
+                break
+    assert jumps, "no episode crossed the keep-out boundary"
+    # one tick moves at most ~0.02 m: the term across the boundary is that small, times w
+    assert max(abs(j) for j in jumps) < w * 0.03
 
 
 def test_max_penetration_term_sums_to_the_episode_max_penetration():

@@ -117,14 +117,16 @@ class DirectNavEnv(NavigationEnv):
 
     def _geodesic(self, pose: np.ndarray) -> float:
         """Free-space shortest-path distance from ``pose`` to the goal around the keep-out
-        circles (DAVG); the straight distance when the planner finds no path (e.g. the robot
-        inside a keep-out circle)."""
+        circles (DAVG). With the robot inside a keep-out circle the planner shrinks that circle
+        to pass just inside the robot (``start_inside``), so the distance is continuous where
+        the robot crosses the boundary: entering the circle earns nothing. The straight distance
+        only when the planner finds no path."""
         if self._planner is None:
             self._planner = VisibilityGraphPlanner(turn_weight=0.0)  # length only
         goal, centers = self.scenario.goal, self._true_centers
         path = self._planner.plan_checked(np.asarray(pose, dtype=float), goal, centers,
                                           np.full(len(centers), self.task.r_pen))
-        if path.status == "ok":
+        if path.status in ("ok", "start_inside"):
             return float(path.length)
         return float(np.hypot(goal[0] - pose[0], goal[1] - pose[1]))
 

@@ -19,7 +19,7 @@ import torch as th
 from stable_baselines3 import PPO
 from torch import nn
 
-from raven_gym.training.policy import MIXTURE_LOG_STD_BOUNDS
+from raven_gym.training.policy import MIXTURE_LOG_STD_BOUNDS, bound_mean
 
 MODEL_FILE = "model.zip"
 NORMALIZER_FILE = "vecnormalize.pkl"
@@ -29,7 +29,8 @@ class ActorModule(nn.Module):
     """x (B, d) raw actor observation -> deterministic action (B, A) in [-1, 1].
 
     x_n = clip((x - mean) / sqrt(var + eps), -clip, clip) (float64, then float32, as SB3's
-    VecNormalize), a = tanh(W h(x_n)) for the squashed Gaussian, clip(W h(x_n), -1, 1) for the
+    VecNormalize), a = tanh(W h(x_n)) for the squashed Gaussian (tanh(B tanh(W h(x_n) / B))
+    with the policy's ``mean_bound`` B), clip(W h(x_n), -1, 1) for the
     clipped one; h is the actor MLP on the entries ``keep`` of x_n (the policy's
     ``actor_exclude`` removed). For the mixture (``components`` M > 0) W h(x_n) is the head's
     [logits, means, log-std offsets] and the action is the clipped mean of the heaviest
@@ -46,6 +47,7 @@ class ActorModule(nn.Module):
         squash: bool,
         keep: np.ndarray | None = None,
         components: int = 0,
+        mean_bound: float | None = None,
     ) -> None:
         super().__init__()
         self.policy_net = policy_net
@@ -57,6 +59,7 @@ class ActorModule(nn.Module):
         self.clip = float(clip)
         self.squash = bool(squash)
         self.components = int(components)
+        self.mean_bound = None if mean_bound is None else float(mean_bound)
 
     def normalize(self, x: th.Tensor) -> th.Tensor:
         xn = (x.to(th.float64) - self.mean) / self.std
@@ -81,6 +84,8 @@ class ActorModule(nn.Module):
             logits, means, _ = self.mixture(x)
             idx = logits.argmax(dim=-1)
             return means[th.arange(means.shape[0]), idx]
+        if self.mean_bound is not None:
+            return bound_mean(self.head(x), self.mean_bound)
         return self.head(x)
 
     def forward(self, x: th.Tensor) -> th.Tensor:
@@ -131,6 +136,7 @@ class ActorPolicy:
             keep=policy.mlp_extractor.actor_keep.cpu().numpy(),
             components=(policy.mixture_components if policy.action_dist_name == "mixture"
                         else 0),
+            mean_bound=getattr(policy, "mean_bound", None),
         )
         return cls(module, policy.log_std.cpu(), dim)
 

@@ -23,6 +23,15 @@ Action distributions (``action_dist``):
   single-sample, reparametrised estimate H[a] ~= H[u] + sum_i log(1 - tanh(u~_i)^2) with a fresh
   sample u~ per state (unbiased for the squashed entropy; its gradient reaches the mean, which
   keeps the mean away from the saturated tails).
+
+  ``mean_bound`` B (optional, off by default) bounds the pre-squash mean smoothly,
+  mu = B tanh(m / B) for the head's output m. Without it nothing stops mu from drifting past
+  the saturation of float32 tanh (|u| > ~8.3 rounds a to exactly +/-1, clamped back to
+  atanh(1 - 1e-6) = 7.25 for the log-density): there log p(a) is the far tail of the Gaussian
+  and changes by (u - mu) / sigma^2 per unit of mu, so one PPO epoch can move a stored
+  action's log-ratio by tens (approx_kl 30-80 measured) and the ratio overflows to inf, then
+  NaN. With B = 4 and sigma <= 0.6 a sample passes 7.25 with probability < 1e-7, and the
+  deterministic action reaches tanh(4) = 0.99933 of the bound.
 * ``"clipped"``: SB3's diagonal Gaussian; actions are clipped to [-1, 1] by SB3/the env, the
   log-prob and entropy are the Gaussian's.
 * ``"mixture"``: a mixture of ``mixture_components`` (M) diagonal Gaussians whose weights,
@@ -72,6 +81,23 @@ _LOG2 = math.log(2.0)
 def log1m_tanh_sq(u: th.Tensor) -> th.Tensor:
     """log(1 - tanh(u)^2) = 2 (log 2 - u - softplus(-2u)), finite for every finite u."""
     return 2.0 * (_LOG2 - u - nn.functional.softplus(-2.0 * u))
+
+
+def bound_mean(m: th.Tensor, bound: float) -> th.Tensor:
+    """B tanh(m / B): the identity near 0 (slope 1), |result| < B."""
+    return bound * th.tanh(m / bound)
+
+
+def _mean_bound(value: Any, action_dist: str) -> float | None:
+    if value is None:
+        return None
+    if (isinstance(value, bool) or not isinstance(value, (int, float))
+            or not math.isfinite(value) or value <= 0):
+        raise ValueError(f"mean_bound must be a positive finite number or None, got {value!r}")
+    if action_dist != "squashed":
+        raise ValueError(f"mean_bound bounds the squashed Gaussian's mean: it needs "
+                         f"action_dist 'squashed', got action_dist={action_dist!r}")
+    return float(value)
 
 
 class TanhGaussianDistribution(DiagGaussianDistribution):
@@ -439,6 +465,9 @@ class AsymmetricActorCriticPolicy(ActorCriticPolicy):
             equal-sized disjoint groups outside ``actor_exclude``. ``train.py`` configs may say
             ``"obstacles"`` (RavenMeta: obstacle i's world and body-frame centre and previous
             meta action, :func:`raven_gym.envs.observations.obstacle_items`).
+        mean_bound: B > 0 bounds the squashed Gaussian's pre-squash mean, mu = B tanh(m / B)
+            (default None: unbounded, as every model trained before it; see the module
+            docstring). Only with ``action_dist="squashed"``.
         actor_items_mode: ``"equivariant"`` (default: one action entry per group, as above)
             or ``"invariant"``: the groups' order does not matter and the action is the
             set's (DirectNav's velocity command): rho maps [global, mean, max] of the item
@@ -461,8 +490,10 @@ class AsymmetricActorCriticPolicy(ActorCriticPolicy):
         actor_exclude: tuple[int, ...] | list[int] = (),
         actor_items: Any = (),
         actor_items_mode: str = "equivariant",
+        mean_bound: float | None = None,
         **kwargs: Any,
     ) -> None:
+        self.mean_bound = _mean_bound(mean_bound, action_dist)
         self.actor_arch = _arch("actor_arch", actor_arch)
         self.critic_arch = _arch("critic_arch", critic_arch)
         _check_spaces(observation_space, action_space, activation, action_dist,
@@ -531,10 +562,18 @@ class AsymmetricActorCriticPolicy(ActorCriticPolicy):
             # place, so the optimizer keeps its references).
             self.action_net.reset_parameters()
 
+    def _get_action_dist_from_latent(self, latent_pi: th.Tensor) -> Any:
+        if self.mean_bound is None:
+            return super()._get_action_dist_from_latent(latent_pi)
+        mean = bound_mean(self.action_net(latent_pi), self.mean_bound)
+        return self.action_dist.proba_distribution(mean, self.log_std)
+
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
         data.pop("net_arch", None)
         data.pop("activation_fn", None)
+        if self.mean_bound is not None:  # older models load without the key
+            data["mean_bound"] = self.mean_bound
         data.update(
             actor_arch=self.actor_arch,
             critic_arch=self.critic_arch,
@@ -560,5 +599,6 @@ __all__ = [
     "ItemSetNet",
     "PerItemHead",
     "TanhGaussianDistribution",
+    "bound_mean",
     "log1m_tanh_sq",
 ]
