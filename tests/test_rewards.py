@@ -101,6 +101,40 @@ def test_geodesic_progress_pays_nothing_for_entering_the_keep_out():
     assert max(abs(j) for j in jumps) < w * 0.03
 
 
+def test_geodesic_margin_widens_the_circle_the_potential_goes_around():
+    """With geodesic_margin m the term is w (D_prev - D_now) around the circle r_pen + m
+    (hand-computed, shrunk to pass a robot inside it); bad margins name the field."""
+    import gymnasium as gym
+
+    w, m = 10.0, 0.3
+    kw = dict(num_obstacles=1, decimation=5, sigma_pos=0.0, sigma_psi=0.0, sigma_obs=0.0,
+              delay=0.0, scenario_config={"num_obstacles": 1, "blocked_fraction": 1.0})
+    env = gym.make("DirectNav-v0", reward_weights={"geodesic_progress": w,
+                                                   "geodesic_margin": m}, **kw)
+    differs = 0
+    for seed in range(3):
+        env.reset(seed=seed)
+        sc = env.unwrapped.scenario
+        c, r = sc.centers[0], env.unwrapped.task.r_pen + m
+        prev = sc.start
+        for _ in range(25):
+            _, _, term, trunc, info = env.step(np.array([0.8, 0.3, 0.1], dtype=np.float32))
+            now = info["pose"]
+            want = w * (_around_one_circle(prev, sc.goal, c, min(r, _dist(prev, c) - 1e-6))
+                        - _around_one_circle(now, sc.goal, c, min(r, _dist(now, c) - 1e-6)))
+            assert info["reward_geodesic_progress"] == pytest.approx(want, abs=1e-5)
+            r0 = r - m
+            plain = w * (_around_one_circle(prev, sc.goal, c, min(r0, _dist(prev, c) - 1e-6))
+                         - _around_one_circle(now, sc.goal, c, min(r0, _dist(now, c) - 1e-6)))
+            differs += abs(plain - want) > 1e-3
+            prev = now
+            if term or trunc:
+                break
+    assert differs >= 5  # the margin changes the term
+    with pytest.raises(ValueError, match="geodesic_margin"):
+        gym.make("DirectNav-v0", reward_weights={"geodesic_margin": -0.1})
+
+
 def test_max_penetration_term_sums_to_the_episode_max_penetration():
     """Not the paper's (weight 0 by default, then absent): the steps' terms sum to w * P with
     P = max over the ticks of max(0, r_pen - distance to the nearest centre), recomputed here

@@ -279,6 +279,9 @@ class DirectNavRewardConfig:
     shortest-path distance to the goal (around the keep-out circles, from the DAVG planner,
     on the true state) over the step — a progress potential that also pays for the sideways
     part of a detour. 0 (the default) leaves the paper's reward exactly as it was.
+    ``geodesic_margin`` [m] (>= 0, default 0) widens the circles of that path to
+    r_pen + margin, so that the path the potential pays for keeps the margin outside the keep-out
+    band in which the collision and penetration terms charge.
     """
 
     position: float = -2.0
@@ -292,6 +295,8 @@ class DirectNavRewardConfig:
     success: float = 100.0
     fall: float = -50000.0
     geodesic_progress: float = 0.0
+    geodesic_margin: float = 0.0
 
     def __post_init__(self) -> None:
         check_weights(self)
+        require_non_negative("geodesic_margin", self.geodesic_margin)

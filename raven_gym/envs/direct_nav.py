@@ -119,14 +119,16 @@ class DirectNavEnv(NavigationEnv):
         """Free-space shortest-path distance from ``pose`` to the goal around the keep-out
         circles (DAVG). With the robot inside a keep-out circle the planner shrinks that circle
         to pass just inside the robot (``start_inside``), so the distance is continuous where
-        the robot crosses the boundary: entering the circle earns nothing. The straight distance
-        only when the planner finds no path."""
+        the robot crosses the boundary: entering the circle earns nothing (likewise a goal
+        inside a circle widened by ``geodesic_margin``). The straight distance only when the
+        planner finds no path."""
         if self._planner is None:
             self._planner = VisibilityGraphPlanner(turn_weight=0.0)  # length only
         goal, centers = self.scenario.goal, self._true_centers
         path = self._planner.plan_checked(np.asarray(pose, dtype=float), goal, centers,
-                                          np.full(len(centers), self.task.r_pen))
-        if path.status in ("ok", "start_inside"):
+                                          np.full(len(centers), self.task.r_pen
+                                                  + self.reward_weights.geodesic_margin))
+        if path.status != "no_path":
             return float(path.length)
         return float(np.hypot(goal[0] - pose[0], goal[1] - pose[1]))
 
