@@ -180,6 +180,7 @@ def motion_configs(argv: Sequence[str] | None = None):
                 locomotion=loco, out=Path(a.out) / loco / "motion", motions=tuple(a.motion),
                 models={"rl": models / f"direct_nav_{loco}",
                         "raven": models / f"raven_meta_{loco}"},
+                moving_models={"raven": models / f"raven_meta_motion_{loco}"},
                 command=command, **base))
         except ValueError as exc:
             p.error(str(exc))

@@ -59,3 +59,30 @@ def test_make_results_motion_flags_build_the_config() -> None:
     assert cfg.models["raven"].name == "raven_meta_base"
     with pytest.raises(SystemExit):
         mod.motion_configs(["--motion", "pursuit", "--max-obstacle-speed", "0"])
+
+
+def test_table3_moving_trained_raven_column_and_its_goals(tmp_path) -> None:
+    """A model trained on moving obstacles gets its own column and the RAVEN goals, computed
+    here again from the episodes in results.json."""
+    model = "models/experiments/raven_meta_motion_start"
+    cfg = MotionConfig(out=tmp_path, motions=("constant_velocity",), episodes=2,
+                       tuning_episodes=1, sweep_radii=(1.2,), workers=1, chunk=1,
+                       moving_models={"raven": model})
+    md, js = make_table3(cfg, log=lambda s: None)
+    data = json.loads(js.read_text())
+    cols = data["columns"]["constant_velocity"]
+    assert "RAVEN (moving-trained)" in cols and data["moving_models"] == {"raven": model}
+    mine, heur = cols["RAVEN (moving-trained)"], cols["Heuristic"]
+
+    def mean(col, key):
+        return sum(float(e[key]) for e in col) / len(col)
+
+    text = md.read_text()
+    succ = 100 * mean(mine, "success")
+    assert f"RAVEN (moving-trained) on constant_velocity: success {succ:.1f} %" in text
+    assert (f"path {mean(mine, 'path_length'):.3f} m vs {mean(heur, 'path_length'):.3f} m"
+            in text)
+    assert (f"penetration {mean(mine, 'max_penetration'):.3f} m vs "
+            f"{mean(heur, 'max_penetration'):.3f} m" in text)
+    met = "met" if succ >= 98 else "MISSED"
+    assert f"- {met}: RAVEN (moving-trained) on constant_velocity: success" in text

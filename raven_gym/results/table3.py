@@ -11,9 +11,16 @@ random scenarios. Protocol:
 2. **Evaluation** on seeds ``eval_seed + i`` (600000, ...), disjoint from every other table's
    and the trainer's: MPC 1.0 m with the constant-velocity prediction (the reference), MPC
    1.0 m without it (the ablation: obstacles planned where last seen), the best fixed radius,
-   the delay-aware heuristic (its defaults) and the learned models given in ``models`` (the
+   the delay-aware heuristic (its defaults), the learned models given in ``models`` (the
    shipped ones are trained on static obstacles: they read the paper's entries of the
-   observation, not the velocity field, and are labelled as such).
+   observation, not the velocity field, and are labelled as such) and those given in
+   ``moving_models``, trained on moving obstacles (they read the velocity field; labelled
+   "(moving-trained)").
+
+The goals checked: the MPC's (success and falls with prediction, the ablation measurably
+worse) and, for ``RAVEN (moving-trained)`` where it is given, success >= 98 % and a shorter
+mean path than the heuristic at no more mean max penetration (the fixed-radius curve of the
+issue's third goal is not evaluated on these seeds: only its tuned point is).
 
 Outputs in ``out`` (``docs/results/<backend>/motion/``): ``table3.md`` and ``results.json``.
 """
@@ -50,6 +57,10 @@ MOTION_TUNING_SEED = 650_000
 NO_PREDICTION = "MPC 1.0 m, no prediction"
 #: The goals of the moving-obstacle issue for the MPC with prediction (constant velocity).
 MPC_SUCCESS, MPC_FALL = 0.95, 0.03
+#: The goal of the moving-obstacle issue for RAVEN trained on moving obstacles.
+RAVEN_MOVING_SUCCESS = 0.98
+MOVING = "moving-trained"
+HEURISTIC = "Heuristic"
 
 
 @dataclass
@@ -67,6 +78,7 @@ class MotionConfig:
     tuning_seed: int = MOTION_TUNING_SEED
     sweep_radii: tuple[float, ...] = (1.0, 1.1, 1.2, 1.3, 1.4)
     models: dict[str, Path | None] = field(default_factory=dict)
+    moving_models: dict[str, Path | None] = field(default_factory=dict)
     workers: int = 2
     chunk: int = 10
     command: str = ""
@@ -99,8 +111,8 @@ class MotionResult:
     seconds: float
 
 
-def _label_learned(spec: MethodSpec) -> MethodSpec:
-    return MethodSpec(spec.kind, f"{spec.label} (static-trained)", spec.params)
+def _label_learned(spec: MethodSpec, trained_on: str = "static-trained") -> MethodSpec:
+    return MethodSpec(spec.kind, f"{spec.label} ({trained_on})", spec.params)
 
 
 def run_table3(cfg: MotionConfig, *, log: Callable[[str], None] = print) -> MotionResult:
@@ -109,6 +121,7 @@ def run_table3(cfg: MotionConfig, *, log: Callable[[str], None] = print) -> Moti
     tune_seeds = episode_seeds(cfg.tuning_seed, cfg.tuning_episodes)
     eval_seeds = episode_seeds(cfg.eval_seed, cfg.episodes)
     learned = [_label_learned(s) for s in learned_specs(cfg.models, notes)]
+    learned += [_label_learned(s, MOVING) for s in learned_specs(cfg.moving_models, notes)]
     selections: dict[str, dict[str, Any]] = {}
     columns: dict[str, dict[str, list[EpisodeResult]]] = {}
     with worker_pool(cfg.workers) as pool:
@@ -126,7 +139,7 @@ def run_table3(cfg: MotionConfig, *, log: Callable[[str], None] = print) -> Moti
                                                  for r, s in sums.items()}}
             best = mpc_spec(sel.value, f"best fixed radius ({format_radius(sel.value)} m)")
             specs = [mpc_spec(1.0), mpc_spec(1.0, NO_PREDICTION, predict=False), best,
-                     heuristic_spec(InflationHeuristic().gain, "Heuristic"), *learned]
+                     heuristic_spec(InflationHeuristic().gain, HEURISTIC), *learned]
             log(f"{motion}: {len(specs)} columns on {len(eval_seeds)} seeds")
             res = run_jobs([Job.make(s, kw, eval_seeds) for s in specs], workers=cfg.workers,
                            chunk=cfg.chunk, pool=pool,
@@ -162,7 +175,24 @@ def goal_lines(result: MotionResult) -> list[str]:
         out.append(f"- {'met' if worse else 'not resolved'}: without prediction measurably "
                    f"worse on {motion}: success with − without {_fmt(d_s, 100, 1)} pp, falls "
                    f"{_fmt(d_f, 100, 1)} pp (95 % paired t intervals)")
+        out += _moving_raven_lines(motion, cols)
     return out
+
+
+def _moving_raven_lines(motion: str, cols: dict[str, list[EpisodeResult]]) -> list[str]:
+    label = f"RAVEN ({MOVING})"
+    if label not in cols:
+        return []
+    s, h = Summary.of(cols[label]), Summary.of(cols[HEURISTIC])
+    ok = s.success >= RAVEN_MOVING_SUCCESS
+    shorter, no_more = s.path_length < h.path_length, s.max_penetration <= h.max_penetration
+    return [
+        f"- {'met' if ok else 'MISSED'}: {label} on {motion}: success {100 * s.success:.1f} % "
+        f"(goal >= {100 * RAVEN_MOVING_SUCCESS:g} %), falls {100 * s.fall:.1f} %",
+        f"- {'met' if shorter and no_more else 'MISSED'}: {label} on {motion} shorter than "
+        f"the heuristic at no more penetration: path {s.path_length:.3f} m vs {h.path_length:.3f} m, max "
+        f"penetration {s.max_penetration:.3f} m vs {h.max_penetration:.3f} m",
+    ]
 
 
 def write_markdown(result: MotionResult) -> Path:
@@ -204,8 +234,10 @@ def write_json(result: MotionResult) -> Path:
     cfg = result.config
     data = {
         "config": {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(cfg).items()
-                   if k != "models"},
+                   if k not in ("models", "moving_models")},
         "models": {k: None if v is None else str(v) for k, v in cfg.models.items()},
+        "moving_models": {k: None if v is None else str(v)
+                          for k, v in cfg.moving_models.items()},
         "selections": result.selections,
         "columns": {m: {label: [r.as_dict() for r in res]
                         for label, res in cols.items()}
