@@ -3,6 +3,8 @@
     python scripts/compare_models.py runs/rr_start runs/rr_ppo --profile robust --episodes 200
     python scripts/compare_models.py models/raven_meta_base/start models/raven_meta_base \\
         --delay 0.06 --sigma 0.02 --json runs/compare.json
+    python scripts/compare_models.py models/experiments/raven_meta_motion_start \\
+        models/raven_meta_motion_base --motion constant_velocity --seed 600000
 
 Prints the paper's table with 95 % intervals for both and the paired differences (B − A) on
 the same seeds, with a verdict per metric (significantly better / worse / not resolved at
@@ -23,7 +25,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from raven_gym.config import PROFILE_NAMES  # noqa: E402
+from raven_gym.config import OBSTACLE_MOTIONS, PROFILE_NAMES  # noqa: E402
 from raven_gym.evaluation import Evaluation, LearnedPolicy, paired_difference  # noqa: E402
 from raven_gym.evaluation.formatting import format_ci_table  # noqa: E402
 from raven_gym.evaluation.records import jsonable  # noqa: E402
@@ -61,6 +63,18 @@ def _column(job: tuple) -> tuple[str, list]:
     return column.label, column.results
 
 
+def settings(a: argparse.Namespace) -> tuple[list, dict]:
+    """The delays (one: the value, or the profile's name) and env kwargs of both columns."""
+    extra = {} if a.locomotion is None else {"locomotion": a.locomotion}
+    if a.motion is not None:
+        extra["obstacle_motion"] = a.motion
+    if a.max_obstacle_speed is not None:
+        extra["max_obstacle_speed"] = a.max_obstacle_speed
+    if a.profile not in (None, "paper"):
+        return [a.profile], {"scenario": "random", **extra}
+    return [a.delay], setting_env_kwargs("random", (a.sigma,) * 3, **extra)
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("a", help="model directory A (e.g. the starting point)")
@@ -72,15 +86,15 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--episodes", type=int, default=200)
     p.add_argument("--seed", type=int, default=500_000)
     p.add_argument("--locomotion", default=None)
+    p.add_argument("--motion", default=None, choices=OBSTACLE_MOTIONS,
+                   help="obstacle_motion of the episodes (default: the env's, static)")
+    p.add_argument("--max-obstacle-speed", type=float, default=None,
+                   help="[m/s] with --motion (default: the env's)")
     p.add_argument("--json", default=None)
     a = p.parse_args(argv)
-    extra = {} if a.locomotion is None else {"locomotion": a.locomotion}
-    if a.profile not in (None, "paper"):
-        delays: list = [a.profile]
-        shared = {"scenario": "random", **extra}
-    else:
-        delays = [a.delay]
-        shared = setting_env_kwargs("random", (a.sigma,) * 3, **extra)
+    if a.max_obstacle_speed is not None and a.motion is None:
+        p.error("--max-obstacle-speed needs --motion")
+    delays, shared = settings(a)
     jobs = [(d, name, a.env, delays, a.episodes, a.seed, shared)
             for d, name in ((a.a, "A"), (a.b, "B"))]
     with concurrent.futures.ProcessPoolExecutor(

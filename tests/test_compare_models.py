@@ -36,3 +36,28 @@ def test_path_over_the_seeds_both_completed():
     assert m.paired("path_length", True, a, b) == ([6.9, 7.7], [7.0, 8.0])  # seeds 0 and 2
     with pytest.raises(ValueError, match="same seeds"):
         m.paired("path_length", True, a, b[::-1])
+
+
+def test_motion_flags_make_the_obstacles_move() -> None:
+    """--motion/--max-obstacle-speed reach the env: its obstacles move at most that fast."""
+    import argparse
+
+    import gymnasium as gym
+    import numpy as np
+
+    mod = _script()
+    a = argparse.Namespace(locomotion=None, motion="constant_velocity", max_obstacle_speed=0.3,
+                           profile="robust_motion", delay=0.06, sigma=0.02)
+    delays, shared = mod.settings(a)
+    assert delays == ["robust_motion"]
+    env = gym.make("RavenMeta-v0", profile="robust_motion", **shared)
+    env.reset(seed=3)
+    before = np.array(env.unwrapped.obstacle_centers)
+    for _ in range(5):
+        env.step(np.zeros(env.action_space.shape, dtype=np.float32))
+    moved = np.linalg.norm(np.array(env.unwrapped.obstacle_centers) - before, axis=1)
+    seconds = 5 * env.unwrapped.task.decimation * env.unwrapped.ctrl_dt
+    assert moved.max() > 0 and moved.max() <= 0.3 * seconds + 1e-9
+    a.motion, a.max_obstacle_speed, a.profile = None, None, None
+    delays, shared = mod.settings(a)
+    assert delays == [0.06] and "obstacle_motion" not in shared
