@@ -190,8 +190,9 @@ def _moving_raven_lines(motion: str, cols: dict[str, list[EpisodeResult]]) -> li
         f"- {'met' if ok else 'MISSED'}: {label} on {motion}: success {100 * s.success:.1f} % "
         f"(goal >= {100 * RAVEN_MOVING_SUCCESS:g} %), falls {100 * s.fall:.1f} %",
         f"- {'met' if shorter and no_more else 'MISSED'}: {label} on {motion} shorter than "
-        f"the heuristic at no more penetration: path {s.path_length:.3f} m vs {h.path_length:.3f} m, max "
-        f"penetration {s.max_penetration:.3f} m vs {h.max_penetration:.3f} m",
+        f"the heuristic at no more penetration: path {s.path_length:.3f} m vs "
+        f"{h.path_length:.3f} m, max penetration {s.max_penetration:.3f} m vs "
+        f"{h.max_penetration:.3f} m",
     ]
 
 

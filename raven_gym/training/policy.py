@@ -84,7 +84,7 @@ def log1m_tanh_sq(u: th.Tensor) -> th.Tensor:
 
 
 def bound_mean(m: th.Tensor, bound: float) -> th.Tensor:
-    """B tanh(m / B): the identity near 0 (slope 1), |result| < B."""
+    """B tanh(m / B): the identity near 0 (slope 1), never beyond B in magnitude."""
     return bound * th.tanh(m / bound)
 
 
