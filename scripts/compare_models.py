@@ -4,7 +4,8 @@
     python scripts/compare_models.py models/raven_meta_base/start models/raven_meta_base \\
         --delay 0.06 --sigma 0.02 --json runs/compare.json
     python scripts/compare_models.py models/experiments/raven_meta_motion_start \\
-        models/raven_meta_motion_base --motion constant_velocity --seed 600000
+        models/experiments/raven_meta_motion_ppo_b --motion constant_velocity \\
+        --max-obstacle-speed 0.5 --delay 0.06 --seed 620000
 
 Prints the paper's table with 95 % intervals for both and the paired differences (B − A) on
 the same seeds, with a verdict per metric (significantly better / worse / not resolved at

@@ -21,6 +21,7 @@ from raven_gym.training.policy import (  # noqa: E402
     AsymmetricActorCriticPolicy,
     GaussianMixtureDistribution,
     TanhGaussianDistribution,
+    bound_mean,
     log1m_tanh_sq,
 )
 
@@ -191,7 +192,6 @@ def test_mean_bound_keeps_ppo_log_ratios_exact_where_an_unbounded_mean_breaks_th
     assert _log_ratio_error(b * math.tanh(9.0 / b), b * math.tanh(9.3 / b)) < 0.05
     # and the bound is the identity near 0 and never beyond B
     m = th.linspace(-50, 50, 1001)
-    from raven_gym.training.policy import bound_mean
     assert th.all(bound_mean(m, b).abs() <= b)
     np.testing.assert_allclose(bound_mean(th.tensor([1e-3]), b).numpy(), [1e-3], rtol=1e-6)
 
